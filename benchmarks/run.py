@@ -1,0 +1,108 @@
+"""Benchmarks: print figures, assert nothing.
+
+Prints one JSON object as its last line. Every compiled figure is measured after
+compilation (a warm-up call), as the median of repeats; the plain-Python
+baseline runs the same 50 s closed loop in the same process, so the ratio is
+measured on the same machine at the same time.
+
+Keys
+----
+sim_50s_single_ms
+    One 50 s run (T = 10 ms, h = 1 ms) of the plant with a trivial compiled
+    controller (thrust feed-forward), median of repeats, ms.
+sim_50s_batch1000_s
+    1000 such runs in one batched call (all cores), s.
+python_loop_50s_ms
+    The same run as a straightforward Python loop: RK4 in Python calling the
+    interpreted (``py_func``) version of the same model kernel, ms.
+speedup_single_vs_python
+    python_loop_50s_ms / sim_50s_single_ms.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import sys
+import time
+
+import numpy as np
+
+from iadrc import QuadrotorParams, __version__
+from iadrc.model import derivatives_kernel
+from iadrc.sim import hover_controller, simulate
+
+DURATION = 50.0
+T = 0.01
+H = 0.001
+
+
+def _time(fn, repeats: int) -> list[float]:
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+def python_loop(duration: float = DURATION) -> np.ndarray:
+    """Plain-Python sampled-data loop: hover feed-forward, RK4 sub-steps."""
+    p = QuadrotorParams().to_array()
+    f = derivatives_kernel.py_func
+    x = np.zeros(12)
+    x[9] = 0.01
+    d = np.zeros(6)
+    k1, k2, k3, k4 = (np.empty(12) for _ in range(4))
+    nsub = round(T / H)
+    for _k in range(round(duration / T)):
+        w = np.array([p[0] * p[1], 0.0, 0.0, 0.0])
+        for _j in range(nsub):
+            f(x, w, p, d, k1)
+            f(x + 0.5 * H * k1, w, p, d, k2)
+            f(x + 0.5 * H * k2, w, p, d, k3)
+            f(x + H * k3, w, p, d, k4)
+            x = x + H / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x
+
+
+def main() -> None:
+    ctrl = hover_controller()
+    x0 = np.zeros(12)
+    x0[9] = 0.01
+
+    def single():
+        simulate(ctrl, duration=DURATION, T=T, h=H, x0=x0)
+
+    def batch():
+        simulate(ctrl, duration=DURATION, T=T, h=H, x0=np.tile(x0, (1000, 1)), record=False)
+
+    single()  # compile / load cache
+    simulate(ctrl, duration=1.0, x0=np.tile(x0, (4, 1)), record=False)
+    single_ms = statistics.median(_time(single, 15)) * 1e3
+    batch_s = statistics.median(_time(batch, 3))
+    py_ms = _time(python_loop, 1)[0] * 1e3
+
+    figures = {
+        "version": __version__,
+        "cpu_count": os.cpu_count(),
+        "sim_50s_single_ms": round(single_ms, 3),
+        "sim_50s_batch1000_s": round(batch_s, 3),
+        "python_loop_50s_ms": round(py_ms, 1),
+        "speedup_single_vs_python": round(py_ms / single_ms, 1),
+    }
+    if "--skip-tune" not in sys.argv:
+        try:
+            from iadrc.tune.bench import tune_benchmark
+        except ImportError:
+            pass
+        else:
+            figures.update(tune_benchmark())
+    for k, v in figures.items():
+        print(f"{k:>28}: {v}", file=sys.stderr)
+    print(json.dumps(figures))
+
+
+if __name__ == "__main__":
+    main()

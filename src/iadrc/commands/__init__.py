@@ -1,0 +1,1 @@
+"""Sub-commands of the ``iadrc`` command line, one module each with ``register(subparsers)``."""

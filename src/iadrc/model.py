@@ -1,0 +1,297 @@
+"""The 6-DoF quadrotor: rigid-body derivatives (eq. 2) and rotor mixing (eq. 1).
+
+State layout (length 12), NED earth frame, Z-Y-X Euler angles::
+
+    x = [x, y, z, u, v, w, phi, theta, psi, p, q, r]
+         m  m  m  m/s m/s m/s rad rad rad rad/s rad/s rad/s
+
+``(x, y, z)`` is the position in the earth frame (z down), ``(u, v, w)`` the
+velocity in the body frame, ``(p, q, r)`` the body rates. The control wrench is
+``[f_t, tau_x, tau_y, tau_z]`` (N, N m) and the wind disturbance
+``[f_wx, f_wy, f_wz, tau_wx, tau_wy, tau_wz]`` (N, N m), both in the body frame.
+
+The compiled kernels :func:`derivatives_kernel`, :func:`mix_kernel` and
+:func:`unmix_kernel` are the only implementations of eqs. (1)-(2); the public
+functions below and the simulator both call them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .params import N_PLANT, QuadrotorParams
+
+__all__ = [
+    "STATE_NAMES",
+    "WRENCH_NAMES",
+    "DISTURBANCE_NAMES",
+    "derivatives",
+    "rotor_speeds_to_wrench",
+    "wrench_to_rotor_speeds",
+    "derivatives_kernel",
+    "mix_kernel",
+    "unmix_kernel",
+]
+
+STATE_NAMES = ("x", "y", "z", "u", "v", "w", "phi", "theta", "psi", "p", "q", "r")
+WRENCH_NAMES = ("f_t", "tau_x", "tau_y", "tau_z")
+DISTURBANCE_NAMES = ("f_wx", "f_wy", "f_wz", "tau_wx", "tau_wy", "tau_wz")
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def derivatives_kernel(x, wrench, p, dist, out):  # pragma: no cover - compiled
+    """Eq. (2) with its two misprints corrected; writes dx/dt into ``out``.
+
+    Corrections against the printed paper (both follow from the Z-Y-X rotation
+    matrix and the Euler-rate relation of the standard Newton-Euler model):
+
+    * (2.b): the v coefficient of y-dot is ``c(phi)c(psi) + s(phi)s(psi)s(theta)``
+      (printed ``c(phi)s(psi) + ...``);
+    * (2.f): psi-dot is ``s(phi)/c(theta) q + c(phi)/c(theta) r``
+      (printed ``... + c(theta)/c(phi) r``).
+
+    Parameters
+    ----------
+    x : float64[12]
+        State, see the module docstring.
+    wrench : float64[4]
+        ``[f_t, tau_x, tau_y, tau_z]``, N and N m.
+    p : float64[10]
+        Plant vector laid out as :data:`iadrc.params.PARAM_INDEX`.
+    dist : float64[6]
+        Wind forces (N) and torques (N m) in the body frame.
+    out : float64[12]
+        Receives the state derivative.
+    """
+    m = p[0]
+    g = p[1]
+    ix = p[2]
+    iy = p[3]
+    iz = p[4]
+    u = x[3]
+    v = x[4]
+    w = x[5]
+    sph = math.sin(x[6])
+    cph = math.cos(x[6])
+    sth = math.sin(x[7])
+    cth = math.cos(x[7])
+    sps = math.sin(x[8])
+    cps = math.cos(x[8])
+    pr = x[9]
+    q = x[10]
+    r = x[11]
+    inv_m = 1.0 / m
+    inv_cth = 1.0 / cth
+    # (2.a)-(2.c): earth-frame position rates and body-frame accelerations
+    out[0] = cps * cth * u + (cps * sph * sth - cph * sps) * v + (sph * sps + cph * cps * sth) * w
+    out[1] = cth * sps * u + (cph * cps + sph * sps * sth) * v + (cph * sps * sth - cps * sph) * w
+    out[2] = -sth * u + cth * sph * v + cph * cth * w
+    out[3] = r * v - q * w - g * sth + dist[0] * inv_m
+    out[4] = -r * u + pr * w + g * sph * cth + dist[1] * inv_m
+    out[5] = q * u - pr * v + g * cth * cph + (dist[2] - wrench[0]) * inv_m
+    # (2.d)-(2.f): Euler-angle rates and body-rate dynamics
+    out[6] = pr + (sph * q + cph * r) * sth * inv_cth
+    out[7] = cph * q - sph * r
+    out[8] = (sph * q + cph * r) * inv_cth
+    out[9] = (iy - iz) / ix * r * q + (wrench[1] + dist[3]) / ix
+    out[10] = (iz - ix) / iy * pr * r + (wrench[2] + dist[4]) / iy
+    out[11] = (ix - iy) / iz * pr * q + (wrench[3] + dist[5]) / iz
+
+
+@njit(cache=True)
+def mix_kernel(omega, p, out):  # pragma: no cover - compiled
+    """Eq. (1): rotor speeds (rad/s, float64[4]) to wrench ``out`` (float64[4])."""
+    b = p[5]
+    d = p[6]
+    bl = b * p[7]
+    s1 = omega[0] * omega[0]
+    s2 = omega[1] * omega[1]
+    s3 = omega[2] * omega[2]
+    s4 = omega[3] * omega[3]
+    out[0] = b * (s1 + s2 + s3 + s4)
+    out[1] = bl * (s3 - s1)
+    out[2] = bl * (s4 - s2)
+    out[3] = d * (s2 + s4 - s1 - s3)
+
+
+@njit(cache=True)
+def unmix_kernel(wrench, p, omega_out, saturated):  # pragma: no cover - compiled
+    """Inverse of eq. (1) with clipping to the rotor-speed bounds.
+
+    Solves eq. (1) for the speeds squared, clips each to
+    ``[omega_min^2, omega_max^2]`` (at least 0), and returns the speeds.
+
+    Parameters
+    ----------
+    wrench : float64[4]
+        Requested ``[f_t, tau_x, tau_y, tau_z]``.
+    p : float64[10]
+        Plant vector (uses b, d, l, omega_min, omega_max).
+    omega_out : float64[4]
+        Receives the rotor speeds, rad/s.
+    saturated : bool[4]
+        Receives True for each rotor whose speed was clipped.
+
+    Returns
+    -------
+    int
+        Number of saturated rotors.
+    """
+    a = wrench[0] / p[5]
+    xx = wrench[1] / (p[5] * p[7])
+    yy = wrench[2] / (p[5] * p[7])
+    zz = wrench[3] / p[6]
+    lo = p[8] * p[8]
+    hi = p[9] * p[9]
+    s0 = 0.25 * (a - zz) - 0.5 * xx
+    s2 = 0.25 * (a - zz) + 0.5 * xx
+    s1 = 0.25 * (a + zz) - 0.5 * yy
+    s3 = 0.25 * (a + zz) + 0.5 * yy
+    n = 0
+    for i, s in enumerate((s0, s1, s2, s3)):
+        c = s
+        if c < lo:
+            c = lo
+        if c > hi:
+            c = hi
+        saturated[i] = c != s
+        if c != s:
+            n += 1
+        omega_out[i] = math.sqrt(c)
+    return n
+
+
+@njit(cache=True)
+def _derivatives_batch(xs, ws, ps, ds, out):  # pragma: no cover - compiled
+    for i in range(xs.shape[0]):
+        derivatives_kernel(xs[i], ws[i], ps[i], ds[i], out[i])
+
+
+def _plant_array(params: QuadrotorParams | np.ndarray) -> np.ndarray:
+    if isinstance(params, QuadrotorParams):
+        return params.to_array()
+    arr = np.asarray(params, dtype=float)
+    if arr.shape[-1:] != (N_PLANT,):
+        raise ValueError(
+            f"params must be a QuadrotorParams or an array of shape (..., {N_PLANT}), "
+            f"got shape {arr.shape}"
+        )
+    return arr
+
+
+def _broadcast(*arrays_and_widths: tuple[np.ndarray, int]) -> tuple[tuple[int, ...], list]:
+    lead = np.broadcast_shapes(*(a.shape[:-1] for a, _ in arrays_and_widths))
+    out = []
+    for a, width in arrays_and_widths:
+        b = np.broadcast_to(a, lead + (width,)).reshape(-1, width)
+        out.append(np.ascontiguousarray(b, dtype=np.float64))
+    return lead, out
+
+
+def _check_last(name: str, arr: np.ndarray, width: int) -> np.ndarray:
+    arr = np.asarray(arr, dtype=float)
+    if arr.ndim == 0 or arr.shape[-1] != width:
+        raise ValueError(f"{name} must have shape (..., {width}), got shape {arr.shape}")
+    return arr
+
+
+def derivatives(
+    x: np.ndarray,
+    wrench: np.ndarray,
+    params: QuadrotorParams | np.ndarray,
+    disturbance: np.ndarray | None = None,
+) -> np.ndarray:
+    """State derivative of the quadrotor, eq. (2) (misprints corrected).
+
+    Parameters
+    ----------
+    x : array_like, shape (..., 12)
+        State ``[x, y, z, u, v, w, phi, theta, psi, p, q, r]`` (m, m/s, rad, rad/s).
+    wrench : array_like, shape (..., 4)
+        ``[f_t, tau_x, tau_y, tau_z]`` in N and N m.
+    params : QuadrotorParams or array_like, shape (..., 10)
+        Plant parameters.
+    disturbance : array_like, shape (..., 6), optional
+        Wind ``[f_wx, f_wy, f_wz, tau_wx, tau_wy, tau_wz]`` in N and N m (body
+        frame); zero when omitted.
+
+    Returns
+    -------
+    numpy.ndarray, shape (broadcast leading shape, 12)
+        ``dx/dt``. Leading batch shapes broadcast against each other.
+    """
+    x = _check_last("x", x, 12)
+    wrench = _check_last("wrench", wrench, 4)
+    p = _plant_array(params)
+    d = np.zeros(6) if disturbance is None else _check_last("disturbance", disturbance, 6)
+    lead, (xs, ws, ps, ds) = _broadcast((x, 12), (wrench, 4), (p, N_PLANT), (d, 6))
+    out = np.empty_like(xs)
+    _derivatives_batch(xs, ws, ps, ds, out)
+    return out.reshape(lead + (12,))
+
+
+@njit(cache=True)
+def _mix_batch(om, ps, out):  # pragma: no cover - compiled
+    for i in range(om.shape[0]):
+        mix_kernel(om[i], ps[i], out[i])
+
+
+@njit(cache=True)
+def _unmix_batch(ws, ps, om, sat):  # pragma: no cover - compiled
+    for i in range(ws.shape[0]):
+        unmix_kernel(ws[i], ps[i], om[i], sat[i])
+
+
+def rotor_speeds_to_wrench(
+    omega: np.ndarray, params: QuadrotorParams | np.ndarray
+) -> np.ndarray:
+    """Eq. (1): rotor speeds to the control wrench.
+
+    Parameters
+    ----------
+    omega : array_like, shape (..., 4)
+        Rotor speeds ``[Omega_1, ..., Omega_4]`` in rad/s.
+    params : QuadrotorParams or array_like, shape (..., 10)
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 4)
+        ``[f_t, tau_x, tau_y, tau_z]`` in N and N m.
+    """
+    omega = _check_last("omega", omega, 4)
+    lead, (om, ps) = _broadcast((omega, 4), (_plant_array(params), N_PLANT))
+    out = np.empty_like(om)
+    _mix_batch(om, ps, out)
+    return out.reshape(lead + (4,))
+
+
+def wrench_to_rotor_speeds(
+    wrench: np.ndarray, params: QuadrotorParams | np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse of eq. (1), clipped to the rotor-speed bounds.
+
+    Where the wrench needs a negative speed squared, or a speed outside
+    ``[omega_min, omega_max]``, that rotor is clipped and reported.
+
+    Parameters
+    ----------
+    wrench : array_like, shape (..., 4)
+        ``[f_t, tau_x, tau_y, tau_z]`` in N and N m.
+    params : QuadrotorParams or array_like, shape (..., 10)
+
+    Returns
+    -------
+    omega : numpy.ndarray, shape (..., 4)
+        Rotor speeds in rad/s (after clipping).
+    saturated : numpy.ndarray of bool, shape (..., 4)
+        True for each rotor that was clipped.
+    """
+    wrench = _check_last("wrench", wrench, 4)
+    lead, (ws, ps) = _broadcast((wrench, 4), (_plant_array(params), N_PLANT))
+    om = np.empty_like(ws)
+    sat = np.zeros(ws.shape, dtype=np.bool_)
+    _unmix_batch(ws, ps, om, sat)
+    return om.reshape(lead + (4,)), sat.reshape(lead + (4,))

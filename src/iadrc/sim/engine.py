@@ -1,0 +1,195 @@
+"""The compiled sampled-data loop.
+
+Every control period T the controller's compiled ``step`` runs on the current
+state and its output wrench is held while the plant is integrated with
+fixed-step RK4 over ``nsub = T / h`` sub-steps. Runs are independent and are
+spread over the cores with ``numba.prange``.
+
+Time is kept as an integer count of sub-steps (``t = i h``), so event times and
+the control grid never drift.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ..events import disturbance_at_kernel, params_at_kernel
+from ..model import derivatives_kernel, mix_kernel, unmix_kernel
+
+__all__ = ["STATUS_NAMES", "rk4_hold", "check_state", "run_batch"]
+
+#: Run status codes: index into this tuple.
+STATUS_NAMES = (
+    "ok",
+    "nonfinite_state",
+    "tilt_limit",
+    "altitude_bound",
+    "speed_bound",
+    "nonfinite_command",
+)
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def rk4_hold(x, wrench, base_p, ptab, dtab, i0, nsub, h, p, d, k1, k2, k3, k4, xt):  # noqa: E501
+    """Advance ``x`` in place by ``nsub`` RK4 steps of ``h`` s with ``wrench`` held.
+
+    Parameters
+    ----------
+    x : float64[12]
+        State at sub-step index ``i0`` (time ``i0 * h``); overwritten.
+    wrench : float64[4]
+        Held control wrench, N and N m.
+    base_p : float64[10]
+        Plant vector before any scheduled change.
+    ptab, dtab : float64[:, 4]
+        Parameter-change and disturbance tables (see :mod:`iadrc.events`),
+        evaluated at the start of each sub-step.
+    p, d, k1, k2, k3, k4, xt : float64 work arrays (10, 6, 12, 12, 12, 12, 12).
+    """
+    hh = 0.5 * h
+    h6 = h / 6.0
+    for j in range(nsub):
+        t = (i0 + j) * h
+        params_at_kernel(base_p, ptab, t, p)
+        disturbance_at_kernel(dtab, t, d)
+        derivatives_kernel(x, wrench, p, d, k1)
+        for k in range(12):
+            xt[k] = x[k] + hh * k1[k]
+        derivatives_kernel(xt, wrench, p, d, k2)
+        for k in range(12):
+            xt[k] = x[k] + hh * k2[k]
+        derivatives_kernel(xt, wrench, p, d, k3)
+        for k in range(12):
+            xt[k] = x[k] + h * k3[k]
+        derivatives_kernel(xt, wrench, p, d, k4)
+        for k in range(12):
+            x[k] += h6 * (k1[k] + 2.0 * (k2[k] + k3[k]) + k4[k])
+
+
+@njit(cache=True)
+def check_state(x, bounds):  # pragma: no cover - compiled
+    """Status code of state ``x`` against ``bounds = [alt_min, alt_max, speed_max, tilt_max]``."""
+    for k in range(12):
+        if not math.isfinite(x[k]):
+            return 1
+    if abs(x[6]) >= bounds[3] or abs(x[7]) >= bounds[3]:
+        return 2
+    alt = -x[2]
+    if alt < bounds[0] or alt > bounds[1]:
+        return 3
+    if math.sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5]) > bounds[2]:
+        return 4
+    return 0
+
+
+@njit(cache=True)
+def apply_rotor_limits(wrench, p, omega, sat, out):  # pragma: no cover - compiled
+    """Clip ``wrench`` through the inverse mixer and back (eq. 1); returns #saturated rotors."""
+    n = unmix_kernel(wrench, p, omega, sat)
+    mix_kernel(omega, p, out)
+    return n
+
+
+@njit(cache=True)
+def _run_one(step, r, x0, plant, refs, dtabs, ptabs, cparams, cstate0, nsub, h, n_steps,
+             bounds, record, states, refs_out, cmds, dists, sigs,
+             final, status, n_valid, n_sat):  # pragma: no cover - compiled
+    x = x0[r % x0.shape[0]].copy()
+    base_p = plant[r % plant.shape[0]]
+    limit_rotors = base_p[8] > 0.0 or base_p[9] < np.inf
+    dtab = dtabs[r % dtabs.shape[0]]
+    ptab = ptabs[r % ptabs.shape[0]]
+    cp = cparams[r % cparams.shape[0]]
+    cs = cstate0[r % cstate0.shape[0]].copy()
+    rtab = refs[r % refs.shape[0]]
+    nsig = sigs.shape[2]
+    p = np.empty(base_p.shape[0])
+    d = np.zeros(6)
+    k1 = np.empty(12)
+    k2 = np.empty(12)
+    k3 = np.empty(12)
+    k4 = np.empty(12)
+    xt = np.empty(12)
+    ref = np.empty(6)
+    cmd = np.zeros(4)
+    applied = np.zeros(4)
+    omega = np.zeros(4)
+    sat = np.zeros(4, dtype=np.bool_)
+    sig = np.zeros(nsig)
+    T = nsub * h
+    code = 0
+    k = 0
+    nsat = 0
+    while k <= n_steps:
+        code = check_state(x, bounds)
+        if code != 0:
+            break
+        t = k * T
+        for c in range(6):
+            ref[c] = rtab[k, c]
+        step(t, x, ref, cs, cp, cmd, sig)
+        ok = True
+        for c in range(4):
+            if not math.isfinite(cmd[c]):
+                ok = False
+        if not ok:
+            code = 5
+            break
+        if limit_rotors:
+            params_at_kernel(base_p, ptab, k * nsub * h, p)
+            if apply_rotor_limits(cmd, p, omega, sat, applied) > 0:
+                nsat += 1
+        else:
+            for c in range(4):
+                applied[c] = cmd[c]
+        if record:
+            disturbance_at_kernel(dtab, k * nsub * h, d)
+            for c in range(12):
+                states[r, k, c] = x[c]
+            for c in range(6):
+                refs_out[r, k, c] = ref[c]
+                dists[r, k, c] = d[c]
+            for c in range(4):
+                cmds[r, k, c] = applied[c]
+            for c in range(nsig):
+                sigs[r, k, c] = sig[c]
+        if k == n_steps:
+            k += 1
+            break
+        rk4_hold(x, applied, base_p, ptab, dtab, k * nsub, nsub, h, p, d, k1, k2, k3, k4, xt)
+        k += 1
+    for c in range(12):
+        final[r, c] = x[c]
+    status[r] = code
+    n_valid[r] = k
+    n_sat[r] = nsat
+
+
+@njit(cache=True, parallel=True)
+def run_batch(step, n_runs, x0, plant, refs, dtabs, ptabs, cparams, cstate0, nsub, h, n_steps,
+              bounds, record, states, refs_out, cmds, dists, sigs,
+              final, status, n_valid, n_sat):  # pragma: no cover - compiled
+    """Simulate ``n_runs`` closed loops in parallel.
+
+    Inputs with a leading axis of 1 are shared by every run; otherwise run
+    ``r`` uses row ``r``. The controller contract is
+    ``step(t, x, ref, cstate, cparams, cmd, sig)``: it reads the time (s), the
+    measured state (12,) and the references (6,) (it may overwrite the
+    references it derives, e.g. the position loop's attitude commands), updates
+    its own state ``cstate`` in place, and writes the wrench (4,) and its
+    internal signals ``sig``.
+
+    A run whose plant has rotor-speed bounds (``omega_min > 0`` or a finite
+    ``omega_max``) has its wrench clipped through the inverse mixer; otherwise
+    actuators are ideal, as in the paper.
+
+    Recorded arrays have shape ``(n_runs, n_steps + 1, ...)``; rows at and after
+    a run's ``n_valid`` are left untouched (NaN-filled by the caller).
+    """
+    for r in prange(n_runs):
+        _run_one(step, r, x0, plant, refs, dtabs, ptabs, cparams, cstate0, nsub, h, n_steps,
+                 bounds, record, states, refs_out, cmds, dists, sigs,
+                 final, status, n_valid, n_sat)

@@ -1,0 +1,183 @@
+"""The result of a (batched) simulation, and its files."""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..io import atomic_path, atomic_write
+from ..model import DISTURBANCE_NAMES, STATE_NAMES, WRENCH_NAMES
+from .controller import REF_NAMES
+from .engine import STATUS_NAMES
+
+__all__ = ["SimResult"]
+
+
+@dataclass
+class SimResult:
+    """Time series and status of ``n`` runs sampled at the control instants ``k T``.
+
+    Attributes
+    ----------
+    t : numpy.ndarray, shape (K + 1,)
+        Control instants, s.
+    states : numpy.ndarray, shape (n, K + 1, 12)
+        Plant state at each instant (before that step's command acts).
+    refs : numpy.ndarray, shape (n, K + 1, 6)
+        References ``[x, y, z (altitude), phi, theta, psi]`` as the controller
+        used them (the position loop's attitude commands included).
+    commands : numpy.ndarray, shape (n, K + 1, 4)
+        Applied wrench ``[f_t, tau_x, tau_y, tau_z]`` (after rotor limits), N, N m.
+    disturbances : numpy.ndarray, shape (n, K + 1, 6)
+        Wind disturbance at each instant, N, N m.
+    signals : numpy.ndarray, shape (n, K + 1, n_signals)
+        The controller's internal signals, named by ``signal_names``.
+    status : numpy.ndarray of int, shape (n,)
+        Index into :data:`iadrc.sim.engine.STATUS_NAMES` (0 = ``ok``).
+    n_valid : numpy.ndarray of int, shape (n,)
+        Number of valid instants per run; rows from ``n_valid`` on are NaN.
+    n_saturated : numpy.ndarray of int, shape (n,)
+        Control steps in which at least one rotor hit its bound.
+    final_state : numpy.ndarray, shape (n, 12)
+        Last state reached (at the stop for a stopped run).
+    meta : dict
+        Provenance: version, controller, preset, scenario, seed, T, h, ...
+    """
+
+    t: np.ndarray
+    states: np.ndarray
+    refs: np.ndarray
+    commands: np.ndarray
+    disturbances: np.ndarray
+    signals: np.ndarray
+    signal_names: tuple[str, ...]
+    status: np.ndarray
+    n_valid: np.ndarray
+    n_saturated: np.ndarray
+    final_state: np.ndarray
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def n_runs(self) -> int:
+        """Number of runs."""
+        return int(self.status.shape[0])
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Boolean mask (n,) of the runs that finished with status ``ok``."""
+        return self.status == 0
+
+    def status_name(self, run: int = 0) -> str:
+        """Status of one run as text, e.g. ``"tilt_limit at 3.42 s"`` or ``"ok"``."""
+        code = int(self.status[run])
+        if code == 0:
+            return "ok"
+        return f"{STATUS_NAMES[code]} at {self.stop_time[run]:.2f} s"
+
+    @property
+    def stop_time(self) -> np.ndarray:
+        """Time (s) at which each run stopped; the run's end for ``ok`` runs. Shape (n,)."""
+        idx = np.clip(self.n_valid, 0, self.t.shape[0] - 1)
+        dt = self.t[1] - self.t[0] if self.t.shape[0] > 1 else 0.0
+        return np.where(self.status == 0, self.t[-1], idx * dt)
+
+    def signal(self, name: str) -> np.ndarray:
+        """One internal signal, shape (n, K + 1)."""
+        try:
+            return self.signals[:, :, self.signal_names.index(name)]
+        except ValueError:
+            raise KeyError(f"no signal {name!r}; available: {list(self.signal_names)}") from None
+
+    def valid(self, run: int) -> slice:
+        """Slice of the valid instants of one run (use it before plotting)."""
+        return slice(0, int(self.n_valid[run]))
+
+    def columns(self) -> list[str]:
+        """Column names of the CSV file."""
+        return (
+            ["run", "t"]
+            + list(STATE_NAMES)
+            + [f"ref_{n}" for n in REF_NAMES]
+            + list(WRENCH_NAMES)
+            + list(DISTURBANCE_NAMES)
+            + list(self.signal_names)
+        )
+
+    def save_csv(self, path: str | Path) -> Path:
+        """Write every valid instant of every run as one CSV (long format, ``run`` column).
+
+        A ``# `` header line records the provenance and each run's status.
+        Written atomically (temporary name, then rename).
+        """
+        path = Path(path)
+        with atomic_write(path, newline="") as fh:
+            fh.write("# " + json.dumps(self._meta_json()) + "\n")
+            w = csv.writer(fh)
+            w.writerow(self.columns())
+            for r in range(self.n_runs):
+                n = int(self.n_valid[r])
+                block = np.concatenate(
+                    [
+                        np.full((n, 1), r),
+                        self.t[:n, None],
+                        self.states[r, :n],
+                        self.refs[r, :n],
+                        self.commands[r, :n],
+                        self.disturbances[r, :n],
+                        self.signals[r, :n],
+                    ],
+                    axis=1,
+                )
+                w.writerows(block.tolist())
+        return path
+
+    def _meta_json(self) -> dict[str, Any]:
+        meta = {k: v for k, v in self.meta.items() if isinstance(v, str | int | float | bool)}
+        meta["status"] = [self.status_name(r) for r in range(self.n_runs)]
+        return meta
+
+    def save_npz(self, path: str | Path) -> Path:
+        """Write all arrays and the provenance to a compressed ``.npz`` (atomically)."""
+        path = Path(path)
+        with atomic_path(path) as tmp:
+            with open(tmp, "wb") as fh:
+                np.savez_compressed(
+                    fh,
+                    t=self.t,
+                    states=self.states,
+                    refs=self.refs,
+                    commands=self.commands,
+                    disturbances=self.disturbances,
+                    signals=self.signals,
+                    signal_names=np.array(self.signal_names, dtype=str),
+                    status=self.status,
+                    n_valid=self.n_valid,
+                    n_saturated=self.n_saturated,
+                    final_state=self.final_state,
+                    meta=np.array(json.dumps(self._meta_json())),
+                )
+        return path
+
+    @classmethod
+    def load_npz(cls, path: str | Path) -> SimResult:
+        """Read a result written by :meth:`save_npz`."""
+        with np.load(path, allow_pickle=False) as z:
+            return cls(
+                t=z["t"],
+                states=z["states"],
+                refs=z["refs"],
+                commands=z["commands"],
+                disturbances=z["disturbances"],
+                signals=z["signals"],
+                signal_names=tuple(str(s) for s in z["signal_names"]),
+                status=z["status"],
+                n_valid=z["n_valid"],
+                n_saturated=z["n_saturated"],
+                final_state=z["final_state"],
+                meta=json.loads(str(z["meta"])),
+            )
