@@ -193,3 +193,16 @@ def test_result_files_round_trip(tmp_path):
     data = np.loadtxt(path, delimiter=",", skiprows=2)
     np.testing.assert_allclose(data[:, 2:14], res.states[0], rtol=1e-15)
     assert not list(tmp_path.glob("*.part"))
+
+
+def test_unrecorded_batch_keeps_status_and_stop_time():
+    tau = 0.01
+    const = CompiledController(_const_step, [[P.m * P.g, tau, 0.0, 0.0], [P.m * P.g, 0, 0, 0]],
+                               lambda x, r: np.zeros((x.shape[0], 0)))
+    full = simulate(const, duration=5.0)
+    lean = simulate(const, duration=5.0, record=False)
+    assert lean.states.shape == (2, 1, 12)
+    np.testing.assert_array_equal(lean.status, full.status)
+    np.testing.assert_array_equal(lean.stop_time, full.stop_time)
+    np.testing.assert_array_equal(lean.final_state, full.final_state)
+    assert lean.status.tolist() == [2, 0] and lean.stop_time[1] == 5.0

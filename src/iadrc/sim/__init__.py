@@ -174,8 +174,9 @@ def simulate(
     Returns
     -------
     SimResult
-        Series of shape ``(n, K + 1, ...)``; instants after a run stopped are NaN
-        and the run's ``status`` says why and ``stop_time`` when.
+        Series of shape ``(n, K + 1, ...)`` (``(n, 1, ...)`` with ``record=False``);
+        instants after a run stopped are NaN and the run's ``status`` says why
+        and ``stop_time`` when.
 
     Raises
     ------
@@ -263,9 +264,10 @@ def simulate(
         signals=sigs,
         signal_names=tuple(controller.signal_names) if compiled else (),
         status=status,
-        n_valid=np.minimum(n_valid, k_rec),
+        n_valid=n_valid,
         n_saturated=n_sat,
         final_state=final,
+        stop_time=np.where(status == 0, float(t[-1]), n_valid * T),
         meta=info,
     )
 

@@ -45,6 +45,9 @@ class SimResult:
         Control steps in which at least one rotor hit its bound.
     final_state : numpy.ndarray, shape (n, 12)
         Last state reached (at the stop for a stopped run).
+    stop_time : numpy.ndarray, shape (n,)
+        Time (s) at which each run stopped: the instant of the first state that
+        failed a check, or the end of the run for ``ok`` runs.
     meta : dict
         Provenance: version, controller, preset, scenario, seed, T, h, ...
     """
@@ -60,6 +63,7 @@ class SimResult:
     n_valid: np.ndarray
     n_saturated: np.ndarray
     final_state: np.ndarray
+    stop_time: np.ndarray
     meta: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -79,13 +83,6 @@ class SimResult:
             return "ok"
         return f"{STATUS_NAMES[code]} at {self.stop_time[run]:.2f} s"
 
-    @property
-    def stop_time(self) -> np.ndarray:
-        """Time (s) at which each run stopped; the run's end for ``ok`` runs. Shape (n,)."""
-        idx = np.clip(self.n_valid, 0, self.t.shape[0] - 1)
-        dt = self.t[1] - self.t[0] if self.t.shape[0] > 1 else 0.0
-        return np.where(self.status == 0, self.t[-1], idx * dt)
-
     def signal(self, name: str) -> np.ndarray:
         """One internal signal, shape (n, K + 1)."""
         try:
@@ -94,8 +91,8 @@ class SimResult:
             raise KeyError(f"no signal {name!r}; available: {list(self.signal_names)}") from None
 
     def valid(self, run: int) -> slice:
-        """Slice of the valid instants of one run (use it before plotting)."""
-        return slice(0, int(self.n_valid[run]))
+        """Slice of the valid recorded instants of one run (use it before plotting)."""
+        return slice(0, min(int(self.n_valid[run]), self.t.shape[0]))
 
     def columns(self) -> list[str]:
         """Column names of the CSV file."""
@@ -120,7 +117,7 @@ class SimResult:
             w = csv.writer(fh)
             w.writerow(self.columns())
             for r in range(self.n_runs):
-                n = int(self.n_valid[r])
+                n = self.valid(r).stop
                 block = np.concatenate(
                     [
                         np.full((n, 1), r),
@@ -159,6 +156,7 @@ class SimResult:
                     n_valid=self.n_valid,
                     n_saturated=self.n_saturated,
                     final_state=self.final_state,
+                    stop_time=self.stop_time,
                     meta=np.array(json.dumps(self._meta_json())),
                 )
         return path
@@ -179,5 +177,6 @@ class SimResult:
                 n_valid=z["n_valid"],
                 n_saturated=z["n_saturated"],
                 final_state=z["final_state"],
+                stop_time=z["stop_time"],
                 meta=json.loads(str(z["meta"])),
             )
