@@ -34,6 +34,7 @@ from numba import njit
 
 from ..model import mix_kernel
 from ..params import N_PLANT, QuadrotorParams
+from .engine import STEP_SIGNATURE
 
 __all__ = ["REF_NAMES", "CompiledController", "hover_controller", "open_loop_rotor_controller"]
 
@@ -77,7 +78,15 @@ class CompiledController:
     meta: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        self.params = np.atleast_2d(np.asarray(self.params, dtype=np.float64))
+        self.params = np.ascontiguousarray(np.atleast_2d(np.asarray(self.params, dtype=np.float64)))
+        compile_step = getattr(self.step, "compile", None)
+        if compile_step is None:
+            raise TypeError(
+                "CompiledController.step must be a numba @njit function "
+                "step(t, x, ref, cstate, cparams, cmd, sig); for a plain Python controller "
+                "pass the callable to simulate() directly"
+            )
+        compile_step(STEP_SIGNATURE)
 
 
 @njit(cache=True)

@@ -14,12 +14,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
 
 from ..events import disturbance_at_kernel, params_at_kernel
 from ..model import derivatives_kernel, mix_kernel, unmix_kernel
 
-__all__ = ["STATUS_NAMES", "rk4_hold", "check_state", "run_batch"]
+__all__ = ["STATUS_NAMES", "STEP_SIGNATURE", "rk4_hold", "check_state", "run_batch"]
 
 #: Run status codes: index into this tuple.
 STATUS_NAMES = (
@@ -29,6 +29,24 @@ STATUS_NAMES = (
     "altitude_bound",
     "speed_bound",
     "nonfinite_command",
+)
+
+
+_V = types.float64[::1]
+_M = types.float64[:, ::1]
+_C = types.float64[:, :, ::1]
+_I = types.int64[::1]
+
+#: Signature every compiled controller step is compiled to:
+#: ``step(t, x, ref, cstate, cparams, cmd, sig) -> None`` with C-contiguous
+#: float64 vectors. The batched loop takes the step as a first-class function of
+#: this type, so one cached compilation of the loop serves every controller.
+STEP_SIGNATURE = types.void(types.float64, _V, _V, _V, _V, _V, _V)
+
+_RUN_BATCH_SIGNATURE = types.void(
+    types.FunctionType(STEP_SIGNATURE), types.int64, _M, _M, _C, _C, _C, _M, _M,
+    types.int64, types.float64, types.int64, _V, types.boolean,
+    _C, _C, _C, _C, _C, _M, _I, _I, _I,
 )
 
 
@@ -168,7 +186,7 @@ def _run_one(step, r, x0, plant, refs, dtabs, ptabs, cparams, cstate0, nsub, h, 
     n_sat[r] = nsat
 
 
-@njit(cache=True, parallel=True)
+@njit(_RUN_BATCH_SIGNATURE, cache=True, parallel=True)
 def run_batch(step, n_runs, x0, plant, refs, dtabs, ptabs, cparams, cstate0, nsub, h, n_steps,
               bounds, record, states, refs_out, cmds, dists, sigs,
               final, status, n_valid, n_sat):  # pragma: no cover - compiled
@@ -193,3 +211,4 @@ def run_batch(step, n_runs, x0, plant, refs, dtabs, ptabs, cparams, cstate0, nsu
         _run_one(step, r, x0, plant, refs, dtabs, ptabs, cparams, cstate0, nsub, h, n_steps,
                  bounds, record, states, refs_out, cmds, dists, sigs,
                  final, status, n_valid, n_sat)
+
