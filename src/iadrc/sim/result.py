@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -93,6 +93,19 @@ class SimResult:
     def valid(self, run: int) -> slice:
         """Slice of the valid recorded instants of one run (use it before plotting)."""
         return slice(0, min(int(self.n_valid[run]), self.t.shape[0]))
+
+    def take(self, runs: slice | np.ndarray | list[int], meta: dict[str, Any] | None = None
+             ) -> SimResult:
+        """The runs ``runs`` of a batched result (``t`` is shared), with ``meta`` merged in."""
+        n = self.n_runs
+        sliced = {
+            f.name: getattr(self, f.name)[runs]
+            for f in fields(self)
+            if f.name != "t"
+            and isinstance(getattr(self, f.name), np.ndarray)
+            and getattr(self, f.name).shape[:1] == (n,)
+        }
+        return replace(self, **sliced, meta={**self.meta, **(meta or {})})
 
     def columns(self) -> list[str]:
         """Column names of the CSV file."""
