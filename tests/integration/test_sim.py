@@ -206,3 +206,10 @@ def test_unrecorded_batch_keeps_status_and_stop_time():
     np.testing.assert_array_equal(lean.stop_time, full.stop_time)
     np.testing.assert_array_equal(lean.final_state, full.final_state)
     assert lean.status.tolist() == [2, 0] and lean.stop_time[1] == 5.0
+
+
+def test_controller_built_for_another_period_is_refused():
+    ctrl = hover_controller()
+    ctrl.meta["control_period"] = 0.02
+    with pytest.raises(ConfigError, match="built for, 0.02 s"):
+        simulate(ctrl, duration=1.0, T=0.01)

@@ -211,6 +211,11 @@ def simulate(
         refs = np.ascontiguousarray(refs)
 
     compiled = isinstance(controller, CompiledController)
+    designed_T = controller.meta.get("control_period") if compiled else None
+    if designed_T is not None and abs(designed_T - T) > 1e-12:
+        raise config_error(
+            "T", T, f"the period the controller {controller.name!r} was built for, {designed_T} s"
+        )
     leads = [plant.shape[0], dtabs.shape[0], ptabs.shape[0], x0a.shape[0], refs.shape[0]]
     if compiled:
         leads.append(controller.params.shape[0])

@@ -1,0 +1,332 @@
+"""Build the compiled quadrotor controller from a preset; pack and unpack parameter rows.
+
+The parameter row layout is documented in :mod:`iadrc.control.layout`;
+:func:`param_layout` names every slot so a tuner can write candidate rows::
+
+    lay = param_layout("iadrc")
+    rows = np.tile(pack_params("iadrc", "paper"), (n, 1))
+    rows[:, lay["phi.k11"]] = candidates[:, 0]
+    ctrl = build_controller("iadrc", "paper")
+    ctrl.params = rows                      # (n, N_PARAMS): one row per run
+    res = simulate(ctrl, duration=50.0, T=0.01)
+    best = unpack_params("iadrc", rows[i], base="paper")   # back to a Preset
+
+Names: ``"<channel>.<field>"`` for the unit gains of the kind (channel z, phi,
+theta, psi; fields as in :class:`iadrc.presets.IADRCUnit`, ``LPIDUnit`` or
+``NLPIDUnit``), ``"x.<field>"``, ``"y.<field>"`` (NLPIDUnit fields) and
+``"position.tilt_max_rad"`` for the position loop, ``"plant.<name>"`` for the
+controller's plant model and the header entries ``"kind"``, ``"T"``,
+``"position_loop"``, ``"options.<name>"`` (codes: index into
+:data:`iadrc.control.layout.OPTION_CODES`, booleans 0/1).
+
+Initial controller state (:func:`init_state`): ITD r1 = the initial reference
+and r2 = 0; LESO z1 = the initial output, z2 = z3 = 0 (with the hover
+feed-forward, z3 = 0 is the hover equilibrium); PID previous measurement = the
+initial output, previous error = initial error, integral 0.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import config_error
+from ..params import PARAM_INDEX, QuadrotorParams
+from ..presets import CHANNELS, Preset, as_preset
+from ..sim.controller import CompiledController
+from . import layout as L
+from .cascade import quad_step
+from .leso import check_observer
+
+__all__ = [
+    "KINDS",
+    "param_layout",
+    "pack_params",
+    "unpack_params",
+    "preset_with",
+    "init_state",
+    "build_controller",
+]
+
+#: Controller kinds accepted by the builder.
+KINDS = tuple(L.KIND_CODES)
+
+PresetLike = Preset | str | Path
+
+
+def _kind(kind: str) -> str:
+    if kind not in L.KIND_CODES:
+        raise config_error("kind", kind, f"one of {list(L.KIND_CODES)}")
+    return kind
+
+
+def _period(T: float) -> float:
+    if isinstance(T, bool) or not isinstance(T, int | float) or not (math.isfinite(T) and T > 0):
+        raise config_error("T", T, "a positive finite control period in s")
+    return float(T)
+
+
+def param_layout(kind: str) -> dict[str, int]:
+    """Index of every named slot of a parameter row for controller ``kind``.
+
+    Parameters
+    ----------
+    kind : {"iadrc", "lpid", "nlpid"}
+
+    Returns
+    -------
+    dict
+        E.g. ``{"kind": 0, "T": 1, ..., "plant.m": 8, ..., "phi.k11": 40, ...,
+        "x.k11": 82, ..., "position.tilt_max_rad": 114}``; rows have
+        :data:`iadrc.control.layout.N_PARAMS` entries.
+    """
+    _kind(kind)
+    out = {name: i for i, name in enumerate(L.HEADER_NAMES)}
+    for name, i in PARAM_INDEX.items():
+        out[f"plant.{name}"] = L.PLANT_OFF + i
+    for c, ch in enumerate(CHANNELS):
+        for j, f in enumerate(L.UNIT_FIELDS[kind]):
+            out[f"{ch}.{f}"] = L.UNIT_OFF + c * L.UNIT_STRIDE + j
+    for a, axis in enumerate(("x", "y")):
+        for j, f in enumerate(L.POSITION_FIELDS):
+            out[f"{axis}.{f}"] = L.POS_OFF + a * L.UNIT_STRIDE + j
+    out["position.tilt_max_rad"] = L.POS_TILT
+    return out
+
+
+def pack_params(
+    kind: str,
+    preset: PresetLike = "paper",
+    T: float = 0.01,
+    plant: QuadrotorParams | None = None,
+    position_loop: bool = False,
+) -> np.ndarray:
+    """The parameter row of ``quad_step`` for a controller kind and preset.
+
+    Parameters
+    ----------
+    kind : {"iadrc", "lpid", "nlpid"}
+        Controller kind; the preset must have that section.
+    preset : Preset, str or Path
+        Preset object, packaged name or file path (default ``"paper"``).
+    T : float
+        Control period, s (must equal the simulator's T).
+    plant : QuadrotorParams, optional
+        The controller's plant model (m, g for the hover feed-forward; b, l, d
+        to turn the IADRC U into torques). Table A by default.
+    position_loop : bool
+        Run the x-y loop (the preset must have a ``[position]`` section).
+
+    Returns
+    -------
+    numpy.ndarray, shape (N_PARAMS,)
+
+    Raises
+    ------
+    ConfigError
+        Unknown kind, invalid T, missing preset section, or a forward-Euler
+        observer with omega_o T >= 2 (named ``iadrc.<channel>.omega_o``).
+    """
+    kind = _kind(kind)
+    T = _period(T)
+    pre = as_preset(preset)
+    units = pre.require(kind)
+    if position_loop:
+        pre.require("position")
+    plant = plant or QuadrotorParams()
+    if not isinstance(plant, QuadrotorParams):
+        raise config_error("plant", plant, "a QuadrotorParams or None")
+    opts = pre.options
+    row = np.zeros(L.N_PARAMS)
+    row[L.H_KIND] = L.KIND_CODES[kind]
+    row[L.H_T] = T
+    row[L.H_POS] = 1.0 if position_loop else 0.0
+    row[L.H_ITD] = L.OPTION_CODES["itd_form"].index(opts.itd_form)
+    row[L.H_LAW] = L.OPTION_CODES["law"].index(opts.law)
+    row[L.H_OBS] = L.OPTION_CODES["observer"].index(opts.observer)
+    row[L.H_HOVER] = 1.0 if opts.hover_feedforward else 0.0
+    row[L.H_DMODE] = L.OPTION_CODES["pid_derivative"].index(opts.pid_derivative)
+    row[L.PLANT_OFF:L.PLANT_OFF + len(PARAM_INDEX)] = plant.to_array()
+    for c, ch in enumerate(CHANNELS):
+        unit = units[ch]
+        if kind == "iadrc":
+            check_observer(int(row[L.H_OBS]), unit.omega_o, T, f"iadrc.{ch}.omega_o")
+        for j, f in enumerate(L.UNIT_FIELDS[kind]):
+            row[L.UNIT_OFF + c * L.UNIT_STRIDE + j] = getattr(unit, f)
+    if pre.position is not None:
+        for a, ax in enumerate((pre.position.x, pre.position.y)):
+            for j, f in enumerate(L.POSITION_FIELDS):
+                row[L.POS_OFF + a * L.UNIT_STRIDE + j] = getattr(ax, f)
+        row[L.POS_TILT] = math.radians(pre.position.tilt_max_deg)
+    return row
+
+
+def _preset_path(kind: str, name: str) -> str:
+    """Preset key path of a layout name (``"phi.k11"`` -> ``"iadrc.phi.k11"``)."""
+    head = name.split(".", 1)[0]
+    if head in CHANNELS:
+        return f"{kind}.{name}"
+    if head in ("x", "y"):
+        return f"position.{name}"
+    return name
+
+
+def preset_with(
+    preset: PresetLike, kind: str, values: dict[str, float], name: str | None = None
+) -> Preset:
+    """A preset with some gains replaced, by layout name or full preset path.
+
+    Parameters
+    ----------
+    preset : Preset, str or Path
+        The base preset.
+    kind : {"iadrc", "lpid", "nlpid"}
+        Kind that short names such as ``"phi.k11"`` refer to.
+    values : dict
+        ``{"phi.k11": 3.0, "x.k11": 0.5, "position.tilt_max_deg": 15.0,
+        "options.law": "literal", "nlpid.z.k31": 1.0, ...}``;
+        ``"position.tilt_max_rad"`` is converted to degrees.
+    name : str, optional
+        Name of the new preset.
+
+    Returns
+    -------
+    Preset
+        Validated again (ConfigError on an invalid value, naming its path).
+    """
+    _kind(kind)
+    paths: dict[str, object] = {}
+    for k, v in values.items():
+        if k == "position.tilt_max_rad":
+            paths["position.tilt_max_deg"] = math.degrees(float(v))
+        else:
+            paths[_preset_path(kind, k)] = v
+    return as_preset(preset).with_values(paths, name=name)
+
+
+def unpack_params(
+    kind: str, row: np.ndarray, base: PresetLike = "paper", name: str | None = None
+) -> Preset:
+    """Turn a (tuned) parameter row back into a :class:`~iadrc.presets.Preset`.
+
+    The unit gains of ``kind``, the position-loop gains (when ``base`` has a
+    ``[position]`` section) and the options are read from the row; everything
+    else (the other kinds' sections, meta) comes from ``base``. The plant
+    model, T and the position-loop flag are not part of a preset.
+
+    Parameters
+    ----------
+    kind : {"iadrc", "lpid", "nlpid"}
+    row : array_like, shape (N_PARAMS,)
+    base : Preset, str or Path
+    name : str, optional
+        Name of the new preset (default: the base name).
+    """
+    kind = _kind(kind)
+    row = np.asarray(row, dtype=np.float64).reshape(-1)
+    if row.shape != (L.N_PARAMS,):
+        raise ValueError(f"row must have {L.N_PARAMS} entries, got {row.shape}")
+    pre = as_preset(base)
+    pre.require(kind)
+    lay = param_layout(kind)
+    vals: dict[str, object] = {}
+    for opt, choices in L.OPTION_CODES.items():
+        code = int(row[lay[f"options.{opt}"]])
+        if not 0 <= code < len(choices):
+            raise config_error(f"options.{opt}", row[lay[f"options.{opt}"]],
+                               f"a code in 0..{len(choices) - 1} ({list(choices)})")
+        vals[f"options.{opt}"] = choices[code]
+    vals["options.hover_feedforward"] = bool(row[lay["options.hover_feedforward"]] != 0.0)
+    for ch in CHANNELS:
+        for f in L.UNIT_FIELDS[kind]:
+            vals[f"{ch}.{f}"] = float(row[lay[f"{ch}.{f}"]])
+    if pre.position is not None:
+        for axis in ("x", "y"):
+            for f in L.POSITION_FIELDS:
+                vals[f"{axis}.{f}"] = float(row[lay[f"{axis}.{f}"]])
+        vals["position.tilt_max_rad"] = float(row[lay["position.tilt_max_rad"]])
+    return preset_with(pre, kind, vals, name=name)
+
+
+def init_state(x0: np.ndarray, ref0: np.ndarray) -> np.ndarray:
+    """Initial controller states, one row per run.
+
+    Parameters
+    ----------
+    x0 : array_like, shape (n, 12)
+        Initial plant states.
+    ref0 : array_like, shape (n, 6)
+        Initial references ``[x, y, altitude, phi, theta, psi]``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, N_STATE)
+        Per block (see :mod:`iadrc.control.layout`): r1 = r(0), r2 = 0,
+        observer state [y(0), 0, 0], previous y = y(0), integral 0, previous
+        error = r(0) - y(0). Independent of the kind and the gains.
+    """
+    x0 = np.atleast_2d(np.asarray(x0, dtype=np.float64))
+    ref0 = np.atleast_2d(np.asarray(ref0, dtype=np.float64))
+    n = max(x0.shape[0], ref0.shape[0])
+    x0 = np.broadcast_to(x0, (n, 12))
+    ref0 = np.broadcast_to(ref0, (n, 6))
+    ys = [-x0[:, 2], x0[:, 6], x0[:, 7], x0[:, 8], x0[:, 0], x0[:, 1]]
+    rs = [ref0[:, 2], ref0[:, 3], ref0[:, 4], ref0[:, 5], ref0[:, 0], ref0[:, 1]]
+    out = np.zeros((n, L.N_STATE))
+    for b, (y, r) in enumerate(zip(ys, rs, strict=True)):
+        o = b * L.STATE_STRIDE
+        out[:, o + L.S_R1] = r
+        out[:, o + L.S_Z] = y
+        out[:, o + L.S_YPREV] = y
+        out[:, o + L.S_EPREV] = r - y
+    return out
+
+
+def build_controller(
+    kind: str,
+    preset: PresetLike = "paper",
+    T: float = 0.01,
+    plant: QuadrotorParams | None = None,
+    position_loop: bool = False,
+) -> CompiledController:
+    """The compiled quadrotor controller for :func:`iadrc.sim.simulate`.
+
+    Parameters
+    ----------
+    kind : {"iadrc", "lpid", "nlpid"}
+        IADRC (eqs. 3-6), linear PID (Table 4) or nonlinear PID.
+    preset : Preset, str or Path
+        Gains (default the ``paper`` preset: Tables 1-4).
+    T : float
+        Control period, s; must equal the ``T`` given to ``simulate``.
+    plant : QuadrotorParams, optional
+        The controller's (nominal) plant model, Table A by default. Keep it
+        nominal when the simulated plant changes (the controller is not told).
+    position_loop : bool
+        Derive the phi, theta references from x-y setpoints (ref[0], ref[1]).
+
+    Returns
+    -------
+    CompiledController
+        ``step`` = :func:`iadrc.control.cascade.quad_step`, ``params`` one row
+        (replace with an (n, N_PARAMS) array for a batch of candidates),
+        signals :func:`iadrc.control.layout.signal_names`.
+    """
+    pre = as_preset(preset)
+    row = pack_params(kind, pre, T, plant, position_loop)
+    return CompiledController(
+        step=quad_step,
+        params=row[None, :],
+        init_state=init_state,
+        signal_names=L.signal_names(position_loop),
+        name=f"{kind}:{pre.name}",
+        meta={
+            "controller_kind": kind,
+            "preset": pre.name,
+            "preset_source": pre.source,
+            "control_period": float(T),
+            "position_loop": bool(position_loop),
+        },
+    )

@@ -1,0 +1,158 @@
+"""Improved tracking differentiator (ITD), eq. (3).
+
+Continuous form (eq. 3), with a = R^2 and b = -R::
+
+    r1' = r2
+    r2' = -R^2 tanh(m / gamma) - R r2
+
+The argument m has two readings (PAPER-NOTES section 2):
+
+* ``ITD_ERROR`` (default): m = beta (r1 - r). r1 follows r; with Table 2
+  (R = 26.5, beta = 2.793, gamma = 16.772) the small-signal loop is
+  s^2 + R s + R^2 beta/gamma (omega_n = 10.8 rad/s, zeta = 1.22). On a ramp
+  r = v t the steady state is r2 = v and r1 = r - (gamma/beta) atanh(v/R).
+* ``ITD_LITERAL``: the printed m = beta r1 - (1 - alpha) r. At rest it settles
+  at r1 = (1 - alpha)/beta r (0.0079 r with Table 2): it does not track.
+
+Discretisation: the controller runs every T with the reference held (zero-order
+hold) over the period, and the ITD ODE is integrated exactly over that period
+up to RK4 accuracy with ``n`` equal sub-steps, where ``n`` is chosen from the
+linearised eigenvalue bound |lambda| <= R max(1, sqrt(beta/gamma)) so that
+h |lambda| <= :data:`ITD_H_LAMBDA` (0.5). RK4 is stable for h |lambda| < 2.78 on
+the real axis and < 2.83 on the imaginary axis, so any R, beta, gamma a GA may
+try stays stable, and with Table 2 at T = 0.01 s one sub-step suffices
+(T |lambda| = 0.265). The sub-step count is computed in the kernel from the
+parameters so a parameter row written directly by a tuner stays consistent.
+The tanh slope is largest at m = 0, so the linear bound covers the nonlinear ODE.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["ITD_ERROR", "ITD_LITERAL", "ITD_H_LAMBDA", "itd_rhs", "itd_substeps", "itd_step",
+           "run_itd"]
+
+#: ``itd_form`` code: m = beta (r1 - r).
+ITD_ERROR = 0
+#: ``itd_form`` code: m = beta r1 - (1 - alpha) r, as printed.
+ITD_LITERAL = 1
+#: Largest h |lambda| of an ITD RK4 sub-step.
+ITD_H_LAMBDA = 0.5
+
+
+@njit(cache=True)
+def itd_rhs(r1, r2, r, R, alpha, beta, gamma, form):  # pragma: no cover - compiled
+    """Right-hand side of eq. (3).
+
+    Parameters
+    ----------
+    r1, r2 : float
+        ITD states (units of r, units of r per s).
+    r : float
+        Reference (m or rad).
+    R, alpha, beta, gamma : float
+        Table 2 parameters (R in 1/s).
+    form : int
+        :data:`ITD_ERROR` or :data:`ITD_LITERAL`.
+
+    Returns
+    -------
+    (float, float)
+        ``(r1', r2')``.
+    """
+    if form == ITD_LITERAL:
+        m = beta * r1 - (1.0 - alpha) * r
+    else:
+        m = beta * (r1 - r)
+    return r2, -R * R * math.tanh(m / gamma) - R * r2
+
+
+@njit(cache=True)
+def itd_substeps(T, R, beta, gamma):  # pragma: no cover - compiled
+    """Number of RK4 sub-steps per control period T (s), at least 1."""
+    lam = R * max(1.0, math.sqrt(beta / gamma))
+    n = int(math.ceil(T * lam / ITD_H_LAMBDA))
+    return max(n, 1)
+
+
+@njit(cache=True)
+def itd_step(s, r, T, R, alpha, beta, gamma, form):  # pragma: no cover - compiled
+    """Advance the ITD state ``s = [r1, r2]`` (float64[2], in place) by T s, r held.
+
+    Parameters
+    ----------
+    s : float64[>=2]
+        ``s[0] = r1``, ``s[1] = r2``; overwritten with their values at t + T.
+    r : float
+        Reference held over the period.
+    T : float
+        Control period, s.
+    R, alpha, beta, gamma : float
+        Table 2 parameters.
+    form : int
+        :data:`ITD_ERROR` or :data:`ITD_LITERAL`.
+    """
+    n = itd_substeps(T, R, beta, gamma)
+    h = T / n
+    r1 = s[0]
+    r2 = s[1]
+    for _ in range(n):
+        a1, b1 = itd_rhs(r1, r2, r, R, alpha, beta, gamma, form)
+        a2, b2 = itd_rhs(r1 + 0.5 * h * a1, r2 + 0.5 * h * b1, r, R, alpha, beta, gamma, form)
+        a3, b3 = itd_rhs(r1 + 0.5 * h * a2, r2 + 0.5 * h * b2, r, R, alpha, beta, gamma, form)
+        a4, b4 = itd_rhs(r1 + h * a3, r2 + h * b3, r, R, alpha, beta, gamma, form)
+        r1 += h / 6.0 * (a1 + 2.0 * (a2 + a3) + a4)
+        r2 += h / 6.0 * (b1 + 2.0 * (b2 + b3) + b4)
+    s[0] = r1
+    s[1] = r2
+
+
+@njit(cache=True)
+def _run_itd(r, T, R, alpha, beta, gamma, form, r10, r20, out):  # pragma: no cover - compiled
+    s = np.array([r10, r20])
+    for k in range(r.shape[0]):
+        out[k, 0] = s[0]
+        out[k, 1] = s[1]
+        itd_step(s, r[k], T, R, alpha, beta, gamma, form)
+
+
+def run_itd(
+    r: np.ndarray,
+    T: float,
+    R: float,
+    alpha: float,
+    beta: float,
+    gamma: float,
+    form: int = ITD_ERROR,
+    r10: float = 0.0,
+    r20: float = 0.0,
+) -> np.ndarray:
+    """Run the discrete ITD over a sampled reference (a test and analysis helper).
+
+    Parameters
+    ----------
+    r : array_like, shape (K,)
+        Reference at the instants k T, held over each period.
+    T : float
+        Control period, s.
+    R, alpha, beta, gamma : float
+        Table 2 parameters.
+    form : int
+        :data:`ITD_ERROR` (default) or :data:`ITD_LITERAL`.
+    r10, r20 : float
+        Initial r1 and r2.
+
+    Returns
+    -------
+    numpy.ndarray, shape (K, 2)
+        ``[r1, r2]`` at each instant k T (before the step of that period).
+    """
+    r = np.ascontiguousarray(r, dtype=np.float64)
+    out = np.empty((r.shape[0], 2))
+    _run_itd(r, float(T), float(R), float(alpha), float(beta), float(gamma), int(form),
+             float(r10), float(r20), out)
+    return out

@@ -1,0 +1,150 @@
+"""Flat layouts of the controller's parameter, state and signal vectors.
+
+One parameter row (``cparams``, float64[:data:`N_PARAMS`]) drives the single
+compiled step :func:`iadrc.control.cascade.quad_step` for every controller
+kind, so a tuner can write many candidate rows into one array::
+
+    [0:8]     header: kind, T, position_loop, itd_form, law, observer,
+              hover_feedforward, pid_derivative (codes, see below)
+    [8:18]    the controller's plant model (nominal m, g, Ix, Iy, Iz, b, d, l,
+              omega_min, omega_max: iadrc.params.PARAM_INDEX); the controller uses
+              m, g (hover feed-forward) and b, l, d (U to torque, IADRC only)
+    [18:82]   four unit blocks of 16, channels z, phi, theta, psi; the meaning of
+              each slot depends on the kind and follows the field order of the
+              preset dataclasses (IADRCUnit, LPIDUnit, NLPIDUnit)
+    [82:98]   position x NLPID block (NLPIDUnit order)
+    [98:114]  position y NLPID block
+    [114]     tilt limit of the position loop, rad
+
+:func:`iadrc.control.param_layout` turns this into names such as
+``"phi.k11"`` (unit gains), ``"x.k11"`` (position loop), ``"T"`` and
+``"plant.m"``. Unused slots are 0.
+
+Controller state (``cstate``, float64[:data:`N_STATE`]): six blocks of 8
+(z, phi, theta, psi, x, y), each ``[r1, r2, zs1, zs2, zs3, y_prev, integral,
+e_prev]``: ITD state, stored LESO state, previous measurement, integral of the
+error and previous error (the PID/NLPID slots). The position blocks use only
+the last three.
+
+The slot constants below are module-level integers that numba freezes into the
+compiled kernels; with ``cache=True`` a change here is not seen by cached
+kernels of other files, so clear the ``__pycache__`` of :mod:`iadrc.control`
+after editing them. :func:`_check_slots` ties them to the preset dataclasses
+at import time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields
+
+from ..params import N_PLANT
+from ..presets import CHANNELS, IADRCUnit, LPIDUnit, NLPIDUnit
+
+# --- codes ----------------------------------------------------------------
+#: Controller kind codes stored in ``cparams[H_KIND]``.
+KIND_CODES = {"iadrc": 0, "lpid": 1, "nlpid": 2}
+KIND_IADRC = 0
+KIND_LPID = 1
+KIND_NLPID = 2
+#: Option codes: index of each choice.
+OPTION_CODES = {
+    "itd_form": ("error", "literal"),
+    "law": ("standard", "literal"),
+    "observer": ("current", "euler"),
+    "pid_derivative": ("measurement", "error"),
+}
+LAW_STANDARD = 0
+LAW_LITERAL = 1
+DERIV_MEASUREMENT = 0
+DERIV_ERROR = 1
+
+# --- parameter row ----------------------------------------------------------
+H_KIND = 0
+H_T = 1
+H_POS = 2
+H_ITD = 3
+H_LAW = 4
+H_OBS = 5
+H_HOVER = 6
+H_DMODE = 7
+N_HEADER = 8
+PLANT_OFF = N_HEADER
+UNIT_OFF = PLANT_OFF + N_PLANT
+UNIT_STRIDE = 16
+POS_OFF = UNIT_OFF + 4 * UNIT_STRIDE
+POS_TILT = POS_OFF + 2 * UNIT_STRIDE
+N_PARAMS = POS_TILT + 1
+
+HEADER_NAMES = ("kind", "T", "position_loop", "options.itd_form", "options.law",
+                "options.observer", "options.hover_feedforward", "options.pid_derivative")
+
+# slots inside an IADRC unit block (IADRCUnit field order)
+I_WO, I_B0, I_R, I_ALPHA, I_BETA, I_GAMMA = 0, 1, 2, 3, 4, 5
+I_K11, I_K12, I_K21, I_K22, I_MU1, I_MU2, I_A1, I_A2 = 6, 7, 8, 9, 10, 11, 12, 13
+I_UMIN, I_UMAX = 14, 15
+# slots inside an LPID block (LPIDUnit field order)
+P_KP, P_KD, P_KI, P_ILIM, P_UMIN, P_UMAX = 0, 1, 2, 3, 4, 5
+# slots inside an NLPID block (NLPIDUnit field order)
+N_K11, N_K12, N_K21, N_K22, N_K31, N_K32 = 0, 1, 2, 3, 4, 5
+N_MU1, N_MU2, N_MU3, N_A1, N_A2, N_A3 = 6, 7, 8, 9, 10, 11
+N_ILIM, N_UMIN, N_UMAX = 12, 13, 14
+
+UNIT_FIELDS = {
+    "iadrc": tuple(f.name for f in fields(IADRCUnit)),
+    "lpid": tuple(f.name for f in fields(LPIDUnit)),
+    "nlpid": tuple(f.name for f in fields(NLPIDUnit)),
+}
+POSITION_FIELDS = tuple(f.name for f in fields(NLPIDUnit))
+
+
+def _check_slots() -> None:
+    expect = {
+        "iadrc": {"omega_o": I_WO, "b0": I_B0, "R": I_R, "alpha": I_ALPHA, "beta": I_BETA,
+                  "gamma": I_GAMMA, "k11": I_K11, "k12": I_K12, "k21": I_K21, "k22": I_K22,
+                  "mu1": I_MU1, "mu2": I_MU2, "alpha1": I_A1, "alpha2": I_A2,
+                  "u_min": I_UMIN, "u_max": I_UMAX},
+        "lpid": {"kp": P_KP, "kd": P_KD, "ki": P_KI, "int_limit": P_ILIM, "u_min": P_UMIN,
+                 "u_max": P_UMAX},
+        "nlpid": {"k11": N_K11, "k12": N_K12, "k21": N_K21, "k22": N_K22, "k31": N_K31,
+                  "k32": N_K32, "mu1": N_MU1, "mu2": N_MU2, "mu3": N_MU3, "alpha1": N_A1,
+                  "alpha2": N_A2, "alpha3": N_A3, "int_limit": N_ILIM, "u_min": N_UMIN,
+                  "u_max": N_UMAX},
+    }
+    for kind, names in UNIT_FIELDS.items():
+        got = {n: i for i, n in enumerate(names)}
+        if got != expect[kind] or len(names) > UNIT_STRIDE:
+            raise RuntimeError(f"{kind} slot constants do not match the preset dataclass order")
+
+
+_check_slots()
+
+# --- state -----------------------------------------------------------------
+S_R1, S_R2, S_Z, S_YPREV, S_INT, S_EPREV = 0, 1, 2, 5, 6, 7
+STATE_STRIDE = 8
+N_BLOCKS = 6
+N_STATE = N_BLOCKS * STATE_STRIDE
+#: Channels with a state block, in order (x, y: the position loop).
+STATE_BLOCKS = CHANNELS + ("x", "y")
+
+# --- signals ---------------------------------------------------------------
+UNIT_SIGNALS = ("r1", "r2", "z1", "z2", "z3", "u0", "U")
+N_UNIT_SIG = len(UNIT_SIGNALS)
+POSITION_SIGNALS = ("pos.ax", "pos.ay", "pos.phi_d", "pos.theta_d")
+N_SIG_BASE = 4 * N_UNIT_SIG
+N_SIG_POS = N_SIG_BASE + len(POSITION_SIGNALS)
+
+
+def signal_names(position_loop: bool = False) -> tuple[str, ...]:
+    """Names of the controller's signals, e.g. ``"phi.z3"``.
+
+    Per channel (z, phi, theta, psi): ``r1``, ``r2`` (ITD output; for the PID
+    kinds the raw reference and 0), ``z1``, ``z2``, ``z3`` (LESO estimate of y,
+    y', total disturbance in y'' units; 0 for the PID kinds), ``u0``
+    (u_NLPD, or the PID/NLPID output before limits) and ``U`` (the unit's output
+    after limits, hover feed-forward included for z). With the position loop:
+    ``pos.ax``, ``pos.ay`` (desired NED accelerations a_x, a_y after limits,
+    m/s^2) and
+    ``pos.phi_d``, ``pos.theta_d`` (derived attitude references, rad).
+    """
+    names = tuple(f"{ch}.{s}" for ch in CHANNELS for s in UNIT_SIGNALS)
+    return names + (POSITION_SIGNALS if position_loop else ())

@@ -1,0 +1,123 @@
+"""Per-step controller API: one call per control period, same compiled ``quad_step``.
+
+Example::
+
+    ctl = make_controller("iadrc", preset="tuned", T=0.01)
+    ctl.reset(x0, ref0)
+    wrench = ctl.step(measurement, reference)   # (12,), (6,) -> (4,) N, N m
+    ctl.signals["phi.z3"]
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..params import QuadrotorParams
+from ..presets import Preset
+from .builder import build_controller
+from .cascade import quad_step
+
+__all__ = ["StepController", "make_controller"]
+
+
+class StepController:
+    """A quadrotor controller stepped from Python, one control period per call.
+
+    Runs :func:`iadrc.control.cascade.quad_step` (the function the batched
+    simulator calls) on its own state, so the same inputs give the same
+    commands as :func:`iadrc.sim.simulate`. Call :meth:`reset` first; a
+    :meth:`step` without it resets from its own measurement and reference.
+
+    Attributes
+    ----------
+    T : float
+        Control period, s.
+    params : numpy.ndarray, shape (N_PARAMS,)
+        The parameter row (may be edited between steps).
+    state : numpy.ndarray, shape (N_STATE,)
+        The controller state.
+    signal_names : tuple of str
+    last_reference : numpy.ndarray, shape (6,)
+        The reference after the last step (with the position loop: phi_d,
+        theta_d in entries 3, 4).
+    k : int
+        Number of steps since the reset (the time passed to the step is k T).
+    """
+
+    def __init__(self, kind: str, preset: Preset | str | Path = "paper", T: float = 0.01,
+                 plant: QuadrotorParams | None = None, position_loop: bool = False) -> None:
+        self.compiled = build_controller(kind, preset, T, plant, position_loop)
+        self.T = float(T)
+        self.params = self.compiled.params[0].copy()
+        self.signal_names = self.compiled.signal_names
+        self._sig = np.zeros(len(self.signal_names))
+        self._cmd = np.zeros(4)
+        self.state: np.ndarray | None = None
+        self.last_reference = np.zeros(6)
+        self.k = 0
+
+    def reset(self, x0: np.ndarray | None = None, ref0: np.ndarray | None = None) -> None:
+        """Initial state from the plant state ``x0`` (12,) and reference ``ref0`` (6,).
+
+        Both default to zeros (hover at the origin, zero references).
+        """
+        x0 = np.zeros(12) if x0 is None else _vec("x0", x0, 12)
+        ref0 = np.zeros(6) if ref0 is None else _vec("ref0", ref0, 6)
+        self.state = np.ascontiguousarray(self.compiled.init_state(x0[None], ref0[None])[0])
+        self._sig[:] = 0.0
+        self._cmd[:] = 0.0
+        self.k = 0
+
+    def step(self, measurement: np.ndarray, reference: np.ndarray) -> np.ndarray:
+        """One control period.
+
+        Parameters
+        ----------
+        measurement : array_like, shape (12,)
+            Plant state ``[x, y, z, u, v, w, phi, theta, psi, p, q, r]`` (NED).
+        reference : array_like, shape (6,)
+            ``[x, y, altitude (up), phi, theta, psi]``, m and rad.
+
+        Returns
+        -------
+        numpy.ndarray, shape (4,)
+            ``[f_t, tau_x, tau_y, tau_z]`` in N and N m.
+        """
+        x = _vec("measurement", measurement, 12)
+        ref = _vec("reference", reference, 6).copy()
+        if self.state is None:
+            self.reset(x, ref)
+        quad_step(self.k * self.T, x, ref, self.state, self.params, self._cmd, self._sig)
+        self.k += 1
+        self.last_reference = ref
+        return self._cmd.copy()
+
+    @property
+    def last_signals(self) -> np.ndarray:
+        """Signals of the last step, shape (n_signals,), ordered as ``signal_names``."""
+        return self._sig.copy()
+
+    @property
+    def signals(self) -> dict[str, float]:
+        """Signals of the last step by name (e.g. ``"phi.z3"``)."""
+        return {n: float(v) for n, v in zip(self.signal_names, self._sig, strict=True)}
+
+
+def _vec(name: str, v: np.ndarray, n: int) -> np.ndarray:
+    a = np.ascontiguousarray(v, dtype=np.float64).reshape(-1)
+    if a.shape != (n,):
+        raise ValueError(f"{name} must have shape ({n},), got {np.shape(v)}")
+    return a
+
+
+def make_controller(
+    kind: str,
+    preset: Preset | str | Path = "paper",
+    T: float = 0.01,
+    plant: QuadrotorParams | None = None,
+    position_loop: bool = False,
+) -> StepController:
+    """A :class:`StepController` (arguments as :func:`iadrc.control.build_controller`)."""
+    return StepController(kind, preset, T, plant, position_loop)
