@@ -1,14 +1,31 @@
-"""``iadrc simulate``: run one case and write its result files."""
+"""``iadrc simulate``: run one scenario with one controller (or a demo) and write its files.
+
+``iadrc simulate SCENARIO --controller {iadrc,lpid,nlpid} [--preset P] [--out DIR] [--plot]``
+runs every case of a scenario (a packaged name, see ``iadrc scenarios``, or a
+.toml path) in one batch, prints the metric table and writes ``result.csv``,
+``result.npz`` (:class:`iadrc.sim.SimResult` files, run i = case i),
+``metrics.json`` and, with ``--plot``, one figure per case (plus the observer
+figure for the IADRC).
+
+The demos ``hover`` and ``open-loop`` need no controller preset and take
+``--duration``, ``--T`` and ``--h``.
+"""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from ..control import build_controller
+from ..errors import config_error
 from ..params import QuadrotorParams
+from ..presets import as_preset
+from ..scenarios import load_scenario
 from ..sim import hover_controller, open_loop_rotor_controller, simulate
+from ..study import KINDS, Study, metric_rows
 
 DEMOS = {
     "hover": "thrust feed-forward f_t = m g, no feedback: the vehicle stays put",
@@ -16,25 +33,46 @@ DEMOS = {
     "slowed to keep the thrust (a pure yaw torque: the vehicle spins up in place)",
 }
 
+#: Columns of the printed metric table: (row key, header, format).
+TABLE = (
+    ("case", "case", "s"), ("channel", "ch", "s"), ("status", "status", "s"),
+    ("itae", "ITAE", "g"), ("usqr", "USQR", "g"), ("uabs", "UABS", "g"),
+    ("overshoot_pct", "OS %", "g"), ("settling_s", "ts2% s", "g"),
+    ("peak_error", "peak", "g"), ("peak_error_pct", "peak %", "g"),
+    ("max_coupling", "coupling", "g"),
+)
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``simulate`` sub-command."""
     p = sub.add_parser(
         "simulate",
-        help="run one simulation and write its result files",
-        description="Run one case and write result.csv and result.npz. Cases: "
-        + "; ".join(f"{k}: {v}" for k, v in DEMOS.items()),
+        help="run a scenario with one controller (or a demo) and write its result files",
+        description="Run every case of SCENARIO (a packaged scenario, see 'iadrc scenarios', "
+        "or a .toml file) with one controller and preset, print the metrics and write "
+        "result.csv, result.npz, metrics.json (and case figures with --plot) into --out. "
+        "Exit 0 when every run ended ok, 1 when one stopped (tilt, bounds, non-finite), 2 for "
+        "bad input. Demos (no preset): " + "; ".join(f"{k}: {v}" for k, v in DEMOS.items()),
     )
-    p.add_argument("case", nargs="?", default="hover", choices=sorted(DEMOS))
-    p.add_argument("--duration", type=float, default=5.0, help="run length, s (default 5)")
-    p.add_argument("--T", type=float, default=0.01, help="control period, s (default 0.01)")
-    p.add_argument("--h", type=float, default=0.001, help="RK4 sub-step, s (default 0.001)")
-    p.add_argument("--out", type=Path, default=Path("results/simulate"), help="output folder")
+    p.add_argument("case", nargs="?", default="hover", metavar="SCENARIO",
+                   help="scenario name or .toml path, or a demo: " + ", ".join(DEMOS)
+                   + " (default hover)")
+    p.add_argument("--controller", choices=KINDS, default="iadrc",
+                   help="controller kind (default iadrc)")
+    p.add_argument("--preset", default="paper", help="preset name or .toml path (default paper)")
+    p.add_argument("--plot", action="store_true", help="also write one figure per case")
+    p.add_argument("--duration", type=float, default=None, help="demos only: run length, s "
+                   "(default 5)")
+    p.add_argument("--T", type=float, default=None, help="demos only: control period, s "
+                   "(default 0.01)")
+    p.add_argument("--h", type=float, default=None, help="demos only: RK4 sub-step, s "
+                   "(default 0.001)")
+    p.add_argument("--out", type=Path, default=Path("results/simulate"), help="output folder "
+                   "(default results/simulate)")
     p.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
-    """Run a demonstration case; exit 0 when the run ended ``ok``, 1 otherwise."""
+def _demo(args: argparse.Namespace) -> int:
     plant = QuadrotorParams()
     if args.case == "hover":
         ctrl = hover_controller(plant)
@@ -44,8 +82,9 @@ def run(args: argparse.Namespace) -> int:
         w1[[1, 3]] *= 1.01
         w1[[0, 2]] *= np.sqrt(2.0 - 1.01**2)
         ctrl = open_loop_rotor_controller(w0, w1, 1.0, plant)
-    res = simulate(ctrl, duration=args.duration, T=args.T, h=args.h, params=plant,
-                   meta={"case": args.case})
+    res = simulate(ctrl, duration=5.0 if args.duration is None else args.duration,
+                   T=0.01 if args.T is None else args.T, h=0.001 if args.h is None else args.h,
+                   params=plant, meta={"case": args.case})
     args.out.mkdir(parents=True, exist_ok=True)
     csv_path = res.save_csv(args.out / "result.csv")
     npz_path = res.save_npz(args.out / "result.npz")
@@ -55,4 +94,65 @@ def run(args: argparse.Namespace) -> int:
           f"attitude [deg]: phi={np.degrees(x[6]):.2f} theta={np.degrees(x[7]):.2f} "
           f"psi={np.degrees(x[8]):.2f}")
     print(f"wrote {csv_path} and {npz_path}")
+    return 0 if res.ok.all() else 1
+
+
+def format_table(rows: list[dict[str, Any]]) -> str:
+    """The metric rows as a fixed-width text table (see :data:`TABLE`)."""
+    def cell(v: Any, fmt: str) -> str:
+        if v is None:
+            return "-"
+        return f"{v:.4g}" if fmt == "g" else str(v)
+
+    body = [[h for _, h, _ in TABLE]] + [[cell(r[k], f) for k, _, f in TABLE] for r in rows]
+    widths = [max(len(line[i]) for line in body) for i in range(len(TABLE))]
+    return "\n".join("  ".join(c.rjust(w) if TABLE[i][2] == "g" else c.ljust(w)
+                               for i, (c, w) in enumerate(zip(line, widths, strict=True)))
+                     for line in body)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run a demo or a scenario; exit 0 when every run ended ``ok``, 1 otherwise."""
+    if args.case in DEMOS:
+        return _demo(args)
+    for opt in ("duration", "T", "h"):
+        if getattr(args, opt) is not None:
+            raise config_error(f"--{opt}", getattr(args, opt),
+                               "left out for a scenario (its file sets duration, T and h)")
+    from ..report.data import write_json
+
+    sc = load_scenario(args.case)
+    pre = as_preset(args.preset)
+    ctrl = build_controller(args.controller, pre, T=sc.T, plant=sc.plant,
+                            position_loop=sc.position_loop)
+    ctrl.params = np.repeat(ctrl.params, sc.n_cases, axis=0)
+    res = simulate(ctrl, duration=sc.duration, T=sc.T, h=sc.h, x0=sc.initial_states(),
+                   params=sc.plant, schedule=sc.schedules(), references=sc.references(),
+                   bounds=sc.bounds,
+                   meta={"scenario": sc.name, "cases": ",".join(sc.case_names)})
+    study = Study({sc.name: sc}, {pre.name: pre}, (args.controller,),
+                  {(pre.name, sc.name, args.controller): res})
+    rows = metric_rows(study)
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    written = [res.save_csv(out / "result.csv"), res.save_npz(out / "result.npz"),
+               write_json(out / "metrics.json", {"meta": {k: v for k, v in res.meta.items()
+                                                          if isinstance(v, str | int | float)},
+                                                 "rows": rows})]
+    if args.plot:
+        from ..report.figures import case_figure, figure_png, observer_figure, save_png
+
+        for i, c in enumerate(sc.cases):
+            title = f"{args.controller} / preset {pre.name} — {sc.name} / {c.name}"
+            written.append(save_png(figure_png(case_figure(sc, i, {args.controller: res},
+                                                           title)), out / f"{c.name}.png"))
+            fig = observer_figure(sc, i, res, pre, title) if args.controller == "iadrc" else None
+            if fig is not None:
+                written.append(save_png(figure_png(fig), out / f"{c.name}_observer.png"))
+    print(f"scenario {sc.name}, controller {args.controller}, preset {pre.name}: "
+          + "; ".join(f"{c.name} {res.status_name(i)}" for i, c in enumerate(sc.cases)))
+    print(format_table(rows))
+    print("units: ITAE m s^2 / rad s^2; USQR, UABS of f_t - m g (N) and torques (N m); "
+          "peak, coupling in m or deg")
+    print("wrote " + ", ".join(str(p) for p in written))
     return 0 if res.ok.all() else 1

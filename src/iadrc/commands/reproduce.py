@@ -1,0 +1,72 @@
+"""``iadrc reproduce``: run every study case with IADRC, LPID and NLPID and write the report."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..report import DEFAULT_SCENARIOS, reproduce
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``reproduce`` sub-command."""
+    p = sub.add_parser(
+        "reproduce",
+        help="run the paper's study cases with every controller and write the report",
+        description="Run every study case (default: " + ", ".join(DEFAULT_SCENARIOS)
+        + ") with the IADRC, LPID and NLPID for each preset (default: paper, and tuned when "
+        "that preset exists), and write DIR/report.html (self-contained), metrics.json, "
+        "metrics.csv, figures/*.png and data/*.csv. Every file is written to a temporary "
+        "name and renamed. Exit 0 when everything ran, even if some of the paper's claims "
+        "did not hold (the report says which); 2 for bad input.",
+    )
+    p.add_argument("--preset", action="extend", nargs="+", default=None, metavar="NAME",
+                   help="preset names or .toml paths (repeatable)")
+    p.add_argument("--scenario", action="extend", nargs="+", default=None, metavar="NAME",
+                   help="scenario names or .toml paths (repeatable; default all study cases)")
+    p.add_argument("--out", type=Path, default=Path("results"), help="output folder "
+                   "(default results/)")
+    p.add_argument("--no-data", action="store_true", help="skip the data/*.csv time series")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    p.set_defaults(func=run)
+
+
+def _progress(line: str) -> None:
+    print(f"[reproduce] {line}", file=sys.stderr, flush=True)
+
+
+def _command(args: argparse.Namespace) -> str:
+    """The command line equivalent to ``args`` (for the provenance)."""
+    parts = ["iadrc", "reproduce"]
+    if args.preset:
+        parts += ["--preset", *args.preset]
+    if args.scenario:
+        parts += ["--scenario", *args.scenario]
+    parts += ["--out", str(args.out)]
+    parts += ["--no-data"] if args.no_data else []
+    parts += ["--no-figures"] if args.no_figures else []
+    return " ".join(parts)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the study and print the claims table; 0 when everything ran."""
+    rep = reproduce(
+        args.out,
+        presets=args.preset,
+        scenarios=args.scenario,
+        figures=not args.no_figures,
+        data=not args.no_data,
+        progress=_progress,
+        command=_command(args),
+    )
+    verdict = {True: "held", False: "did NOT hold", None: "not checked"}
+    for c in rep.claims:
+        print(f"[{c.preset}] {verdict[c.held]}: {c.claim}")
+        print(f"    measured: {c.measured}")
+    bad = [f"{k[0]}/{k[1]}/{k[2]}: " + ", ".join(r.status_name(i) for i in range(r.n_runs))
+           for k, r in rep.study.results.items() if not r.ok.all()]
+    if bad:
+        print("runs that stopped (explicit status, see the report): " + "; ".join(bad))
+    print(f"report: {rep.report} ({rep.wall_s['total']:.1f} s)")
+    return 0

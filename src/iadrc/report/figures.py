@@ -1,0 +1,247 @@
+"""Figures in the layout of the paper's Figs. 4-12 (matplotlib, Agg backend).
+
+Per study case: :func:`case_figure` draws, for each scored channel, the
+reference and the three controllers' outputs (left) and their control effort
+(right); :func:`observer_figure` draws the IADRC observers' estimate ``z3`` of
+the total disturbance against the true one
+(:func:`iadrc.study.total_disturbance`). Only the valid samples of a stopped
+run are drawn (never NaN lines) and the stop is marked with a cross and a
+note in the legend. Colours are fixed per controller (:data:`COLORS`).
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Mapping
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from ..io import atomic_write  # noqa: E402
+from ..presets import Preset  # noqa: E402
+from ..scenarios import Scenario  # noqa: E402
+from ..sim import SimResult  # noqa: E402
+from ..study import effort, output, reference, to_display, total_disturbance  # noqa: E402
+
+__all__ = ["COLORS", "STYLES", "LABELS", "case_figure", "observer_figure", "figure_png", "save_png"]
+
+#: One colour per controller, the same in every figure.
+COLORS: dict[str, str] = {"iadrc": "#1f77b4", "lpid": "#d62728", "nlpid": "#2ca02c"}
+#: Line style per controller (the NLPID dashed: with gains close to the LPID's it may overlap).
+STYLES: dict[str, str] = {"iadrc": "-", "lpid": "-", "nlpid": "--"}
+#: Legend labels.
+LABELS: dict[str, str] = {"iadrc": "IADRC", "lpid": "LPID", "nlpid": "NLPID"}
+
+_OUTPUT_LABEL = {
+    "x": "x (m)", "y": "y (m)", "z": "altitude z (m)",
+    "phi": "roll φ (deg)", "theta": "pitch θ (deg)", "psi": "yaw ψ (deg)",
+}
+_EFFORT_LABEL = {
+    "z": "f_t − m g (N)", "phi": "τ_x (N·m)", "theta": "τ_y (N·m)", "psi": "τ_z (N·m)",
+    "x": "a_x command (m/s²)", "y": "a_y command (m/s²)",
+}
+_Z3_LABEL = {"z": "m/s²", "phi": "rad/s²", "theta": "rad/s²", "psi": "rad/s²"}
+_DPI = 80
+
+
+def _label(kind: str, res: SimResult, run: int) -> str:
+    lab = LABELS.get(kind, kind)
+    return lab if res.status[run] == 0 else f"{lab} ({res.status_name(run)})"
+
+
+def _mark_stop(ax, res: SimResult, run: int, t: np.ndarray, y: np.ndarray, color: str) -> None:
+    if res.status[run] != 0 and y.size:
+        ax.plot(t[-1], y[-1], marker="x", color=color, ms=9, mew=2)
+        ax.axvline(t[-1], color=color, ls=":", lw=1)
+
+
+def _finite(series: list[np.ndarray]) -> np.ndarray:
+    parts = [np.asarray(s, dtype=float).ravel() for s in series]
+    v = np.concatenate(parts) if parts else np.zeros(0)
+    return v[np.isfinite(v)]
+
+
+def _limits(ax, base: list[np.ndarray], extra: list[np.ndarray] = ()) -> None:
+    """Fit the y-axis to ``base`` (reference, finished runs) and, within one more
+    span either side, to ``extra`` (the valid part of stopped runs)."""
+    b = _finite(base)
+    e = _finite(list(extra))
+    if b.size == 0:
+        b, e = e, np.zeros(0)
+    if b.size == 0:
+        return
+    lo, hi = float(b.min()), float(b.max())
+    span = hi - lo if hi > lo else max(abs(hi) * 0.2, 1e-3)
+    if e.size:
+        lo = max(min(lo, float(e.min())), lo - span)
+        hi = min(max(hi, float(e.max())), hi + span)
+    pad = 0.08 * (hi - lo) if hi - lo > 1e-9 * max(abs(hi), 1.0) else max(abs(hi) * 0.1, 1e-3)
+    ax.set_ylim(lo - pad, hi + pad)
+
+
+def case_figure(
+    scenario: Scenario,
+    case_index: int,
+    results: Mapping[str, SimResult],
+    title: str = "",
+) -> Figure:
+    """Outputs and control effort of one study case, all controllers overlaid.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    case_index : int
+        Index of the case; it is the run index in every result.
+    results : mapping of kind to SimResult
+        One result per controller (runs = the scenario's cases).
+    title : str
+        Figure title (e.g. the preset and the paper's figure number).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One row per scored channel: left the reference (black, dashed) and the
+        outputs (m, deg), right the effort (N, N m; m/s^2 for the x-y loop's
+        acceleration commands). The y-range of the outputs follows the
+        reference and the runs that finished, so a diverging run may leave the
+        axes (its stop is marked).
+    """
+    chans = scenario.channels
+    fig, axes = plt.subplots(len(chans), 2, figsize=(11.0, 1.9 * len(chans) + 0.8),
+                             sharex=True, squeeze=False)
+    hover = scenario.plant.hover_thrust
+    run = case_index
+    case = scenario.cases[case_index]
+    for row, ch in enumerate(chans):
+        ax_y, ax_u = axes[row]
+        fit_y: list[np.ndarray] = []
+        fit_u: list[np.ndarray] = []
+        stop_y: list[np.ndarray] = []
+        stop_u: list[np.ndarray] = []
+        derived = scenario.position_loop and ch in ("phi", "theta")
+        if not derived:
+            t_full = scenario.time_grid()
+            full = np.asarray(to_display(ch, case.reference(ch, t_full)))
+            ax_y.plot(t_full, full, color="k", ls="--", lw=1.0, label="reference")
+            fit_y.append(full)
+        for kind, res in results.items():
+            sl = res.valid(run)
+            t = res.t[sl]
+            col = COLORS.get(kind, "k")
+            y = to_display(ch, output(res, ch)[run, sl])
+            if derived:  # each controller's position loop derives its own reference
+                r = to_display(ch, reference(res, ch)[run, sl])
+                ax_y.plot(t, r, color=col, ls="--", lw=0.8, alpha=0.7)
+            ls = STYLES.get(kind, "-")
+            ax_y.plot(t, y, color=col, lw=1.1, ls=ls, label=_label(kind, res, run))
+            _mark_stop(ax_y, res, run, t, y, col)
+            if ch in ("x", "y"):
+                try:
+                    u = res.signal("pos.ax" if ch == "x" else "pos.ay")[run, sl]
+                except KeyError:
+                    u = np.zeros(0)
+            else:
+                u = effort(res, ch, hover)[run, sl]
+            if u.size:
+                ax_u.plot(t, u, color=col, lw=0.9, ls=ls)
+                _mark_stop(ax_u, res, run, t, u, col)
+            ok = res.status[run] == 0
+            (fit_y if ok else stop_y).append(np.asarray(y))
+            if derived:
+                (fit_y if ok else stop_y).append(np.asarray(r))
+            (fit_u if ok else stop_u).append(np.asarray(u))
+        _limits(ax_y, fit_y, stop_y)
+        _limits(ax_u, fit_u, stop_u)
+        ax_y.set_ylabel(_OUTPUT_LABEL[ch])
+        ax_u.set_ylabel(_EFFORT_LABEL[ch])
+        for ax in (ax_y, ax_u):
+            ax.grid(True, alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+        ax.set_xlim(0.0, scenario.duration)
+    axes[0, 0].set_title("output and reference", fontsize=9)
+    axes[0, 1].set_title("control effort (applied wrench)", fontsize=9)
+    height = fig.get_figheight()
+    fig.suptitle(title or f"{scenario.name} / {scenario.cases[case_index].name}", fontsize=10,
+                 y=1.0 - 0.08 / height, va="top")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.55 / height))
+    fig.legend(handles, labels, loc="upper center", ncol=len(labels), fontsize=8,
+               bbox_to_anchor=(0.5, 1.0 - 0.28 / height), frameon=False)
+    return fig
+
+
+def observer_figure(
+    scenario: Scenario, case_index: int, res: SimResult, preset: Preset, title: str = ""
+) -> Figure | None:
+    """The IADRC's total-disturbance estimate ``z3`` against the true total disturbance.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    case_index : int
+        Run index in ``res``.
+    res : SimResult
+        A result of the IADRC (signals ``"<unit>.z3"`` and ``"<unit>.U"``).
+    preset : Preset
+        The preset of the run (``b0`` per unit and the hover feed-forward option).
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure or None
+        One row per unit (z, phi, theta, psi); None when ``res`` has no
+        observer signals or the preset no IADRC section.
+    """
+    if preset.iadrc is None or "z.z3" not in res.signal_names:
+        return None
+    units = ("z", "phi", "theta", "psi")
+    fig, axes = plt.subplots(len(units), 1, figsize=(11.0, 7.6), sharex=True)
+    run = case_index
+    sl = res.valid(run)
+    t = res.t[sl]
+    for ax, ch in zip(axes, units, strict=True):
+        u_ff = scenario.plant.hover_thrust if (ch == "z" and preset.options.hover_feedforward) \
+            else 0.0
+        true = total_disturbance(res, run, ch, preset.iadrc[ch].b0, u_ff)[:-1]
+        est = res.signal(f"{ch}.z3")[run, sl][:-1]  # the last period was not simulated
+        tt = t[:-1]
+        ax.plot(tt, true, color="k", lw=1.4, label="true f = y'' − b0 (U − U_ff)")
+        ax.plot(tt, est, color=COLORS["iadrc"], lw=0.9, ls="--", label="LESO estimate z3")
+        _mark_stop(ax, res, run, tt, est, COLORS["iadrc"])
+        ax.set_ylabel(f"{ch} ({_Z3_LABEL[ch]})")
+        ax.grid(True, alpha=0.3)
+        _limits(ax, [true, est])
+    axes[0].legend(loc="best", fontsize=7)
+    axes[-1].set_xlabel("time (s)")
+    axes[-1].set_xlim(0.0, scenario.duration)
+    note = "" if res.status[run] == 0 else f" — stopped: {res.status_name(run)}"
+    fig.suptitle((title or f"{scenario.name} / {scenario.cases[case_index].name}")
+                 + " — total disturbance: true vs observer" + note, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def figure_png(fig: Figure) -> bytes:
+    """Render a figure to PNG bytes and close it."""
+    buf = io.BytesIO()
+    try:
+        fig.savefig(buf, format="png", dpi=_DPI)
+    finally:
+        plt.close(fig)
+    return buf.getvalue()
+
+
+def save_png(png: bytes, path: str | Path) -> Path:
+    """Write PNG bytes to ``path`` atomically."""
+    path = Path(path)
+    with atomic_write(path, "wb") as fh:
+        fh.write(png)
+    return path

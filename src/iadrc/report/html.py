@@ -1,0 +1,202 @@
+"""The self-contained HTML report: claims, readings, figures (base64 PNG) and metric tables."""
+
+from __future__ import annotations
+
+import base64
+import html
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from ..io import atomic_write
+from ..scenarios import Scenario
+from ..study import Claim
+from .figures import LABELS
+
+__all__ = ["render_report", "write_report", "scenario_readings"]
+
+_CSS = """
+body{font-family:system-ui,-apple-system,Segoe UI,Helvetica,Arial,sans-serif;margin:2em auto;
+max-width:1200px;color:#222;line-height:1.4}
+table{border-collapse:collapse;margin:0.6em 0;font-size:0.85em}
+th,td{border:1px solid #ccc;padding:0.25em 0.5em;text-align:left;vertical-align:top}
+th{background:#f3f3f3} td.num{text-align:right;font-variant-numeric:tabular-nums}
+.held{color:#176d17;font-weight:bold}.failed{color:#b00020;font-weight:bold}
+.na{color:#777}.bad{color:#b00020} img{max-width:100%} pre{background:#f7f7f7;
+padding:0.6em;font-size:0.8em;white-space:pre-wrap} h2{border-bottom:2px solid #ddd}
+nav a{margin-right:1em}
+"""
+
+_METRIC_COLS = (
+    ("controller", "controller", None), ("channel", "channel", None), ("status", "status", None),
+    ("itae", "ITAE (SI)", 4), ("usqr", "USQR", 4), ("uabs", "UABS", 4), ("opi", "OPI", 3),
+    ("overshoot_pct", "overshoot %", 3), ("settling_s", "settling 2 % (s)", 3),
+    ("peak_error", "peak error after events", 3), ("peak_error_pct", "peak error %", 3),
+    ("max_coupling", "max coupling", 3),
+)
+
+
+def _e(s: Any) -> str:
+    return html.escape(str(s))
+
+
+def _num(v: Any, digits: int | None) -> str:
+    if v is None:
+        return '<span class="na">–</span>'
+    if digits is None or isinstance(v, str):
+        return _e(v)
+    return f"{v:.{digits}g}"
+
+
+def _img(png: bytes, alt: str) -> str:
+    b64 = base64.b64encode(png).decode("ascii")
+    return f'<p><img alt="{_e(alt)}" src="data:image/png;base64,{b64}"></p>'
+
+
+def _table(head: Sequence[str], body: Sequence[Sequence[str]]) -> str:
+    h = "".join(f"<th>{x}</th>" for x in head)
+    rows = "".join("<tr>" + "".join(cells) + "</tr>" for cells in body)
+    return f"<table><thead><tr>{h}</tr></thead><tbody>{rows}</tbody></table>"
+
+
+def scenario_readings(scenario: Scenario) -> str:
+    """The leading comment block of a scenario file (its documented readings), or ""."""
+    try:
+        lines = Path(scenario.source).read_text().splitlines()
+    except OSError:
+        return ""
+    out = []
+    for ln in lines:
+        if not ln.startswith("#"):
+            break
+        out.append(ln[1:].removeprefix(" "))
+    return "\n".join(out).strip()
+
+
+def _held(h: bool | None) -> str:
+    if h is None:
+        return '<td class="na">not checked</td>'
+    return '<td class="held">held</td>' if h else '<td class="failed">did not hold</td>'
+
+
+def _anchor(*parts: str) -> str:
+    return "-".join(p.replace(" ", "_") for p in parts)
+
+
+def render_report(
+    *,
+    title: str,
+    provenance: Mapping[str, Any],
+    scenarios: Mapping[str, Scenario],
+    presets: Sequence[str],
+    kinds: Sequence[str],
+    rows: Sequence[Mapping[str, Any]],
+    claims: Sequence[Claim],
+    figures: Mapping[tuple[str, str, str, str], bytes],
+    notes: Sequence[str] = (),
+) -> str:
+    """The report as one self-contained HTML document.
+
+    Parameters
+    ----------
+    title : str
+    provenance : mapping
+        Shown as a table (version, date, command, presets, ...).
+    scenarios : mapping of name to Scenario
+    presets, kinds : sequence of str
+    rows : sequence of dict
+        Metric rows (:func:`iadrc.study.metric_rows`).
+    claims : sequence of Claim
+    figures : mapping
+        ``(preset, scenario, case, "case" | "observer")`` to PNG bytes.
+    notes : sequence of str
+        Extra paragraphs (plain text) after the claims.
+
+    Returns
+    -------
+    str
+    """
+    out = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{_e(title)}"
+           f"</title><style>{_CSS}</style></head><body><h1>{_e(title)}</h1>"]
+    nav = " ".join(f'<a href="#{_anchor(p)}">preset {_e(p)}</a>' for p in presets)
+    out.append(f"<nav><a href='#claims'>claims</a> <a href='#readings'>readings</a> {nav}</nav>")
+    prov_rows = [[f"<th>{_e(k)}</th>", f"<td>{_e(v)}</td>"] for k, v in provenance.items()
+                 if not isinstance(v, dict | list)]
+    out.append("<h2>Provenance</h2>" + _table(["item", "value"], prov_rows))
+    out.append(
+        "<p>Controllers: " + ", ".join(_e(LABELS.get(k, k)) + f" (<code>{_e(k)}</code>)"
+                                       for k in kinds)
+        + ". Scenarios: " + ", ".join(f"<code>{_e(s)}</code>" for s in scenarios) + ".</p>")
+
+    out.append("<h2 id='claims'>Claims of the paper against the measurements</h2>")
+    body = [[f"<td>{_e(c.preset)}</td>", f"<td>{_e(c.claim)}</td>", f"<td>{_e(c.source)}</td>",
+             f"<td>{_e(c.measured)}</td>", _held(c.held)] for c in claims]
+    out.append(_table(["preset", "claim (as checked)", "paper", "measured", "verdict"], body))
+    for n in notes:
+        out.append(f"<p>{_e(n)}</p>")
+
+    out.append("<h2 id='readings'>Scenarios and the readings adopted</h2>")
+    for name, sc in scenarios.items():
+        out.append(f"<h3>{_e(name)}: {_e(sc.description)}</h3><p>Paper: {_e(sc.paper)}; "
+                   f"{sc.duration:g} s, T = {sc.T:g} s, h = {sc.h:g} s; cases: "
+                   + ", ".join(f"<code>{_e(c.name)}</code>" for c in sc.cases) + ".</p>")
+        text = scenario_readings(sc)
+        if text:
+            out.append(f"<pre>{_e(text)}</pre>")
+
+    for p in presets:
+        out.append(f"<h2 id='{_anchor(p)}'>Preset {_e(p)}</h2>")
+        for sname, sc in scenarios.items():
+            out.append(f"<h3 id='{_anchor(p, sname)}'>{_e(sname)} — {_e(sc.paper)}</h3>")
+            st_rows = []
+            for c in sc.cases:
+                cells = [f"<td>{_e(c.name)}</td>"]
+                for k in kinds:
+                    r = next((r for r in rows if r["preset"] == p and r["scenario"] == sname
+                              and r["case"] == c.name and r["controller"] == k), None)
+                    s = "not run" if r is None else r["status"]
+                    cls = "" if s == "ok" else " class='bad'"
+                    cells.append(f"<td{cls}>{_e(s)}</td>")
+                st_rows.append(cells)
+            out.append(_table(["case"] + [_e(LABELS.get(k, k)) for k in kinds], st_rows))
+            for c in sc.cases:
+                out.append(f"<h4>{_e(sname)} / {_e(c.name)}: {_e(c.description)}</h4>")
+                for kind in ("case", "observer"):
+                    png = figures.get((p, sname, c.name, kind))
+                    if png:
+                        out.append(_img(png, f"{p} {sname} {c.name} {kind}"))
+                body = []
+                for r in rows:
+                    if r["preset"] != p or r["scenario"] != sname or r["case"] != c.name:
+                        continue
+                    cells = []
+                    for key, _, digits in _METRIC_COLS:
+                        v = r[key]
+                        if key == "channel":
+                            v = f"{v} ({r['unit']})"
+                        klass = " class='num'" if digits is not None else ""
+                        if key == "status" and v != "ok":
+                            klass = " class='bad'"
+                        cells.append(f"<td{klass}>{_num(v, digits)}</td>")
+                    body.append(cells)
+                out.append(_table([h for _, h, _ in _METRIC_COLS], body))
+    out.append(
+        "<h2>Definitions</h2><p>ITAE = ∫ t |r − y| dt in m s² or rad s²; USQR = ∫ u² dt, "
+        "UABS = ∫ |u| dt with u the applied wrench channel (thrust deviation f_t − m g in N for "
+        "z, torques in N·m); OPI per eq. (28) with the default weights, each term divided by the "
+        "LPID's on the same case (LPID = 1 when every unit is excited; lower is better). "
+        "Overshoot and 2 % settling per reference step (worst step shown); peak error (m or "
+        "deg) from the first disturbance or parameter change on, in % of the setpoint at the "
+        "event; max coupling (m or deg): largest deviation of a channel not stepped after "
+        "another channel's step. '–' means not applicable, never settled, or the run stopped "
+        "(its status says when and why).</p>")
+    out.append("</body></html>")
+    return "\n".join(out)
+
+
+def write_report(path: str | Path, document: str) -> Path:
+    """Write the HTML document atomically (temporary name, then rename)."""
+    path = Path(path)
+    with atomic_write(path, encoding="utf-8") as fh:
+        fh.write(document)
+    return path

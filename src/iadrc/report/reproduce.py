@@ -1,0 +1,279 @@
+"""``reproduce``: run every study case with every controller and write the report.
+
+Outputs in ``out`` (each written to a temporary name and renamed, so an
+interrupted run never leaves a half-written file; ``report.html`` is written
+last)::
+
+    report.html       one self-contained file: claims, readings, figures, tables
+    metrics.json      provenance, metric rows (with per-step/per-event details), claims
+    metrics.csv       one row per preset, scenario, case, controller, channel
+    figures/*.png     <preset>__<scenario>__<case>.png and ..._observer.png
+    data/*.csv        <preset>__<scenario>__<controller>.csv: every run's time series
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import platform
+import re
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+import numba
+import numpy as np
+
+from .. import __version__
+from ..metrics import OPIWeights
+from ..presets import Preset, as_preset, list_presets
+from ..scenarios import Scenario, load_scenario
+from ..study import (
+    CLAIM_LIMITS,
+    KINDS,
+    Claim,
+    Study,
+    evaluate_claims,
+    metric_rows,
+    run_study,
+)
+from .data import write_json, write_metrics_csv, write_series_csv
+from .figures import case_figure, figure_png, observer_figure, save_png
+from .html import render_report, write_report
+
+__all__ = ["DEFAULT_SCENARIOS", "Reproduction", "default_presets", "reproduce", "provenance"]
+
+#: The paper's study cases, in the paper's order, plus the trajectory case.
+DEFAULT_SCENARIOS: tuple[str, ...] = ("tracking", "disturbance", "mass", "decoupling",
+                                      "trajectory")
+
+_PAPER_FIG = {"tracking": {"z": "Fig. 4", "phi": "Fig. 5", "theta": "Fig. 6", "psi": "Fig. 7"},
+              "disturbance": "Figs. 8-10", "mass": "Fig. 11", "decoupling": "Fig. 12"}
+
+
+def default_presets() -> list[str]:
+    """``["paper"]``, plus ``"tuned"`` when a packaged preset of that name exists."""
+    names = [n for n, _ in list_presets()]
+    return ["paper"] + (["tuned"] if "tuned" in names else [])
+
+
+def _safe(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
+
+
+def _sha256(path: str) -> str | None:
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        return None
+
+
+def provenance(
+    presets: Sequence[Preset], scenarios: Sequence[Scenario], command: str | None = None
+) -> dict[str, Any]:
+    """JSON-safe provenance: version, date, command, presets and scenarios (with file hashes).
+
+    Parameters
+    ----------
+    presets : sequence of Preset
+    scenarios : sequence of Scenario
+    command : str, optional
+        The command line; default ``sys.argv`` joined.
+    """
+    return {
+        "iadrc_version": __version__,
+        "date_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        "command": command if command is not None else " ".join(sys.argv),
+        "presets_run": ", ".join(p.name for p in presets),
+        "scenarios_run": ", ".join(s.name for s in scenarios),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "numba": numba.__version__,
+        "matplotlib": matplotlib.__version__,
+        "platform": platform.platform(),
+        "presets": {p.name: {"description": p.description, "source": p.source,
+                             "sha256": _sha256(p.source)} for p in presets},
+        "scenarios": {s.name: {"description": s.description, "paper": s.paper,
+                               "source": s.source, "sha256": _sha256(s.source)}
+                      for s in scenarios},
+        "opi_weights": OPIWeights().to_dict(),
+        "claim_limits": dict(CLAIM_LIMITS),
+    }
+
+
+@dataclass
+class Reproduction:
+    """What :func:`reproduce` wrote and measured.
+
+    Attributes
+    ----------
+    out : Path
+        Output folder.
+    study : Study
+    rows : list of dict
+        Metric rows.
+    claims : list of Claim
+    files : list of Path
+        Every file written.
+    wall_s : dict of str to float
+        Wall time per phase (simulate, metrics, figures, data, report), s.
+    """
+
+    out: Path
+    study: Study
+    rows: list[dict[str, Any]]
+    claims: list[Claim]
+    files: list[Path] = field(default_factory=list)
+    wall_s: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def report(self) -> Path:
+        """Path of ``report.html``."""
+        return self.out / "report.html"
+
+
+def _title(sc: Scenario, case: str, preset: str) -> str:
+    fig = _PAPER_FIG.get(sc.name)
+    if isinstance(fig, dict):
+        fig = fig.get(case)
+    ref = f" (cf. paper {fig})" if fig else ""
+    return f"preset {preset} — {sc.name} / {case}{ref}"
+
+
+def reproduce(
+    out: str | Path = "results",
+    presets: Sequence[str | Preset] | None = None,
+    scenarios: Sequence[str | Scenario] | None = None,
+    kinds: Sequence[str] = KINDS,
+    *,
+    figures: bool = True,
+    data: bool = True,
+    progress: Callable[[str], None] | None = None,
+    command: str | None = None,
+) -> Reproduction:
+    """Run the study cases with every controller and preset, and write the report.
+
+    Parameters
+    ----------
+    out : str or Path
+        Output folder (created).
+    presets : sequence, optional
+        Preset names, paths or objects; default :func:`default_presets`.
+    scenarios : sequence, optional
+        Scenario names, paths or objects; default :data:`DEFAULT_SCENARIOS`.
+    kinds : sequence of str
+        Controller kinds (default IADRC, LPID, NLPID).
+    figures : bool
+        Draw the figures (default True).
+    data : bool
+        Write the time series ``data/*.csv`` (default True).
+    progress : callable, optional
+        Receives one line of text per phase and scenario.
+    command : str, optional
+        Command line recorded in the provenance.
+
+    Returns
+    -------
+    Reproduction
+
+    Raises
+    ------
+    ConfigError
+        For an unknown or invalid preset or scenario (nothing is written).
+    """
+    say = progress or (lambda s: None)
+    out = Path(out)
+    pres = [as_preset(p) for p in (presets or default_presets())]
+    scs = [load_scenario(s) for s in (scenarios or DEFAULT_SCENARIOS)]
+    if len({p.name for p in pres}) != len(pres):
+        from ..errors import config_error
+
+        raise config_error("preset", [p.name for p in pres], "presets with distinct names")
+    wall: dict[str, float] = {}
+    t0 = time.perf_counter()
+    say(f"running {len(scs)} scenarios ({sum(s.n_cases for s in scs)} cases) x "
+        f"{len(kinds)} controllers x {len(pres)} presets ({', '.join(p.name for p in pres)})")
+    study = run_study(scs, pres, kinds, progress=say)
+    wall["simulate"] = time.perf_counter() - t0
+
+    t1 = time.perf_counter()
+    rows = metric_rows(study)
+    claims = [c for p in pres for c in evaluate_claims(rows, p.name)]
+    wall["metrics"] = time.perf_counter() - t1
+    prov = provenance(pres, scs, command)
+    files: list[Path] = []
+
+    figs: dict[tuple[str, str, str, str], bytes] = {}
+    if figures:
+        t2 = time.perf_counter()
+        for p in pres:
+            for sc in scs:
+                t_s = time.perf_counter()
+                results = {k: study.result(p.name, sc.name, k) for k in kinds}
+                for i, c in enumerate(sc.cases):
+                    title = _title(sc, c.name, p.name)
+                    stem = f"{_safe(p.name)}__{_safe(sc.name)}__{_safe(c.name)}"
+                    png = figure_png(case_figure(sc, i, results, title))
+                    figs[(p.name, sc.name, c.name, "case")] = png
+                    files.append(save_png(png, out / "figures" / f"{stem}.png"))
+                    if "iadrc" in results:
+                        fig = observer_figure(sc, i, results["iadrc"], p, title)
+                        if fig is not None:
+                            png = figure_png(fig)
+                            figs[(p.name, sc.name, c.name, "observer")] = png
+                            files.append(save_png(png, out / "figures" / f"{stem}_observer.png"))
+                say(f"figures: preset {p.name}, {sc.name} ({sc.n_cases} cases) in "
+                    f"{time.perf_counter() - t_s:.1f} s")
+        wall["figures"] = time.perf_counter() - t2
+
+    if data:
+        t3 = time.perf_counter()
+        for p in pres:
+            for sc in scs:
+                for k in kinds:
+                    res = study.result(p.name, sc.name, k)
+                    meta = {"preset": p.name, "scenario": sc.name, "controller": k,
+                            "iadrc_version": __version__, "date_utc": prov["date_utc"],
+                            "T": sc.T, "h": sc.h, "duration": sc.duration}
+                    path = out / "data" / f"{_safe(p.name)}__{_safe(sc.name)}__{_safe(k)}.csv"
+                    files.append(write_series_csv(path, sc, res, meta))
+        say(f"data: {len(pres) * len(scs) * len(kinds)} time-series files in "
+            f"{time.perf_counter() - t3:.1f} s")
+        wall["data"] = time.perf_counter() - t3
+
+    t4 = time.perf_counter()
+    wall["total_before_report"] = time.perf_counter() - t0
+    prov_out = {**prov, "wall_s": {k: round(v, 3) for k, v in wall.items()}}
+    files.append(write_json(out / "metrics.json", {
+        "provenance": prov_out,
+        "rows": rows,
+        "claims": [c.to_dict() for c in claims],
+    }))
+    files.append(write_metrics_csv(out / "metrics.csv", rows, {
+        k: v for k, v in prov_out.items() if not isinstance(v, dict)}))
+    doc = render_report(
+        title="IADRC for a 6-DoF quadrotor — reproduction of Ibraheem's study cases",
+        provenance={k: v for k, v in prov_out.items() if not isinstance(v, dict)},
+        scenarios={s.name: s for s in scs},
+        presets=[p.name for p in pres],
+        kinds=list(kinds),
+        rows=rows,
+        claims=claims,
+        figures=figs,
+        notes=[
+            "Each claim is turned into a check with a threshold chosen by the project "
+            f"(iadrc.study.CLAIM_LIMITS = {dict(CLAIM_LIMITS)}). A stopped run fails the "
+            "claims it enters. The 'paper' preset holds Tables 1-4 verbatim; its attitude "
+            "gains are badly under-damped (PAPER-NOTES section 6), so its IADRC is expected "
+            "to fail several claims: that is a finding, not a crash.",
+        ],
+    )
+    files.append(write_report(out / "report.html", doc))
+    wall["report"] = time.perf_counter() - t4
+    wall["total"] = time.perf_counter() - t0
+    say(f"wrote {out / 'report.html'} ({len(files)} files) in {wall['total']:.1f} s")
+    return Reproduction(out, study, rows, claims, files, wall)

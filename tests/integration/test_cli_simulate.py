@@ -1,0 +1,66 @@
+"""``iadrc simulate`` (demos and scenarios) and ``iadrc scenarios``."""
+
+import json
+
+import numpy as np
+import pytest
+
+from iadrc.cli import main
+from iadrc.sim import SimResult
+from iadrc.study import ROW_KEYS
+
+
+@pytest.mark.parametrize("demo", ["hover", "open-loop"])
+def test_demo_writes_its_files(tmp_path, capsys, demo):
+    assert main(["simulate", demo, "--duration", "2", "--out", str(tmp_path)]) == 0
+    res = SimResult.load_npz(tmp_path / "result.npz")
+    assert res.n_runs == 1 and res.status_name(0) == "ok" and res.t[-1] == pytest.approx(2.0)
+    assert (tmp_path / "result.csv").read_text().startswith("# ")
+    assert f"case {demo}: status ok" in capsys.readouterr().out
+
+
+def test_scenario_run_prints_metrics_and_writes_files(tmp_path, capsys):
+    rc = main(["simulate", "mass", "--controller", "lpid", "--preset", "paper",
+               "--out", str(tmp_path), "--plot"])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "scenario mass, controller lpid, preset paper: mass_x2 ok" in out
+    assert "ITAE" in out and "mass_x2" in out
+    res = SimResult.load_npz(tmp_path / "result.npz")
+    assert res.n_runs == 1 and res.meta["scenario"] == "mass"
+    # the mass doubled at 25 s: the LPID's hover thrust settles near 2 m g afterwards
+    assert np.nanmean(res.commands[0, -100:, 0]) == pytest.approx(2 * 0.964 * 9.81, rel=0.02)
+    rows = json.loads((tmp_path / "metrics.json").read_text())["rows"]
+    assert len(rows) == 4 and all(set(ROW_KEYS) <= set(r) for r in rows)
+    assert rows[0]["channel"] == "z" and rows[0]["peak_error"] > 0
+    assert rows[0]["opi"] is None  # the OPI needs the LPID and another controller
+    assert (tmp_path / "mass_x2.png").stat().st_size > 1000
+
+
+def test_scenario_iadrc_plot_has_observer_figure(tmp_path):
+    rc = main(["simulate", "disturbance", "--controller", "iadrc", "--preset", "paper",
+               "--out", str(tmp_path), "--plot"])
+    assert rc in (0, 1)  # the paper's attitude gains may stop the run (explicit status)
+    assert (tmp_path / "torques.png").is_file() and (tmp_path / "torques_observer.png").is_file()
+
+
+def test_simulate_bad_input_exits_2(tmp_path, capsys):
+    assert main(["simulate", "no_such_scenario", "--out", str(tmp_path)]) == 2
+    assert main(["simulate", "mass", "--duration", "3", "--out", str(tmp_path)]) == 2
+    assert main(["simulate", "mass", "--preset", "no_such", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "no_such_scenario" in err and "--duration" in err
+
+
+def test_scenarios_lists_and_validates(tmp_path, capsys):
+    assert main(["scenarios"]) == 0
+    out = capsys.readouterr().out
+    for name in ("tracking", "disturbance", "mass", "decoupling", "trajectory"):
+        assert name in out
+    assert main(["scenarios", "decoupling"]) == 0
+    assert "steps at 5 s" in capsys.readouterr().out
+    bad = tmp_path / "bad.toml"
+    bad.write_text('description = "x"\nduration = 2.0\nT = 0.01\nh = 0.001\n'
+                   '[[case]]\nname = "a"\nreference = { zz = 1.0 }\n')
+    assert main(["scenarios", str(bad)]) == 2
+    assert "bad.toml: case[0].reference.zz" in capsys.readouterr().err

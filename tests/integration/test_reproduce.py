@@ -1,0 +1,247 @@
+"""The study pipeline: every scenario with every controller, metric rows, claims, the report."""
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+from iadrc.cli import main
+from iadrc.presets import list_presets, load_preset
+from iadrc.report import reproduce
+from iadrc.scenarios import load_scenario, scenario_names
+from iadrc.sim import STATUS_NAMES
+from iadrc.study import (
+    KINDS,
+    ROW_KEYS,
+    evaluate_claims,
+    metric_rows,
+    output,
+    reference,
+    run_study,
+    total_disturbance,
+)
+
+PRESET = "tuned" if "tuned" in [n for n, _ in list_presets()] else "paper"
+
+MINI_STEPS = """
+description = "mini: roll step and a torque step"
+duration = 4.0
+T = 0.01
+h = 0.001
+[initial]
+z = 1.0
+[reference]
+z = 1.0
+phi = { type = "steps", steps = [[0.5, 10.0]] }
+[schedule]
+disturbance = [{ channel = "tau_wy", start = 2.0, value = 0.1 }]
+[[case]]
+name = "one"
+[[case]]
+name = "two"
+reference = { psi = 5.0 }
+"""
+
+MINI_HELIX = """
+description = "mini: helix through the position loop"
+duration = 3.0
+T = 0.01
+h = 0.001
+position_loop = true
+[initial]
+x = 1.0
+z = 1.0
+[reference]
+x = { type = "sine", amplitude = 1.0, period = 10.0, phase = 90.0 }
+y = { type = "sine", amplitude = 1.0, period = 10.0 }
+z = { type = "ramp", initial = 1.0, slope = 0.1 }
+[[case]]
+name = "helix"
+"""
+
+
+@pytest.fixture(scope="module")
+def study():
+    return run_study(scenario_names(), [PRESET])
+
+
+@pytest.fixture(scope="module")
+def rows(study):
+    return metric_rows(study)
+
+
+def test_every_scenario_runs_with_every_controller(study):
+    for name in scenario_names():
+        sc = load_scenario(name)
+        for kind in KINDS:
+            res = study.result(PRESET, name, kind)
+            assert res.n_runs == sc.n_cases
+            assert res.meta["controller_kind"] == kind and res.meta["scenario"] == name
+            for i in range(res.n_runs):
+                assert 0 <= res.status[i] < len(STATUS_NAMES)  # an explicit status
+                n = int(res.n_valid[i])
+                assert np.all(np.isfinite(res.states[i, :n]))
+                if res.status[i] == 0:
+                    assert n == res.t.shape[0]
+            # the batch split kept each case's own reference
+            np.testing.assert_allclose(reference(res, "z")[:, 0], sc.references()[:, 0, 2])
+
+
+def test_metric_rows_keys_and_json(study, rows):
+    n_expected = sum(load_scenario(s).n_cases * len(load_scenario(s).channels)
+                     for s in scenario_names()) * len(KINDS)
+    assert len(rows) == n_expected
+    for r in rows:
+        assert set(ROW_KEYS) <= set(r)
+        for k in ("itae", "usqr", "uabs", "opi", "peak_error", "peak_error_pct",
+                  "max_coupling", "overshoot_pct", "settling_s"):
+            assert r[k] is None or (isinstance(r[k], float) and math.isfinite(r[k]))
+    json.dumps(rows, allow_nan=False)
+
+
+def _row(rows, **kw):
+    got = [r for r in rows if all(r[k] == v for k, v in kw.items())]
+    assert len(got) == 1, kw
+    return got[0]
+
+
+def test_metric_rows_follow_the_definitions(study, rows):
+    # tracking z: five eq. (29) steps, LPID settles each one (Table 4 z gains work)
+    r = _row(rows, scenario="tracking", case="z", controller="lpid", channel="z")
+    assert r["n_steps"] == 5 and r["settled"] is True and 0 < r["settling_s"] < 10
+    assert [s["after"] for s in r["steps"]] == [1, 6, 16, 9, 1]
+    # mass: the peak is measured from the mass change on, in % of the 1 m setpoint
+    res = study.result(PRESET, "mass", "lpid")
+    t = res.t
+    e = reference(res, "z")[0] - output(res, "z")[0]
+    peak = float(np.max(np.abs(e[t >= 25.0])))
+    r = _row(rows, scenario="mass", controller="lpid", channel="z")
+    assert r["peak_error"] == pytest.approx(peak)
+    assert r["peak_error_pct"] == pytest.approx(100 * peak / 1.0)
+    assert r["events"][0]["time"] == 25.0
+    # decoupling: the stepped channel has no coupling value, the held ones do (in deg)
+    assert _row(rows, scenario="decoupling", case="phi", controller="lpid",
+                channel="phi")["max_coupling"] is None
+    c = _row(rows, scenario="decoupling", case="phi", controller="lpid", channel="theta")
+    res = study.result(PRESET, "decoupling", "lpid")
+    dev = np.degrees(np.abs(output(res, "theta")[0] - reference(res, "theta")[0]))
+    assert c["max_coupling"] == pytest.approx(float(dev[res.t >= 5.0].max()))
+    # OPI: normalised by the LPID's terms, so the LPID scores 1 where every unit moves
+    assert _row(rows, scenario="decoupling", case="phi", controller="lpid",
+                channel="z")["opi"] == pytest.approx(1.0)
+
+
+def test_observer_estimate_matches_true_total_disturbance(study):
+    res = study.result(PRESET, "disturbance", "iadrc")
+    if res.status[0] != 0:
+        pytest.skip(f"IADRC with preset {PRESET} stopped: {res.status_name(0)}")
+    pre = load_preset(PRESET)
+    f = total_disturbance(res, 0, "phi", pre.iadrc["phi"].b0)
+    z3 = res.signal("phi.z3")[0]
+    t = res.t
+    window = (t > 12.0) & (t < 24.0)  # settled after the 0.5 N m roll torque at 10 s
+    jump = abs(np.median(f[window]) - np.median(f[(t > 2) & (t < 9.5)]))
+    assert jump > 10.0  # the torque shows up in the true total disturbance (rad/s^2)
+    assert np.max(np.abs(z3[window] - f[window])) < 0.05 * jump
+
+
+def test_claims_are_checked(rows):
+    claims = evaluate_claims(rows, PRESET)
+    ids = {c.id for c in claims}
+    assert {"tracking", "disturbance_pid", "disturbance_iadrc", "mass_error",
+            "decoupling", "opi"} <= ids
+    assert all(c.held in (True, False) for c in claims)
+    assert all(c.measured and c.claim and c.source for c in claims)
+    # the mass claim follows the measured peak
+    mass = {c.id: c for c in claims}["mass_error"]
+    p = _row(rows, scenario="mass", controller="iadrc", channel="z")["peak_error_pct"]
+    assert mass.held == (p is not None and p < 2.0)
+
+
+def test_claim_verdicts_can_fail():
+    base = {k: None for k in ROW_KEYS}
+    base.update(preset="p", scenario="mass", case="mass_x2", channel="z", status="ok")
+    ok = [dict(base, controller="iadrc", peak_error_pct=1.0),
+          dict(base, controller="lpid", peak_error_pct=14.0),
+          dict(base, controller="nlpid", peak_error_pct=15.0)]
+    verdict = {c.id: c.held for c in evaluate_claims(ok, "p")}
+    assert verdict["mass_error"] is True and verdict["mass_pid"] is True
+    assert verdict["tracking"] is None  # scenario not run
+    bad = [dict(r, peak_error_pct=3.0) if r["controller"] == "iadrc" else r for r in ok]
+    assert {c.id: c.held for c in evaluate_claims(bad, "p")}["mass_error"] is False
+
+
+@pytest.fixture(scope="module")
+def mini_report(tmp_path_factory):
+    d = tmp_path_factory.mktemp("mini")
+    (d / "mini_steps.toml").write_text(MINI_STEPS)
+    (d / "mini_helix.toml").write_text(MINI_HELIX)
+    out = d / "out"
+    rep = reproduce(out, presets=[PRESET], scenarios=[d / "mini_steps.toml", d / "mini_helix.toml"])
+    return rep, out
+
+
+def test_report_names_every_scenario_and_controller(mini_report):
+    rep, out = mini_report
+    doc = (out / "report.html").read_text()
+    for name in ("mini_steps", "mini_helix", PRESET, "IADRC", "LPID", "NLPID"):
+        assert name in doc
+    assert doc.count("data:image/png;base64,") == 6  # 3 cases x (outputs + observer)
+    assert "Claims of the paper" in doc and "not checked" in doc
+    assert sorted(p.name for p in (out / "figures").iterdir()) == sorted(
+        f"{PRESET}__{s}__{c}{x}.png" for s, c in (("mini_steps", "one"), ("mini_steps", "two"),
+                                                   ("mini_helix", "helix"))
+        for x in ("", "_observer"))
+    assert not list(out.rglob("*.part"))
+
+
+def test_report_files_hold_every_row_and_sample(mini_report):
+    rep, out = mini_report
+    meta = json.loads((out / "metrics.json").read_text())
+    assert meta["provenance"]["iadrc_version"] and meta["provenance"]["date_utc"]
+    assert meta["provenance"]["presets_run"] == PRESET
+    assert len(meta["rows"]) == 3 * (2 * 4 + 1 * 6)
+    with open(out / "metrics.csv", newline="") as fh:
+        assert fh.readline().startswith("# {")
+        table = list(csv.DictReader(fh))
+    assert len(table) == len(meta["rows"])
+    assert {"preset", "scenario", "case", "controller", "channel", "itae"} <= set(table[0])
+    for kind in KINDS:
+        path = out / "data" / f"{PRESET}__mini_steps__{kind}.csv"
+        data = np.loadtxt(path, delimiter=",", skiprows=2)
+        res = rep.study.result(PRESET, "mini_steps", kind)
+        assert data.shape[0] == int(res.n_valid.sum())
+        # phi column in degrees equals the simulated roll angle
+        n0 = int(res.n_valid[0])
+        np.testing.assert_allclose(data[:n0, 5], np.degrees(res.states[0, :n0, 6]), rtol=1e-5,
+                                   atol=1e-6)
+
+
+def test_interrupted_write_leaves_no_file(tmp_path, monkeypatch):
+    import iadrc.report.data as data_mod
+
+    def boom(obj, fh, **kw):
+        fh.write('{"half": ')
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(data_mod.json, "dump", boom)
+    with pytest.raises(KeyboardInterrupt):
+        data_mod.write_json(tmp_path / "metrics.json", {"a": 1})
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_cli_reproduce_and_bad_input(tmp_path, capsys):
+    (tmp_path / "mini_steps.toml").write_text(MINI_STEPS)
+    out = tmp_path / "res"
+    rc = main(["reproduce", "--preset", PRESET, "--scenario", str(tmp_path / "mini_steps.toml"),
+               "--out", str(out), "--no-data", "--no-figures"])
+    assert rc == 0
+    assert (out / "report.html").is_file() and not (out / "data").exists()
+    cap = capsys.readouterr()
+    assert "[reproduce]" in cap.err and "report:" in cap.out
+    assert "iadrc reproduce --preset" in json.loads(
+        (out / "metrics.json").read_text())["provenance"]["command"]
+    assert main(["reproduce", "--preset", "no_such_preset", "--out", str(out)]) == 2
+    assert main(["reproduce", "--scenario", "no_such_scenario", "--out", str(out)]) == 2
