@@ -25,6 +25,7 @@ import math
 
 from numba import njit
 
+from .layout import DERIV_ERROR
 from .pid import pid_step
 
 __all__ = ["tilt_from_acceleration", "position_step"]
@@ -76,7 +77,8 @@ def position_step(x, ref, sx, sy, px, py, T, dmode, g, tilt_max):  # pragma: no 
     T : float
         Period, s.
     dmode : int
-        Derivative mode (see :mod:`iadrc.control.pid`).
+        Derivative mode of the attitude PIDs; unused here (the position loop
+        always differentiates the error, see the comment in the body).
     g : float
         Gravity, m/s^2.
     tilt_max : float
@@ -87,8 +89,10 @@ def position_step(x, ref, sx, sy, px, py, T, dmode, g, tilt_max):  # pragma: no 
     (float, float, float, float)
         ``(a_x, a_y, phi_d, theta_d)``.
     """
-    _, ax = pid_step(True, ref[0], x[0], sx, px, T, dmode, 0.0)
-    _, ay = pid_step(True, ref[1], x[1], sy, py, T, dmode, 0.0)
+    # the derivative acts on the error (not the measurement) whatever ``dmode``
+    # says, so that a moving position reference feeds its velocity forward
+    _, ax = pid_step(True, ref[0], x[0], sx, px, T, DERIV_ERROR, 0.0)
+    _, ay = pid_step(True, ref[1], x[1], sy, py, T, DERIV_ERROR, 0.0)
     phi_d, theta_d = tilt_from_acceleration(ax, ay, x[8], g, tilt_max)
     ref[3] = phi_d
     ref[4] = theta_d

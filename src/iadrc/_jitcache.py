@@ -1,0 +1,82 @@
+"""Invalidate every cached compiled kernel of the package when any of its sources change.
+
+numba's on-disk cache checks only the source file of the cached function, not
+the files of the kernels it calls and compiles in: after ``position.py``
+changes, the cached ``quad_step`` of ``cascade.py`` would still run the old
+position loop (numba documents this limitation). For the package's own files
+this module swaps numba's per-file source stamp for a hash of all of the
+package's Python sources, so a change anywhere recompiles everything once, and
+an upgraded installation never runs a stale kernel.
+
+It must be imported before any ``@njit(cache=True)`` of the package is
+decorated; :mod:`iadrc` imports it first. Functions outside the package keep
+numba's own behaviour.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from functools import lru_cache
+from pathlib import Path
+
+from numba.core import caching
+
+__all__ = ["package_source_hash", "install"]
+
+_PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+@lru_cache(maxsize=1)
+def package_source_hash() -> str:
+    """SHA-256 over the relative paths and contents of every ``.py`` file of the package."""
+    h = hashlib.sha256()
+    for path in sorted(_PACKAGE_DIR.rglob("*.py")):
+        h.update(str(path.relative_to(_PACKAGE_DIR)).encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()
+
+
+def _in_package(py_file: str) -> bool:
+    try:
+        Path(py_file).resolve().relative_to(_PACKAGE_DIR)
+    except (ValueError, OSError):
+        return False
+    return True
+
+
+def _locator_class(base: type) -> type:
+    class PackageLocator(base):  # type: ignore[misc, valid-type]
+        def get_source_stamp(self):  # noqa: D401 - numba's API
+            return package_source_hash()
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            if not _in_package(py_file):
+                return None
+            return super().from_function(py_func, py_file)
+
+    PackageLocator.__name__ = f"Package{base.__name__.lstrip('_')}"
+    return PackageLocator
+
+
+def install() -> None:
+    """Put the package-wide locators first in numba's list (idempotent)."""
+    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)
+    names = ("UserProvidedCacheLocator", "InTreeCacheLocator", "UserWideCacheLocator")
+    bases = [getattr(caching, n, None) or getattr(caching, "_" + n, None) for n in names]
+    if impl is None or any(b is None for b in bases):  # pragma: no cover - other numba
+        return
+    current = impl._locator_classes
+    if any(getattr(c, "_iadrc", False) for c in current):
+        return
+    ours = []
+    for base in bases:
+        cls = _locator_class(base)
+        cls._iadrc = True
+        ours.append(cls)
+    impl._locator_classes = ours + list(current)
+
+
+if os.environ.get("IADRC_NUMBA_FILE_STAMPS") != "1":
+    install()

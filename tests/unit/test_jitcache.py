@@ -1,0 +1,34 @@
+"""The package's compiled kernels are cached under a package-wide source stamp."""
+
+import hashlib
+from pathlib import Path
+
+from numba import njit
+
+import iadrc
+from iadrc._jitcache import package_source_hash
+from iadrc.control.cascade import quad_step
+from iadrc.model import derivatives_kernel
+
+
+def test_package_kernels_use_the_package_hash():
+    pkg = Path(iadrc.__file__).parent
+    h = hashlib.sha256()
+    for path in sorted(pkg.rglob("*.py")):
+        h.update(str(path.relative_to(pkg)).encode())
+        h.update(path.read_bytes())
+    assert package_source_hash() == h.hexdigest()
+    for fn in (derivatives_kernel, quad_step):
+        locator = fn._cache._impl.locator
+        assert type(locator).__name__.startswith("Package")
+        assert locator.get_source_stamp() == h.hexdigest()
+
+
+def test_functions_outside_the_package_keep_numba_stamps(tmp_path):
+    @njit(cache=True)
+    def outside(x):
+        return x + 1
+
+    locator = outside._cache._impl.locator
+    assert not type(locator).__name__.startswith("Package")
+    assert outside(1) == 2
