@@ -10,10 +10,13 @@ import contextlib
 import os
 import tempfile
 from collections.abc import Iterator
+from importlib import resources
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
-__all__ = ["atomic_write", "atomic_path"]
+from .errors import config_error
+
+__all__ = ["atomic_write", "atomic_path", "packaged_files", "resolve_named_file"]
 
 
 @contextlib.contextmanager
@@ -46,3 +49,38 @@ def atomic_write(path: str | Path, mode: str = "w", **kwargs) -> Iterator[IO]:
     """Open a temporary file for writing; it replaces ``path`` only when the block succeeds."""
     with atomic_path(path) as tmp, open(tmp, mode, **kwargs) as fh:
         yield fh
+
+
+def packaged_files(package: str) -> dict[str, Any]:
+    """The ``*.toml`` data files shipped in ``package``, by stem (e.g. ``"paper"``)."""
+    return {
+        p.name[: -len(".toml")]: p
+        for p in resources.files(package).iterdir()
+        if p.name.endswith(".toml")
+    }
+
+
+def resolve_named_file(value: str | Path, what: str, package: str) -> tuple[Any, str]:
+    """Resolve a packaged data-file name or a path to ``(file, name)``.
+
+    A :class:`~pathlib.Path`, or a string that ends in ``.toml``, contains a
+    ``/`` or names an existing file, is a path; anything else is looked up among
+    the files shipped in ``package``.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``what`` (``"preset"``, ``"scenario"``), the value and the choices.
+    """
+    s = str(value)
+    p = Path(s)
+    if isinstance(value, Path) or s.endswith(".toml") or "/" in s or p.is_file():
+        if not p.is_file():
+            raise config_error(what, s, f"an existing {what} file or a packaged {what} name")
+        return p, p.stem
+    packaged = packaged_files(package)
+    if s not in packaged:
+        raise config_error(
+            what, s, f"a packaged {what} among {sorted(packaged)} or a path to a .toml file"
+        )
+    return packaged[s], s

@@ -69,13 +69,13 @@ from __future__ import annotations
 import math
 import tomllib
 from dataclasses import dataclass, field, fields
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import tomli_w
 
 from ..errors import ConfigError, config_error
+from ..io import packaged_files, resolve_named_file
 
 __all__ = [
     "CHANNELS",
@@ -563,18 +563,6 @@ def _is_plain_number(v: Any) -> bool:
     return isinstance(v, int | float) and not isinstance(v, bool)
 
 
-def _package_dir() -> Any:
-    return resources.files(__name__)
-
-
-def _packaged() -> dict[str, Any]:
-    return {
-        p.name[: -len(".toml")]: p
-        for p in _package_dir().iterdir()
-        if p.name.endswith(".toml")
-    }
-
-
 def _read(path: Any, name: str) -> Preset:
     try:
         with path.open("rb") as fh:
@@ -606,19 +594,7 @@ def load_preset(name_or_path: str | Path) -> Preset:
     """
     if isinstance(name_or_path, Preset):
         return name_or_path
-    s = str(name_or_path)
-    p = Path(s)
-    is_path = isinstance(name_or_path, Path) or s.endswith(".toml") or "/" in s or p.is_file()
-    if is_path:
-        if not p.is_file():
-            raise config_error("preset", s, "an existing preset file or a packaged preset name")
-        return _read(p, p.stem)
-    packaged = _packaged()
-    if s not in packaged:
-        raise config_error(
-            "preset", s, f"a packaged preset among {sorted(packaged)} or a path to a .toml file"
-        )
-    return _read(packaged[s], s)
+    return _read(*resolve_named_file(name_or_path, "preset", __name__))
 
 
 def as_preset(preset: Preset | str | Path) -> Preset:
@@ -629,6 +605,6 @@ def as_preset(preset: Preset | str | Path) -> Preset:
 def list_presets() -> list[tuple[str, str]]:
     """Packaged presets as ``(name, description)``, sorted by name."""
     out = []
-    for name, path in sorted(_packaged().items()):
+    for name, path in sorted(packaged_files(__name__).items()):
         out.append((name, _read(path, name).description))
     return out

@@ -66,7 +66,6 @@ import math
 import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -74,6 +73,7 @@ import numpy as np
 
 from ..errors import ConfigError, config_error
 from ..events import Schedule
+from ..io import packaged_files, resolve_named_file
 from ..metrics import Step
 from ..params import QuadrotorParams
 from ..sim import REF_NAMES, SimBounds, time_grid
@@ -614,17 +614,9 @@ def _bounds(data: Any) -> SimBounds:
 # ---------------------------------------------------------------------------
 # loading
 # ---------------------------------------------------------------------------
-def _packaged() -> dict[str, Any]:
-    return {
-        p.name[: -len(".toml")]: p
-        for p in resources.files(__name__).iterdir()
-        if p.name.endswith(".toml")
-    }
-
-
 def scenario_names() -> list[str]:
     """Names of the packaged scenarios, sorted."""
-    return sorted(_packaged())
+    return sorted(packaged_files(__name__))
 
 
 def _read(path: Any, name: str) -> Scenario:
@@ -659,18 +651,7 @@ def load_scenario(name_or_path: str | Path | Scenario) -> Scenario:
     """
     if isinstance(name_or_path, Scenario):
         return name_or_path
-    s = str(name_or_path)
-    p = Path(s)
-    if isinstance(name_or_path, Path) or s.endswith(".toml") or "/" in s or p.is_file():
-        if not p.is_file():
-            raise config_error("scenario", s, "an existing scenario file or a packaged name")
-        return _read(p, p.stem)
-    packaged = _packaged()
-    if s not in packaged:
-        raise config_error(
-            "scenario", s, f"a packaged scenario among {sorted(packaged)} or a path to a .toml file"
-        )
-    return _read(packaged[s], s)
+    return _read(*resolve_named_file(name_or_path, "scenario", __name__))
 
 
 def list_scenarios() -> list[Scenario]:
