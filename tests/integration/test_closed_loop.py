@@ -12,6 +12,7 @@ from iadrc.control.iadrc import iadrc_step
 from iadrc.control.layout import UNIT_STRIDE
 from iadrc.events import DisturbanceEvent, Schedule
 from iadrc.params import QuadrotorParams
+from iadrc.presets import load_preset
 from iadrc.sim import simulate
 
 T = 0.01
@@ -145,7 +146,7 @@ def test_iadrc_rejects_a_torque_step_and_z3_estimates_the_total_disturbance():
     bl = PLANT.b * PLANT.l
     assert bl * U[-1] == pytest.approx(-tau, rel=1e-3)
     # z3 estimates f = phi'' - b0 U = (b l/Ix - b0) U + tau/Ix (p, q, r ~ 0 at rest)
-    b0 = 1.970e-3  # tuned.toml
+    b0 = load_preset("tuned").iadrc["phi"].b0
     f_true = (bl / PLANT.Ix - b0) * U[-1] + tau / PLANT.Ix
     assert res.signal("phi.z3")[0, -1] == pytest.approx(f_true, rel=1e-3)
 

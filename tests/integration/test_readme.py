@@ -5,6 +5,8 @@ from pathlib import Path
 
 import numpy as np
 
+from iadrc.presets import load_preset
+
 README = Path(__file__).resolve().parents[2] / "README.md"
 
 
@@ -17,8 +19,9 @@ def test_readme_python_example_runs():
     res, p = ns["res"], ns["p"]
     assert res.status_name(0) == "ok"
     assert abs(np.degrees(res.states[0, -1, 6])) < 0.1  # roll back near 0 after the torque
-    # the observer's z3 estimates the torque's angular acceleration tau / Ix (units of y'')
-    assert np.isclose(res.signal("phi.z3")[0, -1], 0.5 / p.Ix, rtol=0.02)
+    # z3 estimates f = phi'' - b0 U; at rest b l U = -tau, so f = b0 tau / (b l)
+    b0 = load_preset("tuned").iadrc["phi"].b0
+    assert np.isclose(res.signal("phi.z3")[0, -1], b0 * 0.5 / (p.b * p.l), rtol=0.02)
     assert ns["wrench"].shape == (4,) and ns["omega"].shape == (4,)
 
 

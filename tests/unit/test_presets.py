@@ -42,7 +42,7 @@ def test_list_presets_and_descriptions():
     items = dict(list_presets())
     assert {"paper", "tuned"} <= set(items)
     assert all(isinstance(d, str) and d for d in items.values())
-    assert "PROVISIONAL" in items["tuned"]
+    assert "GA-tuned" in items["tuned"]
 
 
 @pytest.mark.parametrize("name", ["paper", "tuned"])

@@ -1,0 +1,120 @@
+"""``iadrc tune``: GA tuning of a controller on the OPI of eq. (28)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections import Counter
+from pathlib import Path
+
+from ..control import KINDS
+from ..errors import config_error
+
+__all__ = ["register", "run"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``tune`` sub-command."""
+    p = sub.add_parser(
+        "tune",
+        help="tune a controller's gains with pymoo's GA on the OPI (eq. 28)",
+        description=(
+            "Tune one controller kind with pymoo's GA on the output performance index of "
+            "eq. (28), each term normalised by its value for the starting preset (or --normalise), "
+            "default weights: units equal, ITAE 0.6, USQR 0.2, UABS 0.2 (effort = applied "
+            "thrust deviation / torques). Each generation is one batched simulation of "
+            "population x cases. A checkpoint is saved every generation (OUT.ckpt); Ctrl-C "
+            "stops cleanly (exit 130) and --resume continues exactly. Writes OUT (a preset "
+            "in the paper.toml schema with provenance) and OUT's .json report; --pareto runs "
+            "NSGA-II on (ITAE, USQR) and also writes .pareto.csv/.pareto.png."
+        ),
+    )
+    p.add_argument("--controller", required=True, choices=KINDS, help="controller kind to tune")
+    p.add_argument("--scenario", default="tracking",
+                   help="scenario name(s) or TOML file(s), comma-separated (default tracking, "
+                   "eq. 29); several: the OPI is the mean of the per-scenario OPIs")
+    p.add_argument("--units", default="z,phi,theta,psi",
+                   help="comma-separated units to tune and score (default z,phi,theta,psi)")
+    p.add_argument("--population", type=int, default=50, help="candidates per generation (50)")
+    p.add_argument("--generations", type=int, default=50,
+                   help="generations including the initial one (50)")
+    p.add_argument("--seed", type=int, default=1, help="random seed (1)")
+    p.add_argument("--weights", type=Path, default=None,
+                   help="TOML file of [opi.<unit>] weight tables (default: OPIWeights defaults)")
+    p.add_argument("--bounds", type=Path, default=None,
+                   help="TOML bounds file (default: the packaged iadrc/tune/bounds.toml)")
+    p.add_argument("--preset", default="paper",
+                   help="starting preset: name or TOML file (default paper)")
+    p.add_argument("--normalise", default=None, metavar="KIND[:PRESET]",
+                   help="controller whose terms normalise the OPI (default: the tuned kind "
+                   "with the starting preset), e.g. iadrc:paper")
+    p.add_argument("--out", type=Path, default=None,
+                   help="output preset (default results/tune/<controller>-<scenario>.toml)")
+    p.add_argument("--checkpoint", type=Path, default=None,
+                   help="checkpoint file (default OUT.ckpt)")
+    p.add_argument("--resume", action="store_true", help="continue from the checkpoint")
+    p.add_argument("--pareto", action="store_true",
+                   help="NSGA-II on (ITAE, USQR); writes the front as CSV and PNG")
+    p.add_argument("--name", default=None, help="name of the output preset (default tuned)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def _normalise(text: str | None, preset: str) -> tuple[str, str] | None:
+    if text is None:
+        return None
+    kind, _, name = text.partition(":")
+    if kind not in KINDS:
+        raise config_error("normalise", text, f"KIND[:PRESET] with KIND among {list(KINDS)}")
+    return kind, name or preset
+
+
+def _num(v: float | None) -> str:
+    return "inf" if v is None else f"{v:.6g}"
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the tuner; 0 on success, 1 if no feasible candidate was found, 130 if interrupted."""
+    from ..tune import TuneConfig, tune
+
+    scen = "+".join(Path(s).stem if s.endswith(".toml") else s
+                    for s in args.scenario.split(",") if s.strip())
+    out = args.out or Path("results/tune") / f"{args.controller}-{scen}.toml"
+    config = TuneConfig(
+        controller=args.controller,
+        scenario=args.scenario,
+        units=args.units,
+        population=args.population,
+        generations=args.generations,
+        seed=args.seed,
+        weights=args.weights,
+        bounds=args.bounds,
+        preset=args.preset,
+        normalise=_normalise(args.normalise, args.preset),
+        pareto=args.pareto,
+        name=args.name,
+    )
+    res = tune(config, out=out, checkpoint=args.checkpoint, resume=args.resume,
+               progress=not args.quiet)
+    if res.interrupted:
+        print(f"iadrc tune: interrupted after generation {res.generation}; checkpoint "
+              f"{res.checkpoint}; continue with the same options and --resume", file=sys.stderr)
+        return 130
+    kinds = Counter(r.split(":", 1)[0] for _, _, r in res.penalties)
+    print(f"controller {args.controller}, scenario {scen}, units {','.join(res.config.units)}: "
+          f"{res.generation} generations x {args.population} (seed {args.seed})")
+    print(f"OPI: start {res.start_opi:.6g} -> tuned {res.best_opi:.6g}"
+          + ("" if not res.front else f"; Pareto front of {len(res.front)} points"))
+    if kinds:
+        print("penalised candidates: " + ", ".join(f"{k} {n}" for k, n in sorted(kinds.items())))
+    if res.stability is not None:
+        print("stability check: " + ", ".join(
+            f"{s['unit']} {'stable' if s['stable'] else 'UNSTABLE'} "
+            f"(radius {_num(s['closed_loop_radius'])})" for s in res.stability))
+    if not res.feasible:
+        print("iadrc tune: no feasible (stable, non-diverging) candidate found; nothing written",
+              file=sys.stderr)
+        return 1
+    for f in res.files:
+        print(f"wrote {f}")
+    return 0

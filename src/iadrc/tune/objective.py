@@ -1,0 +1,455 @@
+"""The tuner's objective: a whole population scored in ONE batched simulation.
+
+:class:`Objective` turns a matrix of GA variables (one row per candidate)
+into controller parameter rows, rejects candidates whose discrete closed loop
+the stability check refuses (IADRC only), simulates every remaining candidate
+on every selected case of the tuning scenario(s) in one
+:func:`iadrc.sim.simulate` call (run ``i * n_cases + c`` is candidate ``i``
+on case ``c``), and scores each with the OPI of eq. (28).
+
+The OPI (eq. 28) of a candidate
+-------------------------------
+For each scenario s and tuned unit j (z, phi, theta, psi), each term is summed
+over the selected cases of s, i.e. over the candidate's runs of that
+scenario, so a unit is scored both when its own reference moves and when it
+must hold while another one moves (coupling):
+
+* ``ITAE_sj = sum_cases int t |r_j - y_j| dt`` (m s^2 or rad s^2);
+* ``USQR_sj``, ``UABS_sj``: the same sums of ``int u_j^2 dt``, ``int |u_j| dt``
+  with ``u_j`` the APPLIED WRENCH channel of the unit (thrust deviation
+  ``f_t - m g`` in N for z, torques in N m for the angles), as in
+  :mod:`iadrc.study` (:func:`iadrc.study.effort`), so that the three
+  controller kinds are scored in the same physical units.
+
+Each term is divided by the same term of a reference controller on the same
+scenario (by default the starting preset), the weighted sum uses
+:class:`iadrc.metrics.OPIWeights` restricted to the tuned units (their unit
+weights rescaled to sum to 1), and the OPI is the MEAN over the scenarios of
+these per-scenario OPIs (every scenario equally important, whatever the size
+of its signals). The reference therefore scores exactly 1, and a candidate's
+OPI is "how much better than the reference", weighted by relative importance.
+The integrals are :func:`iadrc.metrics.opi_terms` and each per-scenario sum is
+:func:`iadrc.metrics.opi`: nothing is re-implemented here.
+
+Several scenarios are batched into the same call, so they must share the
+duration, T, h and the nominal plant (the controllers' model).
+
+Penalties (finite, never NaN)
+-----------------------------
+The GA minimises a fitness ``F``: the OPI for a feasible candidate (capped at
+:data:`FEASIBLE_CAP`), otherwise a penalty above every feasible value, ordered
+so that "less bad" is better:
+
+* **diverged** (some case stopped with a status other than ``ok``, or a term
+  is not finite): ``F = DIVERGED_BASE (2 - s)`` with ``s`` in [0, 1] the mean
+  fraction of the run its cases survived, so ``F`` is in ``[1e6, 2e6]``;
+* **unstable** (IADRC: :func:`iadrc.analysis.check_unit` refuses a tuned unit;
+  the candidate is not simulated): ``F = UNSTABLE_BASE + 1e6 (1 - 1/rho)``
+  with ``rho >= 1`` the largest closed-loop spectral radius over its units, so
+  ``F`` is in ``[2e6, 3e6]`` (3e6 for an infinite or undefined radius).
+
+Every penalised candidate gets a reason (``"unstable: theta closed-loop
+radius 1.0002"``, ``"diverged: case tracking/phi tilt_limit at 3.42 s"``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..analysis import check_unit, plant_gain
+from ..control import build_controller, pack_params, param_layout
+from ..errors import config_error
+from ..metrics import OPI_TERMS, OPIWeights, opi, opi_terms
+from ..presets import CHANNELS, Preset
+from ..scenarios import Scenario
+from ..sim import STATUS_NAMES, SimBounds, simulate
+from ..study import effort, output, reference
+from .space import SearchSpace
+
+__all__ = [
+    "FEASIBLE_CAP",
+    "DIVERGED_BASE",
+    "UNSTABLE_BASE",
+    "Evaluation",
+    "Objective",
+    "restrict_weights",
+    "select_cases",
+]
+
+#: Feasible OPIs are capped here (a candidate 1e5 times worse than the reference).
+FEASIBLE_CAP = 1.0e5
+#: Diverged candidates score in ``[DIVERGED_BASE, 2 DIVERGED_BASE]``.
+DIVERGED_BASE = 1.0e6
+#: Candidates refused by the stability check score in ``[UNSTABLE_BASE, UNSTABLE_BASE + 1e6]``.
+UNSTABLE_BASE = 2.0e6
+
+
+def restrict_weights(weights: OPIWeights, units: tuple[str, ...]) -> OPIWeights:
+    """The OPI weights of ``units`` only, unit weights rescaled to sum to 1.
+
+    Raises
+    ------
+    ConfigError
+        If ``weights`` gives no unit of ``units`` a positive weight.
+    """
+    missing = [u for u in units if u not in weights.unit]
+    if missing:
+        raise config_error(f"opi.{missing[0]}", "<missing>", "a weight for every tuned unit")
+    total = sum(weights.unit[u] for u in units)
+    if not total > 0:
+        raise config_error("opi.weight", {u: weights.unit[u] for u in units},
+                           "a positive weight for at least one tuned unit")
+    return OPIWeights(unit={u: weights.unit[u] / total for u in units},
+                      terms={u: dict(weights.terms[u]) for u in units})
+
+
+def select_cases(scenario: Scenario, units: tuple[str, ...]) -> tuple[int, ...]:
+    """Indices of the cases to run when tuning ``units``.
+
+    When every tuned unit names a case of the scenario (as in ``tracking``,
+    whose cases are ``z, phi, theta, psi``) and not all units are tuned, only
+    those cases are run; otherwise all cases.
+    """
+    names = scenario.case_names
+    if set(units) != set(CHANNELS) and all(u in names for u in units):
+        return tuple(names.index(u) for u in units)
+    return tuple(range(len(names)))
+
+
+@dataclass
+class Evaluation:
+    """Scores of a batch of candidates.
+
+    Attributes
+    ----------
+    F : numpy.ndarray, shape (n,) or (n, 2)
+        Fitness to minimise: OPI (or, for the Pareto mode, the normalised
+        weighted ITAE and USQR) or a penalty; always finite.
+    opi : numpy.ndarray, shape (n,)
+        OPI of eq. (28), normalised; ``inf`` when penalised.
+    terms : numpy.ndarray, shape (n, n_scenarios, n_units, 3)
+        Raw eq. (28) terms per scenario and tuned unit, in the order of
+        :data:`iadrc.metrics.OPI_TERMS` (uabs, usqr, itae), summed over the
+        scenario's cases; NaN when not simulated.
+    reasons : list of str
+        ``"ok"`` or why the candidate was penalised.
+    n_runs : int
+        Simulated runs (candidates that passed the stability check x cases).
+    """
+
+    F: np.ndarray
+    opi: np.ndarray
+    terms: np.ndarray
+    reasons: list[str]
+    n_runs: int
+
+    @property
+    def penalised(self) -> np.ndarray:
+        """Boolean mask (n,) of penalised candidates."""
+        return np.array([r != "ok" for r in self.reasons], dtype=bool)
+
+
+class Objective:
+    """Batched evaluation of candidate gains on one or more scenarios.
+
+    Parameters
+    ----------
+    kind : {"iadrc", "lpid", "nlpid"}
+        Controller kind.
+    start : Preset
+        Starting preset: every parameter not in ``space`` keeps its value.
+    scenarios : Scenario or sequence of Scenario
+        The tuning scenario(s); several must share duration, T, h and the
+        nominal plant (the controllers' model), and have distinct names.
+    space : SearchSpace
+        The tuned parameters.
+    weights : OPIWeights
+        Eq. (28) weights (restricted to the tuned units internally).
+    sim_bounds : SimBounds
+        Limits that stop a diverging run early.
+    reference : tuple of (str, Preset), optional
+        Controller kind and preset whose terms normalise the OPI (default
+        ``(kind, start)``).
+    pareto : bool
+        Fitness is ``(ITAE, USQR)`` (each the normalised, unit-weighted sum
+        of eq. 28's ITAE or USQR terms, averaged over the scenarios) instead
+        of the OPI.
+
+    Attributes
+    ----------
+    cases : tuple of (int, int)
+        ``(scenario index, case index)`` of every simulated case, in run order.
+    normalisers : dict
+        ``{scenario: {unit: {term: value}}}``, the reference's terms.
+
+    Raises
+    ------
+    ConfigError
+        If the scenarios cannot share one batch, if the reference controller
+        does not run every case to the end (its terms cannot normalise the
+        OPI), or if a term it leaves at zero has a positive weight.
+    """
+
+    def __init__(
+        self,
+        kind: str,
+        start: Preset,
+        scenarios: Scenario | tuple[Scenario, ...] | list[Scenario],
+        space: SearchSpace,
+        weights: OPIWeights,
+        sim_bounds: SimBounds,
+        reference: tuple[str, Preset] | None = None,
+        pareto: bool = False,
+    ) -> None:
+        scs = (scenarios,) if isinstance(scenarios, Scenario) else tuple(scenarios)
+        _check_batchable(scs)
+        self.kind = kind
+        self.start = start
+        self.scenarios = scs
+        self.space = space
+        self.units = space.units
+        self.weights = restrict_weights(weights, self.units)
+        self.sim_bounds = sim_bounds
+        self.pareto = pareto
+        first = scs[0]
+        self.T, self.h, self.duration, self.plant = first.T, first.h, first.duration, first.plant
+        self.cases = tuple((i, c) for i, sc in enumerate(scs) for c in select_cases(sc, self.units))
+        self.case_labels = tuple(f"{scs[i].name}/{scs[i].case_names[c]}" for i, c in self.cases)
+        self._scen_of_case = np.array([i for i, _ in self.cases])
+        self.controller = build_controller(kind, start, T=self.T, plant=self.plant)
+        self.base_row = pack_params(kind, start, T=self.T, plant=self.plant)
+        refs = [scs[i].references()[c] for i, c in self.cases]
+        self._refs = np.ascontiguousarray(np.stack(refs))
+        self._x0 = np.ascontiguousarray(np.stack([scs[i].initial_states()[c]
+                                                  for i, c in self.cases]))
+        self._scheds = [scs[i].schedules()[c] for i, c in self.cases]
+        self._hover = self.plant.hover_thrust
+        self._gain = {u: plant_gain(u, self.plant) for u in self.units}
+        lay = param_layout(kind)
+        self._stab_slots = {
+            u: [lay[f"{u}.{f}"] for f in ("omega_o", "b0", "k11", "k12", "k21", "k22")]
+            for u in self.units
+        } if kind == "iadrc" else {}
+        ref_kind, ref_preset = reference if reference is not None else (kind, start)
+        self.reference = (ref_kind, ref_preset)
+        self._w_opi = self.weights
+        self._w_itae = self._single_term("itae")
+        self._w_usqr = self._single_term("usqr")
+        self.normalisers = self._normalisers(ref_kind, ref_preset)
+
+    @property
+    def scenario_names(self) -> tuple[str, ...]:
+        """Names of the tuning scenarios."""
+        return tuple(sc.name for sc in self.scenarios)
+
+    # -- construction helpers -------------------------------------------------
+    def _single_term(self, term: str) -> OPIWeights:
+        one = {k: (1.0 if k == term else 0.0) for k in OPI_TERMS}
+        return OPIWeights(unit=dict(self.weights.unit), terms={u: dict(one) for u in self.units})
+
+    def _normalisers(self, kind: str, preset: Preset) -> dict[str, dict[str, dict[str, float]]]:
+        row = pack_params(kind, preset, T=self.T, plant=self.plant)
+        ctrl = build_controller(kind, preset, T=self.T, plant=self.plant)
+        terms, status, stop = self._simulate(ctrl, row[None, :])
+        label = f"{kind}:{preset.name}"
+        bad = np.flatnonzero(status[0] != 0)
+        if bad.size:
+            c = bad[0]
+            raise config_error(
+                "normalise", label,
+                f"a reference controller that runs every tuning case to the end (case "
+                f"{self.case_labels[c]!r} stopped: {STATUS_NAMES[status[0, c]]} at "
+                f"{stop[0, c]:.2f} s); choose another --preset or --normalise",
+            )
+        out: dict[str, dict[str, dict[str, float]]] = {}
+        for si, sname in enumerate(self.scenario_names):
+            out[sname] = {}
+            for j, u in enumerate(self.units):
+                out[sname][u] = {}
+                for k, term in enumerate(OPI_TERMS):
+                    v = float(terms[0, si, j, k])
+                    w = self.weights.unit[u] * self.weights.terms[u][term]
+                    if not (math.isfinite(v) and v > 0.0):
+                        if w > 0.0:
+                            raise config_error(
+                                f"normalise.{sname}.{u}.{term}", v,
+                                f"a positive finite {term} of the reference controller {label} "
+                                f"(weighted {w:g}); give the term zero weight or another "
+                                "reference",
+                            )
+                        v = 1.0
+                    out[sname][u][term] = v
+        return out
+
+    # -- evaluation -------------------------------------------------------------
+    def _simulate(self, ctrl, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Run ``rows`` (n, N_PARAMS) on every selected case in ONE simulate call.
+
+        Returns terms (n, n_scenarios, n_units, 3), each summed over the
+        scenario's cases, status (n, n_cases) and stop times (n, n_cases), s.
+        """
+        n, nc = rows.shape[0], len(self.cases)
+        res = simulate(
+            replace(ctrl, params=np.repeat(rows, nc, axis=0)),
+            duration=self.duration, T=self.T, h=self.h,
+            x0=np.tile(self._x0, (n, 1)),
+            params=self.plant,
+            schedule=self._scheds * n,
+            references=np.tile(self._refs, (n, 1, 1)),
+            bounds=self.sim_bounds,
+            record=True,
+            meta={"scenario": ",".join(self.scenario_names), "purpose": "tune"},
+        )
+        terms = np.zeros((n, len(self.scenarios), len(self.units), len(OPI_TERMS)))
+        for j, u in enumerate(self.units):
+            e = reference(res, u) - output(res, u)
+            tj = opi_terms(res.t, e, effort(res, u, self._hover))
+            for k, term in enumerate(OPI_TERMS):
+                per_case = np.asarray(tj[term]).reshape(n, nc)
+                for si in range(len(self.scenarios)):
+                    terms[:, si, j, k] = per_case[:, self._scen_of_case == si].sum(axis=1)
+        return terms, res.status.reshape(n, nc), res.stop_time.reshape(n, nc)
+
+    def _stability(self, rows: np.ndarray) -> tuple[np.ndarray, list[str], np.ndarray]:
+        """Stability verdicts of the tuned IADRC units of each row.
+
+        Returns ``ok`` (n,), the reasons, and the largest radius per row (>= 1 if refused).
+        """
+        n = rows.shape[0]
+        ok = np.ones(n, dtype=bool)
+        reasons = ["ok"] * n
+        worst = np.ones(n)
+        if not self._stab_slots:
+            return ok, reasons, worst
+        opts = self.start.options
+        for i in range(n):
+            bad = []
+            for u, sl in self._stab_slots.items():
+                wo, b0, k11, k12, k21, k22 = (float(v) for v in rows[i, sl])
+                try:
+                    s = check_unit(wo, b0, k11, k12, k21, k22, self._gain[u], self.T,
+                                   unit=u, law=opts.law, observer=opts.observer, sector=False)
+                except ValueError as exc:  # ConfigError: e.g. a non-finite value
+                    bad.append((u, math.inf, str(exc)))
+                    continue
+                if not s.stable:
+                    rho = s.closed_loop_radius if math.isfinite(s.closed_loop_radius) else math.inf
+                    why = (f"closed-loop radius {rho:.6g}" if rho >= 1.0 else
+                           "observer or Theorem 1-2 condition fails")
+                    bad.append((u, max(rho, 1.0), why))
+            if bad:
+                ok[i] = False
+                worst[i] = max(b[1] for b in bad)
+                reasons[i] = "unstable: " + "; ".join(f"{u} {why}" for u, _, why in bad)
+        return ok, reasons, worst
+
+    def _scores(self, terms: np.ndarray, weights: OPIWeights) -> np.ndarray:
+        """Mean over scenarios of the normalised eq. (28) sums; terms (n, S, U, 3) -> (n,)."""
+        total = np.zeros(terms.shape[0])
+        for si, sname in enumerate(self.scenario_names):
+            tdict = {u: {term: terms[:, si, j, k] for k, term in enumerate(OPI_TERMS)}
+                     for j, u in enumerate(self.units)}
+            total = total + np.asarray(opi(tdict, weights, self.normalisers[sname]),
+                                       dtype=float).reshape(-1)
+        return total / len(self.scenarios)
+
+    def evaluate(self, X: np.ndarray) -> Evaluation:
+        """Score candidates.
+
+        Parameters
+        ----------
+        X : numpy.ndarray, shape (n, n_var)
+            GA variables (see :class:`~iadrc.tune.space.SearchSpace`).
+
+        Returns
+        -------
+        Evaluation
+            Fitness, OPI, raw terms and reasons per candidate.
+        """
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        return self.evaluate_rows(self.space.rows(self.base_row, X))
+
+    def evaluate_rows(self, rows: np.ndarray, check_stability: bool = True) -> Evaluation:
+        """Score complete controller parameter rows (n, N_PARAMS), e.g. the starting preset's.
+
+        With ``check_stability=False`` every row is simulated and scored (the
+        OPI of a preset the check refuses, for the record): its reason still
+        carries the check's verdict, but its fitness is not penalised for it.
+        """
+        rows = np.ascontiguousarray(np.atleast_2d(np.asarray(rows, dtype=float)))
+        n = rows.shape[0]
+        ok, reasons, worst = self._stability(rows)
+        if not check_stability:
+            ok[:] = True
+        n_obj = 2 if self.pareto else 1
+        F = np.empty((n, n_obj))
+        opi_v = np.full(n, math.inf)
+        terms = np.full((n, len(self.scenarios), len(self.units), len(OPI_TERMS)), np.nan)
+        with np.errstate(divide="ignore"):
+            unstable_f = UNSTABLE_BASE + 1.0e6 * np.where(np.isfinite(worst), 1.0 - 1.0 / worst,
+                                                          1.0)
+        F[~ok] = unstable_f[~ok, None]
+        idx = np.flatnonzero(ok)
+        n_runs = idx.size * len(self.cases)
+        if idx.size:
+            t_sim, status, stop = self._simulate(self.controller, rows[idx])
+            terms[idx] = t_sim
+            o = self._scores(t_sim, self._w_opi)
+            if self.pareto:
+                fo = np.column_stack([self._scores(t_sim, self._w_itae),
+                                      self._scores(t_sim, self._w_usqr)])
+            else:
+                fo = o[:, None]
+            survived = np.mean(np.clip(stop / self.duration, 0.0, 1.0), axis=1)
+            for a, i in enumerate(idx):
+                stopped = np.flatnonzero(status[a] != 0)
+                if stopped.size or not np.all(np.isfinite(fo[a])):
+                    s = float(survived[a]) if stopped.size else 1.0
+                    F[i] = DIVERGED_BASE * (2.0 - s)
+                    if stopped.size:
+                        c = stopped[0]
+                        reasons[i] = (f"diverged: case {self.case_labels[c]} "
+                                      f"{STATUS_NAMES[status[a, c]]} at {stop[a, c]:.2f} s")
+                    else:
+                        reasons[i] = "diverged: non-finite OPI term"
+                else:
+                    F[i] = np.minimum(fo[a], FEASIBLE_CAP)
+                    opi_v[i] = o[a]
+        F = F[:, 0] if n_obj == 1 else F
+        return Evaluation(F=F, opi=opi_v, terms=terms, reasons=reasons, n_runs=n_runs)
+
+    def terms_dict(self, terms: np.ndarray) -> dict[str, dict[str, dict[str, float]]]:
+        """One candidate's terms (n_scenarios, n_units, 3) as ``{scenario: {unit: {term: v}}}``."""
+        return {sname: {u: {term: float(terms[si, j, k]) for k, term in enumerate(OPI_TERMS)}
+                        for j, u in enumerate(self.units)}
+                for si, sname in enumerate(self.scenario_names)}
+
+    def opi_of_terms(self, terms: np.ndarray) -> float:
+        """Normalised OPI of one candidate's terms (n_scenarios, n_units, 3)."""
+        return float(self._scores(np.asarray(terms)[None], self._w_opi)[0])
+
+    def pareto_point(self, terms: np.ndarray) -> tuple[float, float]:
+        """The Pareto objectives (normalised weighted ITAE, USQR) of one candidate's terms."""
+        t = np.asarray(terms)[None]
+        return (float(self._scores(t, self._w_itae)[0]), float(self._scores(t, self._w_usqr)[0]))
+
+
+def _check_batchable(scs: tuple[Scenario, ...]) -> None:
+    """Scenarios tuned together must fit one batched simulate call."""
+    if not scs:
+        raise config_error("scenario", "", "at least one scenario")
+    first = scs[0]
+    names = [sc.name for sc in scs]
+    for sc in scs[1:]:
+        if names.count(sc.name) > 1:
+            raise config_error("scenario", sc.name, "each scenario at most once")
+        for attr in ("duration", "T", "h", "position_loop", "plant"):
+            if getattr(sc, attr) != getattr(first, attr):
+                raise config_error(
+                    f"scenario.{sc.name}.{attr}", getattr(sc, attr),
+                    f"the same {attr} as {first.name!r} ({getattr(first, attr)!r}): scenarios "
+                    "tuned together run in one batch",
+                )

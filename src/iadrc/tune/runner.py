@@ -1,0 +1,631 @@
+"""The tuning run: pymoo's GA (or NSGA-II) in ask-and-tell form, checkpointed.
+
+Every generation the algorithm is asked for its candidates, the whole set is
+scored by :class:`~iadrc.tune.objective.Objective` in ONE batched simulation
+(population x cases), the scores are told back, and the algorithm is pickled
+to the checkpoint (atomically). ``KeyboardInterrupt`` (Ctrl-C) leaves the last
+complete generation on disk and returns a result marked ``interrupted``; a
+run resumed from it gives exactly the result of an uninterrupted run with the
+same settings, because the checkpoint holds the algorithm's random generator
+and the evaluation is deterministic.
+
+Algorithms (pymoo 0.6)
+----------------------
+* weighted sum (default): ``pymoo.algorithms.soo.nonconvex.ga.GA`` with its
+  defaults (binary tournament, SBX crossover, polynomial mutation, elitist
+  fitness survival, duplicate elimination), ``population`` candidates per
+  generation, minimising the OPI (eq. 28, normalised);
+* ``pareto=True``: ``pymoo.algorithms.moo.nsga2.NSGA2`` on (ITAE, USQR), each
+  the normalised, unit-weighted sum of eq. (28)'s ITAE or USQR terms.
+
+The initial population is a Latin hypercube over the boxes of the bounds file
+plus ONE seed individual: the starting preset clipped into the boxes. With an
+elitist GA the result is therefore never worse than that seed.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pymoo
+from pymoo.algorithms.moo.nsga2 import NSGA2
+from pymoo.algorithms.soo.nonconvex.ga import GA
+from pymoo.core.evaluator import Evaluator
+from pymoo.core.problem import Problem
+from pymoo.core.sampling import Sampling
+from pymoo.core.termination import NoTermination
+from pymoo.operators.sampling.lhs import LatinHypercubeSampling
+from pymoo.problems.static import StaticProblem
+
+from .. import __version__
+from ..analysis import check_preset
+from ..control import KINDS, preset_with
+from ..errors import config_error
+from ..metrics import OPIWeights
+from ..presets import CHANNELS, Preset, as_preset
+from ..scenarios import Scenario, load_scenario
+from .checkpoint import load_checkpoint, save_checkpoint
+from .objective import Objective
+from .progress import ProgressBar
+from .space import Bounds, SearchSpace, load_bounds
+
+__all__ = [
+    "TuneConfig",
+    "TuneResult",
+    "GenerationInfo",
+    "prepare",
+    "tune",
+    "default_checkpoint",
+]
+
+
+@dataclass(frozen=True)
+class TuneConfig:
+    """Settings of one tuning run.
+
+    Parameters
+    ----------
+    controller : {"iadrc", "lpid", "nlpid"}
+        Controller kind to tune.
+    scenario : str, Path, Scenario, or a sequence of them
+        Tuning scenario(s) (default the packaged ``tracking``: eq. 29 on each
+        unit); a string may list several, comma-separated
+        (``"tracking,disturbance"``): the OPI is then the mean of the
+        per-scenario OPIs (see :mod:`iadrc.tune.objective`).
+    units : tuple of str
+        Units whose parameters are tuned and scored (subset of z, phi, theta, psi).
+    population : int
+        Candidates per generation (>= 4).
+    generations : int
+        Generations, the initial population included (>= 1); the budget is
+        ``population * generations`` candidate evaluations.
+    seed : int
+        Seed of the algorithm's random generator (>= 0).
+    weights : OPIWeights, str, Path or None
+        Eq. (28) weights, or a TOML file of ``[opi.<unit>]`` tables
+        (:meth:`iadrc.metrics.OPIWeights.from_toml`); None: the defaults of
+        :class:`iadrc.metrics.OPIWeights` (units equal, ITAE 0.6, USQR 0.2, UABS 0.2).
+    bounds : Bounds, str, Path or None
+        Search boxes (:func:`iadrc.tune.space.load_bounds`); None: the packaged file.
+    preset : Preset, str or Path
+        Starting preset (default ``paper``): the seed individual, the values of
+        every parameter not tuned, and the default OPI reference.
+    normalise : tuple of (str, Preset | str | Path), optional
+        ``(kind, preset)`` whose eq. (28) terms normalise the OPI (default
+        ``(controller, preset)``). Give all kinds the same one to tune them
+        with the same OPI.
+    pareto : bool
+        NSGA-II on (ITAE, USQR) instead of the GA on the OPI.
+    name : str, optional
+        Name of the output preset (default ``"tuned"``).
+    """
+
+    controller: str
+    scenario: str | Path | Scenario | tuple[str | Path | Scenario, ...] = "tracking"
+    units: tuple[str, ...] = CHANNELS
+    population: int = 50
+    generations: int = 50
+    seed: int = 1
+    weights: OPIWeights | str | Path | None = None
+    bounds: Bounds | str | Path | None = None
+    preset: Preset | str | Path = "paper"
+    normalise: tuple[str, Preset | str | Path] | None = None
+    pareto: bool = False
+    name: str | None = None
+
+
+@dataclass(frozen=True)
+class GenerationInfo:
+    """What the ``on_generation`` callback receives after each saved generation.
+
+    Attributes
+    ----------
+    generation : int
+        Generations completed.
+    total : int
+        Generations of the run.
+    best_F : float
+        Best fitness so far (first objective in the Pareto mode).
+    best_opi : float
+        Best feasible OPI so far (``inf`` if none).
+    n_eval : int
+        Candidate evaluations so far.
+    checkpoint : Path or None
+        Where the state was saved.
+    """
+
+    generation: int
+    total: int
+    best_F: float
+    best_opi: float
+    n_eval: int
+    checkpoint: Path | None
+
+
+@dataclass
+class TuneResult:
+    """Outcome of :func:`tune`.
+
+    Attributes
+    ----------
+    config : TuneConfig
+    preset : Preset or None
+        The tuned preset (the starting preset with the tuned kind's values
+        replaced); None when interrupted or when no candidate was feasible.
+    values : dict of str to float
+        Tuned parameters by layout name (``"phi.k11"``).
+    best_F, best_opi : float
+        Fitness and normalised OPI of the result.
+    start_opi : float
+        OPI of the starting preset itself (1 when it is also the reference),
+        simulated even if the stability check refuses it.
+    start_verdict : str
+        ``"ok"`` or why the GA would penalise the starting preset.
+    start_terms, best_terms : dict
+        Raw eq. (28) terms ``{scenario: {unit: {"uabs", "usqr", "itae"}}}``
+        (each summed over the scenario's cases).
+    normalisers : dict
+        The reference controller's terms, same layout.
+    history : list of dict
+        One entry per generation: generation, n_eval, best_F, best_opi,
+        n_unstable, n_diverged.
+    penalties : list of tuple
+        ``(generation, index, reason)`` of every penalised candidate.
+    generation : int
+        Generations completed.
+    interrupted : bool
+        The run stopped early (Ctrl-C); resume it from ``checkpoint``.
+    feasible : bool
+        The result is a feasible (stable, non-diverging) candidate.
+    stability : list of dict or None
+        :func:`iadrc.analysis.check_preset` of the result (IADRC), ``to_dict`` form.
+    front : list of dict or None
+        Pareto mode: the feasible non-dominated candidates (itae, usqr, opi, values).
+    start_point : tuple of float or None
+        Pareto mode: (ITAE, USQR) objectives of the starting preset.
+    provenance : dict
+        What is written into the output preset.
+    checkpoint, out : Path or None
+        Files written.
+    files : list of Path
+        Every output file written.
+    """
+
+    config: TuneConfig
+    preset: Preset | None
+    values: dict[str, float]
+    best_F: float
+    best_opi: float
+    start_opi: float
+    start_verdict: str
+    start_terms: dict[str, dict[str, dict[str, float]]]
+    best_terms: dict[str, dict[str, dict[str, float]]]
+    normalisers: dict[str, dict[str, dict[str, float]]]
+    history: list[dict[str, Any]]
+    penalties: list[tuple[int, int, str]]
+    generation: int
+    interrupted: bool
+    feasible: bool
+    stability: list[dict[str, Any]] | None = None
+    front: list[dict[str, Any]] | None = None
+    start_point: tuple[float, float] | None = None
+    provenance: dict[str, Any] = field(default_factory=dict)
+    checkpoint: Path | None = None
+    out: Path | None = None
+    files: list[Path] = field(default_factory=list)
+
+
+# ---------------------------------------------------------------------------
+# setup
+# ---------------------------------------------------------------------------
+@dataclass
+class _Setup:
+    config: TuneConfig
+    scenarios: tuple[Scenario, ...]
+    start: Preset
+    weights: OPIWeights
+    bounds: Bounds
+    space: SearchSpace
+    objective: Objective
+    fingerprint: dict[str, Any]
+
+
+def _int(name: str, v: Any, lo: int, hi: int | None = None) -> int:
+    if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo or (
+            hi is not None and v > hi):
+        rng = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
+        raise config_error(name, v, f"an integer {rng}")
+    return int(v)
+
+
+def _units(units: Any) -> tuple[str, ...]:
+    if isinstance(units, str):
+        units = tuple(u.strip() for u in units.split(",") if u.strip())
+    units = tuple(units)
+    if not units:
+        raise config_error("units", units, f"a non-empty subset of {list(CHANNELS)}")
+    for u in units:
+        if u not in CHANNELS:
+            raise config_error("units", u, f"units among {list(CHANNELS)}")
+    if len(set(units)) != len(units):
+        raise config_error("units", ",".join(units), "each unit at most once")
+    return tuple(u for u in CHANNELS if u in units)
+
+
+def _weights(w: Any) -> OPIWeights:
+    if w is None:
+        return OPIWeights()
+    if isinstance(w, OPIWeights):
+        return w
+    p = Path(w)
+    if not p.is_file():
+        raise config_error("weights", str(w), "an existing TOML file of [opi.<unit>] tables")
+    import tomllib
+
+    try:
+        return OPIWeights.from_toml(p)
+    except tomllib.TOMLDecodeError as exc:
+        raise config_error("weights", str(w), f"a valid TOML file ({exc})") from None
+
+
+def _digest(obj: Any) -> str:
+    return hashlib.sha256(repr(obj).encode()).hexdigest()[:16]
+
+
+def prepare(config: TuneConfig) -> _Setup:
+    """Validate a configuration and build its objective (runs the reference controller once).
+
+    Raises
+    ------
+    ConfigError
+        For any invalid setting, naming it.
+    """
+    if config.controller not in KINDS:
+        raise config_error("controller", config.controller, f"one of {list(KINDS)}")
+    _int("population", config.population, 4, 100_000)
+    _int("generations", config.generations, 1)
+    _int("seed", config.seed, 0, 2**32 - 1)
+    units = _units(config.units)
+    config = replace(config, units=units)
+    scenarios = _scenarios(config.scenario)
+    start = as_preset(config.preset)
+    start.require(config.controller)
+    weights = _weights(config.weights)
+    bounds = config.bounds if isinstance(config.bounds, Bounds) else load_bounds(config.bounds)
+    space = SearchSpace(config.controller, bounds.for_kind(config.controller, units))
+    reference = None
+    if config.normalise is not None:
+        rk, rp = config.normalise
+        if rk not in KINDS:
+            raise config_error("normalise", rk, f"a controller kind among {list(KINDS)}")
+        reference = (rk, as_preset(rp))
+        reference[1].require(rk)
+    sim_bounds = bounds.sim_bounds(_tightest([sc.bounds for sc in scenarios]))
+    objective = Objective(config.controller, start, scenarios, space, weights, sim_bounds,
+                          reference=reference, pareto=config.pareto)
+    ref_kind, ref_preset = objective.reference
+    fingerprint = {
+        "controller": config.controller,
+        "scenario": [sc.name for sc in scenarios],
+        "scenario_digest": [_digest(replace(sc, source="")) for sc in scenarios],
+        "units": list(units),
+        "population": config.population,
+        "seed": config.seed,
+        "weights": objective.weights.to_dict(),
+        "bounds": {b.name: b.to_dict() for b in space.params},
+        "limits": {k: getattr(sim_bounds, k) for k in
+                   ("altitude_min", "altitude_max", "speed_max", "tilt_max_deg")},
+        "start_digest": _digest(start.to_dict()),
+        "normalise": f"{ref_kind}:{ref_preset.name}",
+        "normalise_digest": _digest(ref_preset.to_dict()),
+        "pareto": bool(config.pareto),
+    }
+    return _Setup(config, scenarios, start, weights, bounds, space, objective, fingerprint)
+
+
+def _scenarios(spec: Any) -> tuple[Scenario, ...]:
+    if isinstance(spec, str):
+        spec = [s.strip() for s in spec.split(",") if s.strip()]
+    elif isinstance(spec, Path | Scenario):
+        spec = [spec]
+    spec = list(spec)
+    if not spec:
+        raise config_error("scenario", "", "one or more scenario names or files")
+    return tuple(load_scenario(s) for s in spec)
+
+
+def _tightest(bounds: list) -> Any:
+    from ..sim import SimBounds
+
+    return SimBounds(
+        altitude_min=max(b.altitude_min for b in bounds),
+        altitude_max=min(b.altitude_max for b in bounds),
+        speed_max=min(b.speed_max for b in bounds),
+        tilt_max_deg=min(b.tilt_max_deg for b in bounds),
+    )
+
+
+class _SeededSampling(Sampling):
+    """Latin hypercube of ``n - 1`` points plus the seed individual ``x_start``."""
+
+    def __init__(self, x_start: np.ndarray) -> None:
+        super().__init__()
+        self.x_start = np.asarray(x_start, dtype=float)
+
+    def _do(self, problem, n_samples, *args, random_state=None, **kwargs):
+        lhs = LatinHypercubeSampling()._do(problem, n_samples - 1, random_state=random_state)
+        return np.vstack([self.x_start[None, :], lhs])
+
+
+def _algorithm(setup: _Setup):
+    sp = setup.space
+    x_start = sp.encode(setup.objective.base_row[sp.slots][None, :])[0]
+    sampling = _SeededSampling(x_start)
+    n = setup.config.population
+    algo = NSGA2(pop_size=n, sampling=sampling) if setup.config.pareto else GA(
+        pop_size=n, sampling=sampling, eliminate_duplicates=True)
+    problem = Problem(n_var=sp.n_var, n_obj=2 if setup.config.pareto else 1, xl=sp.xl, xu=sp.xu)
+    algo.setup(problem, termination=NoTermination(), seed=setup.config.seed, verbose=False)
+    return algo
+
+
+def default_checkpoint(out: str | Path) -> Path:
+    """Checkpoint path of an output preset: ``<out>.ckpt`` beside it."""
+    out = Path(out)
+    return out.with_name(out.name + ".ckpt")
+
+
+# ---------------------------------------------------------------------------
+# the run
+# ---------------------------------------------------------------------------
+def _check_fingerprint(saved: dict[str, Any], now: dict[str, Any]) -> None:
+    for key, v in now.items():
+        if saved.get(key) != v:
+            raise config_error(
+                f"resume.{key}", v,
+                f"the value the checkpoint was made with ({saved.get(key)!r}); "
+                "resume with the same settings (only --generations may change)",
+            )
+
+
+def _best(algo, pareto: bool) -> Any:
+    """The best individual of the algorithm (Pareto: the feasible front member of least OPI)."""
+    opt = algo.opt
+    if not pareto:
+        return opt[0]
+    ok = [ind for ind in opt if ind.get("reason") == "ok"]
+    pool = ok or list(opt)
+    return min(pool, key=lambda ind: (float(ind.get("opi")), float(ind.F[0])))
+
+
+def tune(
+    config: TuneConfig,
+    out: str | Path | None = None,
+    checkpoint: str | Path | None = None,
+    resume: bool = False,
+    progress: bool | ProgressBar = True,
+    on_generation: Callable[[GenerationInfo], None] | None = None,
+) -> TuneResult:
+    """Tune one controller kind with pymoo's GA (or NSGA-II) on the OPI of eq. (28).
+
+    Parameters
+    ----------
+    config : TuneConfig
+        The run's settings.
+    out : str or Path, optional
+        Output preset TOML (plus ``<stem>.json``: history and penalties; in
+        the Pareto mode ``<stem>.pareto.csv`` and ``<stem>.pareto.png``).
+        None: write nothing but the checkpoint.
+    checkpoint : str or Path, optional
+        Checkpoint file, saved after every generation (default
+        ``<out>.ckpt``; none when both are None).
+    resume : bool
+        Continue from ``checkpoint`` (which must exist and match ``config``;
+        ``generations`` may be larger than when it was written).
+    progress : bool or ProgressBar
+        Draw the progress bar on stderr (or use the one given).
+    on_generation : callable, optional
+        Called with a :class:`GenerationInfo` after each generation is saved;
+        raising ``KeyboardInterrupt`` there stops the run like Ctrl-C.
+
+    Returns
+    -------
+    TuneResult
+        ``interrupted`` is True when the run was stopped early; its
+        checkpoint then holds the last complete generation.
+
+    Raises
+    ------
+    ConfigError
+        Invalid settings, a reference controller that cannot normalise the
+        OPI, a missing or mismatching checkpoint on resume.
+    """
+    setup = prepare(config)
+    config = setup.config
+    obj = setup.objective
+    ckpt = Path(checkpoint) if checkpoint is not None else (
+        default_checkpoint(out) if out is not None else None)
+    if resume:
+        if ckpt is None:
+            raise config_error("resume", None, "a checkpoint path (give --out or --checkpoint)")
+        state = load_checkpoint(ckpt)
+        _check_fingerprint(state["fingerprint"], setup.fingerprint)
+        algo = state["algorithm"]
+        gen = int(state["generation"])
+        history = list(state["history"])
+        penalties = list(state["penalties"])
+        n_eval = int(state["n_eval"])
+        if config.generations < gen:
+            raise config_error("generations", config.generations,
+                               f"at least the {gen} generations the checkpoint already holds")
+    else:
+        algo = _algorithm(setup)
+        gen, history, penalties, n_eval = 0, [], [], 0
+    bar = progress if isinstance(progress, ProgressBar) else ProgressBar(
+        config.generations, start=gen, label=f"tune {config.controller}", enabled=bool(progress))
+    problem = algo.problem
+    interrupted = False
+    saved = gen
+    try:
+        while gen < config.generations:
+            pop = algo.ask()
+            ev = obj.evaluate(pop.get("X"))
+            F = ev.F if config.pareto else ev.F[:, None]
+            Evaluator().eval(StaticProblem(problem, F=F), pop)
+            pop.set("opi", ev.opi)
+            pop.set("terms", ev.terms)
+            pop.set("reason", np.array(ev.reasons, dtype=object))
+            algo.tell(infills=pop)
+            gen += 1
+            n_eval += len(pop)
+            pen = ev.penalised
+            penalties.extend((gen, int(i), ev.reasons[i]) for i in np.flatnonzero(pen))
+            best = _best(algo, config.pareto)
+            entry = {
+                "generation": gen,
+                "n_eval": n_eval,
+                "best_F": float(best.F[0]),
+                "best_opi": float(best.get("opi")),
+                "n_unstable": int(sum(r.startswith("unstable") for r in ev.reasons)),
+                "n_diverged": int(sum(r.startswith("diverged") for r in ev.reasons)),
+            }
+            history.append(entry)
+            if ckpt is not None:
+                save_checkpoint(ckpt, {
+                    "fingerprint": setup.fingerprint, "algorithm": algo, "generation": gen,
+                    "history": history, "penalties": penalties, "n_eval": n_eval,
+                })
+            saved = gen
+            bar.update(gen, entry["best_opi"], len(pop))
+            if on_generation is not None:
+                on_generation(GenerationInfo(gen, config.generations, entry["best_F"],
+                                             entry["best_opi"], n_eval, ckpt))
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        bar.close()
+
+    start_ev = obj.evaluate_rows(obj.base_row[None, :], check_stability=False)
+    start_terms = obj.terms_dict(start_ev.terms[0])
+    common = dict(
+        config=config, normalisers=obj.normalisers, history=history, penalties=penalties,
+        start_opi=float(start_ev.opi[0]), start_verdict=start_ev.reasons[0],
+        start_terms=start_terms, checkpoint=ckpt,
+    )
+    if interrupted:
+        # report what the checkpoint holds: the generations completed AND saved
+        common["history"] = history = history[:saved]
+        common["penalties"] = [p for p in penalties if p[0] <= saved]
+        last = history[-1] if history else {"best_F": math.inf, "best_opi": math.inf}
+        return TuneResult(preset=None, values={}, best_F=last["best_F"],
+                          best_opi=last["best_opi"], best_terms={}, generation=saved,
+                          interrupted=True, feasible=False, **common)
+
+    best = _best(algo, config.pareto)
+    values = setup.space.values(best.X)
+    feasible = best.get("reason") == "ok"
+    best_terms = obj.terms_dict(np.asarray(best.get("terms")))
+    front = _front(algo, setup) if config.pareto else None
+    result = TuneResult(
+        preset=None, values=values, best_F=float(best.F[0]), best_opi=float(best.get("opi")),
+        best_terms=best_terms, generation=gen, interrupted=False, feasible=feasible,
+        front=front, **common,
+    )
+    if config.pareto:
+        result.start_point = obj.pareto_point(start_ev.terms[0])
+    if feasible:
+        name = config.name or "tuned"
+        tuned = preset_with(setup.start, config.controller, values, name=name)
+        result.stability = _stability(tuned, setup) if config.controller == "iadrc" else None
+        result.provenance = _provenance(setup, result, best.get("reason"))
+        result.preset = replace(tuned, description=_description(setup, result))
+        if out is not None:
+            result.out = Path(out)
+            result.files = _write_outputs(result, setup, Path(out))
+    return result
+
+
+def _front(algo, setup: _Setup) -> list[dict[str, Any]]:
+    rows = []
+    for ind in algo.opt:
+        if ind.get("reason") != "ok":
+            continue
+        rows.append({"itae": float(ind.F[0]), "usqr": float(ind.F[1]),
+                     "opi": float(ind.get("opi")), "values": setup.space.values(ind.X)})
+    rows.sort(key=lambda r: (r["itae"], r["usqr"]))
+    return rows
+
+
+def _stability(preset: Preset, setup: _Setup) -> list[dict[str, Any]]:
+    obj = setup.objective
+    checks = check_preset(preset, T=obj.T, plant=obj.plant, sector=True)
+    keys = ("unit", "stable", "closed_loop_radius", "observer_radius", "wn", "zeta",
+            "routh_hurwitz_ok", "controller_hurwitz_ok")
+    return [{k: s.to_dict()[k] for k in keys} for s in checks]
+
+
+def _description(setup: _Setup, res: TuneResult) -> str:
+    c = setup.config
+    mode = "NSGA-II (ITAE, USQR), least-OPI front member" if c.pareto else "GA on the OPI"
+    return (f"{c.controller} gains tuned by iadrc tune ({mode}) on "
+            f"{'+'.join(setup.objective.scenario_names)}: "
+            f"OPI {res.best_opi:.4g} vs {res.start_opi:.4g} for the start "
+            f"({setup.start.name}); other sections as in {setup.start.name}")
+
+
+def _provenance(setup: _Setup, res: TuneResult, reason: str) -> dict[str, Any]:
+    c = setup.config
+    ref_kind, ref_preset = setup.objective.reference
+    algo = "pymoo NSGA2 on (ITAE, USQR)" if c.pareto else "pymoo GA on the OPI"
+    return {
+        "tool": "iadrc tune",
+        "iadrc_version": __version__,
+        "pymoo_version": pymoo.__version__,
+        "date": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        "controller": c.controller,
+        "algorithm": f"{algo} (SBX, polynomial mutation, tournament; defaults of pymoo)",
+        "scenario": "+".join(setup.objective.scenario_names),
+        "cases": list(setup.objective.case_labels),
+        "units": list(c.units),
+        "seed": c.seed,
+        "population": c.population,
+        "generations": res.generation,
+        "evaluations": res.history[-1]["n_eval"] if res.history else 0,
+        "start_preset": setup.start.name,
+        "normalised_by": f"{ref_kind}:{ref_preset.name}",
+        "start_opi": res.start_opi,
+        "start_verdict": res.start_verdict,
+        "final_opi": res.best_opi,
+        "bounds_file": setup.bounds.source,
+        "bounds": {b.name: [b.lower, b.upper, b.scale] for b in setup.space.params},
+        "weights": setup.objective.weights.to_dict(),
+        "final_terms": res.best_terms,
+        "start_terms": res.start_terms,
+        "normalisers": res.normalisers,
+        "stable": None if res.stability is None else all(s["stable"] for s in res.stability),
+        "stability": None if res.stability is None else {
+            s["unit"]: {"stable": bool(s["stable"]), "radius": s["closed_loop_radius"]}
+            for s in res.stability},
+        "verdict": reason,
+    }
+
+
+# ---------------------------------------------------------------------------
+# output files
+# ---------------------------------------------------------------------------
+def _write_outputs(res: TuneResult, setup: _Setup, out: Path) -> list[Path]:
+    from . import output
+
+    files = [output.write_preset(out, res.preset, setup.config.controller, res.provenance,
+                                 setup.start)]
+    files.append(output.write_report(out.with_suffix(".json"), res))
+    if res.front is not None:
+        files.extend(output.write_front(out, res, setup.space.names))
+    return files

@@ -1,0 +1,356 @@
+"""The tuner's search space: parameter bounds per controller kind and unit, from TOML.
+
+A bounds file (the packaged default is ``iadrc/tune/bounds.toml``; its
+comments explain every number) has one table per controller kind and unit,
+``[<kind>.<unit>]``, whose keys are fields of that kind's preset table
+(:class:`iadrc.presets.IADRCUnit`, ``LPIDUnit``, ``NLPIDUnit``)::
+
+    [iadrc.phi]
+    omega_o = [10.0, 300.0, "log"]          # [lower, upper, scale]
+    b0 = { lower = 5.9e-4, upper = 5.9e-3, scale = "log" }
+    alpha1 = [0.8, 1.2]                     # scale "lin" by default
+
+and an optional ``[limits]`` table of :class:`iadrc.sim.SimBounds` fields that
+stop a diverging candidate's run early.
+
+Scales
+------
+``"lin"``: the GA variable is the value itself. ``"log"``: the GA variable is
+``log10(value)``, searched uniformly between ``log10(lower)`` and
+``log10(upper)``; use it for scale parameters whose sensible values span
+decades (observer bandwidths, input gains, feedback gains), so that crossover
+and mutation act on ratios, not on absolute steps dominated by the upper end.
+
+Validation (:class:`~iadrc.errors.ConfigError` naming the key, e.g.
+``bounds.iadrc.phi.b0.lower``): kinds, units and fields must exist (the
+output limits ``u_min``/``u_max`` cannot be tuned); ``lower < upper``, both
+finite; the preset's own rule for the field holds at the lower end (``> 0``
+for ``omega_o``, ``b0``, ITD ``R``/``beta``/``gamma``, the powers ``alpha_i``
+and ``int_limit``; ``>= 0`` for gains and ``mu_i``); ``"log"`` needs
+``lower > 0``.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..control import param_layout
+from ..errors import ConfigError, config_error
+from ..presets import CHANNELS, IADRCUnit, LPIDUnit, NLPIDUnit
+from ..sim import SimBounds
+
+__all__ = ["KIND_UNITS", "ParamBound", "Bounds", "SearchSpace", "load_bounds", "default_bounds"]
+
+#: Preset dataclass of each controller kind (the fields that may be bounded).
+KIND_UNITS: dict[str, type] = {"iadrc": IADRCUnit, "lpid": LPIDUnit, "nlpid": NLPIDUnit}
+_SCALES = ("lin", "log")
+_NOT_TUNABLE = ("u_min", "u_max")
+
+
+@dataclass(frozen=True)
+class ParamBound:
+    """Box of one tuned parameter.
+
+    Parameters
+    ----------
+    name : str
+        Layout name ``"<unit>.<field>"``, e.g. ``"phi.b0"``
+        (:func:`iadrc.control.param_layout`).
+    lower, upper : float
+        Bounds in the parameter's own unit (``lower < upper``).
+    scale : {"lin", "log"}
+        Search scale (see the module docstring).
+    """
+
+    name: str
+    lower: float
+    upper: float
+    scale: str = "lin"
+
+    @property
+    def unit(self) -> str:
+        """The unit (channel) the parameter belongs to."""
+        return self.name.split(".", 1)[0]
+
+    @property
+    def field(self) -> str:
+        """The preset field, e.g. ``"b0"``."""
+        return self.name.split(".", 1)[1]
+
+    def to_gene(self, value: np.ndarray | float) -> np.ndarray:
+        """Parameter value(s) to GA variable(s), clipped into the box."""
+        v = np.clip(np.asarray(value, dtype=float), self.lower, self.upper)
+        return np.log10(v) if self.scale == "log" else v
+
+    def from_gene(self, gene: np.ndarray | float) -> np.ndarray:
+        """GA variable(s) to parameter value(s), clipped into the box."""
+        g = np.asarray(gene, dtype=float)
+        v = 10.0**g if self.scale == "log" else g
+        return np.clip(v, self.lower, self.upper)
+
+    @property
+    def gene_bounds(self) -> tuple[float, float]:
+        """``(xl, xu)`` of the GA variable."""
+        if self.scale == "log":
+            return math.log10(self.lower), math.log10(self.upper)
+        return self.lower, self.upper
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"lower": .., "upper": .., "scale": ..}``."""
+        return {"lower": self.lower, "upper": self.upper, "scale": self.scale}
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """A validated bounds file: boxes per kind and the divergence limits.
+
+    Parameters
+    ----------
+    params : dict of str to tuple of ParamBound
+        Per kind (``iadrc``, ``lpid``, ``nlpid``), the boxes in file order
+        (units z, phi, theta, psi first to last, fields in file order).
+    limits : dict of str to float
+        :class:`iadrc.sim.SimBounds` fields given in ``[limits]``.
+    source : str
+        File it was read from.
+    """
+
+    params: dict[str, tuple[ParamBound, ...]]
+    limits: dict[str, float]
+    source: str = ""
+
+    def for_kind(self, kind: str, units: tuple[str, ...] = CHANNELS) -> tuple[ParamBound, ...]:
+        """The boxes of one kind restricted to ``units``, in unit order z, phi, theta, psi."""
+        boxes = self.params.get(kind, ())
+        out = tuple(b for u in CHANNELS if u in units for b in boxes if b.unit == u)
+        if not out:
+            raise config_error(
+                f"bounds.{kind}", "<missing>",
+                f"at least one bounded parameter for the units {list(units)} "
+                f"in {self.source or 'the bounds file'}",
+            )
+        return out
+
+    def sim_bounds(self, scenario_bounds: SimBounds) -> SimBounds:
+        """The tighter of the scenario's bounds and ``[limits]``."""
+        d = {f.name: getattr(scenario_bounds, f.name) for f in fields(SimBounds)}
+        for k, v in self.limits.items():
+            d[k] = max(d[k], v) if k == "altitude_min" else min(d[k], v)
+        return SimBounds(**d)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Nested mapping in the file schema (tables of lower/upper/scale)."""
+        out: dict[str, Any] = {"limits": dict(self.limits)}
+        for kind, boxes in self.params.items():
+            sec: dict[str, Any] = {}
+            for b in boxes:
+                sec.setdefault(b.unit, {})[b.field] = b.to_dict()
+            out[kind] = sec
+        return out
+
+
+def _number(where: str, v: Any) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise config_error(where, v, "a finite number")
+    return float(v)
+
+
+def _box(where: str, spec: Any) -> tuple[float, float, str]:
+    if isinstance(spec, list):
+        if len(spec) not in (2, 3):
+            raise config_error(where, spec, '[lower, upper] or [lower, upper, "lin" | "log"]')
+        lo = _number(f"{where}.lower", spec[0])
+        hi = _number(f"{where}.upper", spec[1])
+        scale = spec[2] if len(spec) == 3 else "lin"
+    elif isinstance(spec, dict):
+        for k in spec:
+            if k not in ("lower", "upper", "scale"):
+                raise config_error(f"{where}.{k}", spec[k],
+                                   "a key among ['lower', 'upper', 'scale']")
+        for k in ("lower", "upper"):
+            if k not in spec:
+                raise config_error(f"{where}.{k}", "<missing>", "a required key")
+        lo = _number(f"{where}.lower", spec["lower"])
+        hi = _number(f"{where}.upper", spec["upper"])
+        scale = spec.get("scale", "lin")
+    else:
+        raise config_error(where, spec, '[lower, upper, scale] or {lower, upper, scale}')
+    if scale not in _SCALES:
+        raise config_error(f"{where}.scale", scale, f"one of {list(_SCALES)}")
+    if not lo < hi:
+        raise config_error(f"{where}.upper", hi, f"a bound above lower = {lo:g}")
+    return lo, hi, scale
+
+
+_RULE_TEXT = {
+    "pos": "a lower bound > 0 (the preset requires a positive value)",
+    "intlim": "a lower bound > 0 (the preset requires a positive value)",
+    "nonneg": "a lower bound >= 0 (the preset requires a value >= 0)",
+}
+
+
+def _parse(data: Any, source: str) -> Bounds:
+    if not isinstance(data, dict):
+        raise config_error("bounds", data, "a table")
+    top = ("limits", *KIND_UNITS)
+    for key in data:
+        if key not in top:
+            raise config_error(f"bounds.{key}", data[key], f"a table among {list(top)}")
+    limits_data = data.get("limits", {})
+    if not isinstance(limits_data, dict):
+        raise config_error("bounds.limits", limits_data, "a table of SimBounds fields")
+    allowed = [f.name for f in fields(SimBounds)]
+    limits = {}
+    for k, v in limits_data.items():
+        if k not in allowed:
+            raise config_error(f"bounds.limits.{k}", v, f"a key among {allowed}")
+        limits[k] = _number(f"bounds.limits.{k}", v)
+    try:
+        SimBounds(**limits)
+    except ConfigError as exc:
+        raise ConfigError(f"bounds.limits: {exc}") from None
+    params: dict[str, tuple[ParamBound, ...]] = {}
+    for kind, ucls in KIND_UNITS.items():
+        if kind not in data:
+            continue
+        sec = data[kind]
+        if not isinstance(sec, dict):
+            raise config_error(f"bounds.{kind}", sec, f"a table of units among {list(CHANNELS)}")
+        meta = {f.name: f.metadata.get("rule") for f in fields(ucls)}
+        boxes = []
+        for unit, table in sec.items():
+            where = f"bounds.{kind}.{unit}"
+            if unit not in CHANNELS:
+                raise config_error(where, table, f"a unit among {list(CHANNELS)}")
+            if not isinstance(table, dict):
+                raise config_error(where, table, "a table of parameter bounds")
+            for name, spec in table.items():
+                w = f"{where}.{name}"
+                if name not in meta or name in _NOT_TUNABLE:
+                    tunable = [n for n in meta if n not in _NOT_TUNABLE]
+                    raise config_error(w, spec, f"a tunable {kind} parameter among {tunable}")
+                lo, hi, scale = _box(w, spec)
+                rule = meta[name]
+                if rule in ("pos", "intlim") and not lo > 0:
+                    raise config_error(f"{w}.lower", lo, _RULE_TEXT[rule])
+                if rule == "nonneg" and lo < 0:
+                    raise config_error(f"{w}.lower", lo, _RULE_TEXT[rule])
+                if scale == "log" and not lo > 0:
+                    raise config_error(f"{w}.lower", lo, 'a lower bound > 0 for scale "log"')
+                boxes.append(ParamBound(f"{unit}.{name}", lo, hi, scale))
+        params[kind] = tuple(boxes)
+    return Bounds(params=params, limits=limits, source=source)
+
+
+def load_bounds(path: str | Path | None = None) -> Bounds:
+    """Read and validate a bounds file (the packaged default when ``path`` is None).
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        A TOML file in the schema of the module docstring.
+
+    Returns
+    -------
+    Bounds
+
+    Raises
+    ------
+    ConfigError
+        Missing file, invalid TOML or any invalid entry (the message names the
+        key path, e.g. ``bounds.iadrc.phi.b0.lower``).
+    """
+    if path is None:
+        res = resources.files(__package__).joinpath("bounds.toml")
+        with res.open("rb") as fh:
+            return _parse(tomllib.load(fh), "bounds.toml (packaged)")
+    p = Path(path)
+    if not p.is_file():
+        raise config_error("bounds", str(path), "an existing bounds TOML file")
+    try:
+        with p.open("rb") as fh:
+            data = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise config_error("bounds", str(path), f"a valid TOML file ({exc})") from None
+    return _parse(data, str(p))
+
+
+def default_bounds() -> Bounds:
+    """The packaged bounds (``iadrc/tune/bounds.toml``)."""
+    return load_bounds(None)
+
+
+@dataclass(frozen=True)
+class SearchSpace:
+    """The GA's variables for one controller kind: boxes and their layout slots.
+
+    Parameters
+    ----------
+    kind : {"iadrc", "lpid", "nlpid"}
+    params : tuple of ParamBound
+        One per GA variable, in order.
+    """
+
+    kind: str
+    params: tuple[ParamBound, ...]
+
+    @property
+    def n_var(self) -> int:
+        """Number of GA variables."""
+        return len(self.params)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Layout names of the variables, e.g. ``("z.omega_o", ...)``."""
+        return tuple(b.name for b in self.params)
+
+    @property
+    def units(self) -> tuple[str, ...]:
+        """Units that have at least one tuned parameter, in order z, phi, theta, psi."""
+        have = {b.unit for b in self.params}
+        return tuple(u for u in CHANNELS if u in have)
+
+    @property
+    def slots(self) -> np.ndarray:
+        """Index of each variable in a parameter row (int array, shape (n_var,))."""
+        lay = param_layout(self.kind)
+        return np.array([lay[n] for n in self.names], dtype=np.int64)
+
+    @property
+    def xl(self) -> np.ndarray:
+        """Lower GA bounds, shape (n_var,)."""
+        return np.array([b.gene_bounds[0] for b in self.params])
+
+    @property
+    def xu(self) -> np.ndarray:
+        """Upper GA bounds, shape (n_var,)."""
+        return np.array([b.gene_bounds[1] for b in self.params])
+
+    def decode(self, X: np.ndarray) -> np.ndarray:
+        """GA variables (n, n_var) to parameter values (n, n_var) in their own units."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        return np.column_stack([b.from_gene(X[:, i]) for i, b in enumerate(self.params)])
+
+    def encode(self, values: np.ndarray) -> np.ndarray:
+        """Parameter values (n, n_var) to GA variables (n, n_var), clipped into the boxes."""
+        V = np.atleast_2d(np.asarray(values, dtype=float))
+        return np.column_stack([b.to_gene(V[:, i]) for i, b in enumerate(self.params)])
+
+    def rows(self, base_row: np.ndarray, X: np.ndarray) -> np.ndarray:
+        """Parameter rows (n, N_PARAMS): ``base_row`` with the decoded ``X`` written in."""
+        V = self.decode(X)
+        out = np.repeat(np.asarray(base_row, dtype=float)[None, :], V.shape[0], axis=0)
+        out[:, self.slots] = V
+        return np.ascontiguousarray(out)
+
+    def values(self, x: np.ndarray) -> dict[str, float]:
+        """One candidate's GA variables (n_var,) as ``{layout name: value}``."""
+        v = self.decode(np.asarray(x, dtype=float)[None, :])[0]
+        return {n: float(val) for n, val in zip(self.names, v, strict=True)}
