@@ -213,3 +213,26 @@ def test_controller_built_for_another_period_is_refused():
     ctrl.meta["control_period"] = 0.02
     with pytest.raises(ConfigError, match="built for, 0.02 s"):
         simulate(ctrl, duration=1.0, T=0.01)
+
+
+def test_selected_series_match_full_record():
+    full = simulate(wiggle(), duration=2.0, x0=X0, schedule=SCHED)
+    part = simulate(wiggle(), duration=2.0, x0=X0, schedule=SCHED, record=("states", "commands"))
+    np.testing.assert_array_equal(part.states, full.states)
+    np.testing.assert_array_equal(part.commands, full.commands)
+    assert part.refs.shape == (1, 1, 6) and np.isnan(part.refs).all()
+    assert part.signals.shape[1] == 1
+    with pytest.raises(ConfigError, match="record = 'state'"):
+        simulate(wiggle(), duration=1.0, record=("state",))
+
+
+def test_stopped_run_rows_are_nan_after_the_stop():
+    tau = 0.01
+    const = CompiledController(_const_step, [[P.m * P.g, tau, 0.0, 0.0], [P.m * P.g, 0, 0, 0]],
+                               lambda x, r: np.zeros((x.shape[0], 0)))
+    res = simulate(const, duration=3.0)
+    n = res.n_valid[0]
+    assert n < res.t.shape[0]
+    for arr in (res.states, res.refs, res.commands, res.disturbances):
+        assert np.isnan(arr[0, n:]).all() and np.isfinite(arr[0, :n]).all()
+        assert np.isfinite(arr[1]).all()

@@ -37,6 +37,7 @@ from .layout import (
     H_POS,
     H_T,
     I_WO,
+    KERNEL,
     KIND_IADRC,
     KIND_LPID,
     KIND_NLPID,
@@ -57,7 +58,7 @@ from .position import position_step
 __all__ = ["quad_step"]
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _fail(cmd, sig):  # pragma: no cover - compiled
     for i in range(4):
         cmd[i] = math.nan
@@ -65,7 +66,7 @@ def _fail(cmd, sig):  # pragma: no cover - compiled
         sig[i] = math.nan
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def quad_step(t, x, ref, cstate, cparams, cmd, sig):  # pragma: no cover - compiled
     """Quadrotor controller step (controller contract of :mod:`iadrc.sim.controller`).
 

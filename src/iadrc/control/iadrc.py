@@ -55,6 +55,7 @@ from .layout import (
     I_UMAX,
     I_UMIN,
     I_WO,
+    KERNEL,
     LAW_LITERAL,
     S_R1,
     S_R2,
@@ -66,7 +67,7 @@ from .nlpd import nlpd
 __all__ = ["iadrc_step"]
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def iadrc_step(r, y, s, p, T, itd_form, law, obs_mode, u_ff):  # pragma: no cover - compiled
     """One period of an IADRC unit; updates its state ``s`` in place.
 

@@ -33,6 +33,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .layout import KERNEL
+
 __all__ = ["ITD_ERROR", "ITD_LITERAL", "ITD_H_LAMBDA", "itd_rhs", "itd_substeps", "itd_step",
            "run_itd"]
 
@@ -44,7 +46,7 @@ ITD_LITERAL = 1
 ITD_H_LAMBDA = 0.5
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def itd_rhs(r1, r2, r, R, alpha, beta, gamma, form):  # pragma: no cover - compiled
     """Right-hand side of eq. (3).
 
@@ -71,7 +73,7 @@ def itd_rhs(r1, r2, r, R, alpha, beta, gamma, form):  # pragma: no cover - compi
     return r2, -R * R * math.tanh(m / gamma) - R * r2
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def itd_substeps(T, R, beta, gamma):  # pragma: no cover - compiled
     """Number of RK4 sub-steps per control period T (s), at least 1."""
     lam = R * max(1.0, math.sqrt(beta / gamma))
@@ -79,7 +81,7 @@ def itd_substeps(T, R, beta, gamma):  # pragma: no cover - compiled
     return max(n, 1)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def itd_step(s, r, T, R, alpha, beta, gamma, form):  # pragma: no cover - compiled
     """Advance the ITD state ``s = [r1, r2]`` (float64[2], in place) by T s, r held.
 
@@ -111,7 +113,7 @@ def itd_step(s, r, T, R, alpha, beta, gamma, form):  # pragma: no cover - compil
     s[1] = r2
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _run_itd(r, T, R, alpha, beta, gamma, form, r10, r20, out):  # pragma: no cover - compiled
     s = np.array([r10, r20])
     for k in range(r.shape[0]):

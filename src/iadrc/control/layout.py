@@ -58,6 +58,12 @@ LAW_LITERAL = 1
 DERIV_MEASUREMENT = 0
 DERIV_ERROR = 1
 
+#: numba options of every control kernel: cached; no ZeroDivisionError checks
+#: (``error_model="numpy"``: x/0 gives inf or NaN, which the simulator reports);
+#: floating-point contraction and reassociation allowed, but NaN and inf keep
+#: their meaning (no ``nnan``/``ninf``). About 1.5 times faster than the defaults.
+KERNEL = {"cache": True, "error_model": "numpy", "fastmath": {"contract", "arcp", "nsz", "reassoc"}}
+
 # --- parameter row ----------------------------------------------------------
 H_KIND = 0
 H_T = 1

@@ -49,6 +49,7 @@ import numpy as np
 from numba import njit
 
 from ..errors import ConfigError, config_error
+from .layout import KERNEL
 
 __all__ = [
     "OBS_CURRENT",
@@ -69,7 +70,7 @@ OBS_EULER = 1
 EULER_LIMIT = 2.0
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def current_gains(wo, T):  # pragma: no cover - compiled
     """Current-estimator gains ``(L1, L2, L3)`` placing the poles at exp(-w_o T).
 
@@ -85,7 +86,7 @@ def current_gains(wo, T):  # pragma: no cover - compiled
     return 1.0 - c * c * c, 1.5 * oc * oc * (1.0 + c) / T, oc * oc * oc / (T * T)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def leso_estimate(zs, y, wo, T, mode):  # pragma: no cover - compiled
     """The estimate ``(z1, z2, z3)`` at instant k from the stored state and y(k).
 
@@ -112,7 +113,7 @@ def leso_estimate(zs, y, wo, T, mode):  # pragma: no cover - compiled
     return zs[0] + l1 * innov, zs[1] + l2 * innov, zs[2] + l3 * innov
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def leso_advance(zs, z1, z2, z3, y, u, wo, T, b0, mode):  # pragma: no cover - compiled
     """Prepare the stored state for instant k + 1 from the estimate, y(k) and U(k).
 
@@ -178,7 +179,7 @@ def check_observer(mode: int, wo: float, T: float, where: str = "omega_o") -> No
         )
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _run_leso(y, u, wo, T, b0, mode, z0, out):  # pragma: no cover - compiled
     zs = z0.copy()
     for k in range(y.shape[0]):

@@ -20,12 +20,14 @@ import math
 
 from numba import njit
 
+from .layout import KERNEL
+
 __all__ = ["nl_gain", "nlpd"]
 
 _EXP_MAX = 700.0
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def nl_gain(e, k1, k2, mu, alpha):  # pragma: no cover - compiled
     """g(e) = [k1 + k2/(1 + exp(mu e^2))] |e|^alpha sign(e), eq. (5).
 
@@ -56,7 +58,7 @@ def nl_gain(e, k1, k2, mu, alpha):  # pragma: no cover - compiled
     return v if e > 0.0 else -v
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def nlpd(e, ed, k11, k12, k21, k22, mu1, mu2, alpha1, alpha2):  # pragma: no cover - compiled
     """u_NLPD = g1(e) + g2(de/dt), eq. (5).
 

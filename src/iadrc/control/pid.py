@@ -24,6 +24,7 @@ from numba import njit
 
 from .layout import (
     DERIV_ERROR,
+    KERNEL,
     N_A1,
     N_A2,
     N_A3,
@@ -54,7 +55,7 @@ from .nlpd import nl_gain
 __all__ = ["pid_law", "pid_step"]
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def pid_law(nonlinear, p, e, ed, ie):  # pragma: no cover - compiled
     """PID output before limits.
 
@@ -75,7 +76,7 @@ def pid_law(nonlinear, p, e, ed, ie):  # pragma: no cover - compiled
     return p[P_KP] * e + p[P_KD] * ed + p[P_KI] * ie
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def pid_step(nonlinear, r, y, s, p, T, dmode, u_ff):  # pragma: no cover - compiled
     """One period of a PID/NLPID channel; updates its state ``s`` in place.
 

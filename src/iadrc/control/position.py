@@ -25,13 +25,13 @@ import math
 
 from numba import njit
 
-from .layout import DERIV_ERROR
+from .layout import DERIV_ERROR, KERNEL
 from .pid import pid_step
 
 __all__ = ["tilt_from_acceleration", "position_step"]
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def tilt_from_acceleration(ax, ay, psi, g, tilt_max):  # pragma: no cover - compiled
     """Attitude references from desired NED accelerations (small-angle inversion).
 
@@ -60,7 +60,7 @@ def tilt_from_acceleration(ax, ay, psi, g, tilt_max):  # pragma: no cover - comp
     return phi_d, theta_d
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def position_step(x, ref, sx, sy, px, py, T, dmode, g, tilt_max):  # pragma: no cover - compiled
     """One period of the position loop; writes phi_d, theta_d into ref[3], ref[4].
 

@@ -15,6 +15,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from .. import __version__
@@ -22,7 +23,7 @@ from ..errors import config_error
 from ..events import Schedule
 from ..params import N_PLANT, QuadrotorParams
 from .controller import REF_NAMES, CompiledController, hover_controller, open_loop_rotor_controller
-from .engine import STATUS_NAMES, check_state, rk4_hold, run_batch
+from .engine import RECORD_SERIES, STATUS_NAMES, check_state, rk4_hold, run_batch
 from .result import SimResult
 
 __all__ = [
@@ -118,6 +119,17 @@ def _pad_tables(tables: list[np.ndarray], pad_row: list[float]) -> np.ndarray:
     return out
 
 
+def _record_flags(record: bool | Sequence[str]) -> np.ndarray:
+    if isinstance(record, bool):
+        return np.full(len(RECORD_SERIES), record)
+    chosen = set(record)
+    unknown = chosen - set(RECORD_SERIES)
+    if unknown:
+        allowed = f"True, False or names among {list(RECORD_SERIES)}"
+        raise config_error("record", sorted(unknown)[0], allowed)
+    return np.array([name in chosen for name in RECORD_SERIES])
+
+
 def _as_list(x, kind):
     if x is None or isinstance(x, kind):
         return [x]
@@ -135,7 +147,7 @@ def simulate(
     schedule: Schedule | Sequence[Schedule] | None = None,
     references: np.ndarray | Callable[[np.ndarray], np.ndarray] | None = None,
     bounds: SimBounds | None = None,
-    record: bool = True,
+    record: bool | Sequence[str] = True,
     meta: dict | None = None,
 ) -> SimResult:
     """Simulate one or many sampled-data closed loops.
@@ -165,9 +177,12 @@ def simulate(
         returns the (K + 1, 6) array. Zero by default.
     bounds : SimBounds, optional
         Limits that stop a run with an explicit status.
-    record : bool
+    record : bool or sequence of str
         Keep the time series (default). With False only the final state and
-        status are filled (the series are empty), which saves memory in large batches.
+        status are filled, which saves memory in large batches; a selection
+        such as ``("states", "refs", "commands")`` (names from
+        ``"states", "refs", "commands", "disturbances", "signals"``) keeps only
+        those. A series not kept has length 1 along time and is NaN.
     meta : dict, optional
         Provenance copied into the result (preset, scenario, seed, ...).
 
@@ -225,18 +240,20 @@ def simulate(
         if m not in (1, n):
             raise ValueError(f"{name} has {m} runs but the batch has {n}: use 1 or {n}")
 
-    k_rec = n_steps + 1 if record else 1
+    flags = _record_flags(record)
     nsig = len(controller.signal_names) if compiled else 0
-    states = np.full((n, k_rec, 12), np.nan)
-    refs_out = np.full((n, k_rec, 6), np.nan)
-    cmds = np.full((n, k_rec, 4), np.nan)
-    dists = np.full((n, k_rec, 6), np.nan)
-    sigs = np.full((n, k_rec, nsig), np.nan)
+    # np.empty, not np.full: the pages are first touched by the threads that
+    # write them; only the rows after a stop are filled with NaN afterwards
+    series = [
+        np.empty((n, n_steps + 1 if on else 1, w)) if on else np.full((n, 1, w), np.nan)
+        for on, w in zip(flags, (12, 6, 4, 6, nsig), strict=True)
+    ]
+    states, refs_out, cmds, dists, sigs = series
     final = np.empty((n, 12))
     status = np.zeros(n, dtype=np.int64)
     n_valid = np.zeros(n, dtype=np.int64)
     n_sat = np.zeros(n, dtype=np.int64)
-    arrays = (record, states, refs_out, cmds, dists, sigs, final, status, n_valid, n_sat)
+    arrays = (flags, states, refs_out, cmds, dists, sigs, final, status, n_valid, n_sat)
 
     if compiled:
         x0b = np.broadcast_to(x0a, (n, 12))
@@ -244,11 +261,16 @@ def simulate(
         cstate0 = np.ascontiguousarray(
             np.atleast_2d(np.asarray(controller.init_state(x0b, ref0), dtype=np.float64))
         )
-        run_batch(
-            controller.step, n, x0a, plant, refs, dtabs, ptabs,
-            np.ascontiguousarray(controller.params), cstate0, nsub, h, n_steps,
-            bounds.to_array(), *arrays,
-        )
+        chunk = numba.get_parallel_chunksize()
+        numba.set_parallel_chunksize(1)
+        try:
+            run_batch(
+                controller.step, n, x0a, plant, refs, dtabs, ptabs,
+                np.ascontiguousarray(controller.params), cstate0, nsub, h, n_steps,
+                bounds.to_array(), *arrays,
+            )
+        finally:
+            numba.set_parallel_chunksize(chunk)
         name = controller.name
         extra = dict(controller.meta)
     else:
@@ -257,11 +279,16 @@ def simulate(
         name = getattr(controller, "__name__", type(controller).__name__)
         extra = {}
 
+    for on, arr in zip(flags, series, strict=True):
+        if on:
+            for r in np.flatnonzero(n_valid < n_steps + 1):
+                arr[r, n_valid[r]:] = np.nan
+
     info = {"version": __version__, "controller": name, "T": T, "h": h, "duration": duration}
     info.update(extra)
     info.update(meta or {})
     return SimResult(
-        t=t if record else t[:1],
+        t=t if flags.any() else t[:1],
         states=states,
         refs=refs_out,
         commands=cmds,
@@ -290,6 +317,8 @@ def _run_python(controller, n, x0, plant, refs, dtabs, ptabs, nsub, h, n_steps, 
         dtab, ptab = dtabs[r % dtabs.shape[0]], ptabs[r % ptabs.shape[0]]
         limit = base_p[8] > 0 or base_p[9] < math.inf
         work = [np.empty(N_PLANT), np.zeros(6)] + [np.empty(12) for _ in range(5)]
+        work.append(np.full(1, -np.inf))
+        prec, drec = np.empty(N_PLANT), np.zeros(6)
         omega, sat, applied = np.zeros(4), np.zeros(4, dtype=bool), np.zeros(4)
         code, k = 0, 0
         while k <= n_steps:
@@ -304,14 +333,15 @@ def _run_python(controller, n, x0, plant, refs, dtabs, ptabs, nsub, h, n_steps, 
             if limit:
                 from ..events import params_at_kernel
 
-                params_at_kernel(base_p, ptab, k * nsub * h, work[0])
-                n_sat[r] += apply_rotor_limits(cmd, work[0], omega, sat, applied) > 0
+                params_at_kernel(base_p, ptab, k * nsub * h, prec)
+                n_sat[r] += apply_rotor_limits(cmd, prec, omega, sat, applied) > 0
             else:
                 applied[:] = cmd
-            if record:
-                disturbance_at_kernel(dtab, k * nsub * h, work[1])
-                states[r, k], refs_out[r, k] = x, ref
-                cmds[r, k], dists[r, k] = applied, work[1]
+            disturbance_at_kernel(dtab, k * nsub * h, drec)
+            values = (x, ref, applied, drec)
+            for on, arr, val in zip(record, (states, refs_out, cmds, dists), values, strict=False):
+                if on:
+                    arr[r, k] = val
             k += 1
             if k > n_steps:
                 break

@@ -16,10 +16,12 @@ import math
 import numpy as np
 from numba import njit, prange, types
 
-from ..events import disturbance_at_kernel, params_at_kernel
+from ..events import _TIME_TOL, disturbance_at_kernel, params_at_kernel
 from ..model import derivatives_kernel, mix_kernel, unmix_kernel
 
-__all__ = ["STATUS_NAMES", "STEP_SIGNATURE", "rk4_hold", "check_state", "run_batch"]
+__all__ = [
+    "STATUS_NAMES", "STEP_SIGNATURE", "RECORD_SERIES", "rk4_hold", "check_state", "run_batch"
+]
 
 #: Run status codes: index into this tuple.
 STATUS_NAMES = (
@@ -45,13 +47,30 @@ STEP_SIGNATURE = types.void(types.float64, _V, _V, _V, _V, _V, _V)
 
 _RUN_BATCH_SIGNATURE = types.void(
     types.FunctionType(STEP_SIGNATURE), types.int64, _M, _M, _C, _C, _C, _M, _M,
-    types.int64, types.float64, types.int64, _V, types.boolean,
+    types.int64, types.float64, types.int64, _V, types.boolean[::1],
     _C, _C, _C, _C, _C, _M, _I, _I, _I,
 )
 
+#: Order of the flags of ``record`` in :func:`run_batch`.
+RECORD_SERIES = ("states", "refs", "commands", "disturbances", "signals")
+
+
+@njit(cache=True)
+def next_event_time(ptab, dtab, t):  # pragma: no cover - compiled
+    """The first parameter-change or disturbance start/end time after ``t`` (s), or inf."""
+    tn = np.inf
+    for k in range(ptab.shape[0]):
+        if t + _TIME_TOL < ptab[k, 0] < tn:
+            tn = ptab[k, 0]
+    for k in range(dtab.shape[0]):
+        for c in (1, 2):
+            if t + _TIME_TOL < dtab[k, c] < tn:
+                tn = dtab[k, c]
+    return tn
+
 
 @njit(cache=True, fastmath=True, error_model="numpy")
-def rk4_hold(x, wrench, base_p, ptab, dtab, i0, nsub, h, p, d, k1, k2, k3, k4, xt):  # noqa: E501
+def rk4_hold(x, wrench, base_p, ptab, dtab, i0, nsub, h, p, d, k1, k2, k3, k4, xt, tn):  # noqa: E501
     """Advance ``x`` in place by ``nsub`` RK4 steps of ``h`` s with ``wrench`` held.
 
     Parameters
@@ -64,15 +83,23 @@ def rk4_hold(x, wrench, base_p, ptab, dtab, i0, nsub, h, p, d, k1, k2, k3, k4, x
         Plant vector before any scheduled change.
     ptab, dtab : float64[:, 4]
         Parameter-change and disturbance tables (see :mod:`iadrc.events`),
-        evaluated at the start of each sub-step.
-    p, d, k1, k2, k3, k4, xt : float64 work arrays (10, 6, 12, 12, 12, 12, 12).
+        evaluated at the start of a sub-step when an event time has been
+        reached (both are piecewise constant in time).
+    p, d : float64[10], float64[6]
+        The plant vector and disturbance in force; kept between calls.
+    k1, k2, k3, k4, xt : float64[12] work arrays.
+    tn : float64[1]
+        Time (s) from which ``p`` and ``d`` must be evaluated again; start a
+        run with ``-inf``. Kept between calls.
     """
     hh = 0.5 * h
     h6 = h / 6.0
     for j in range(nsub):
         t = (i0 + j) * h
-        params_at_kernel(base_p, ptab, t, p)
-        disturbance_at_kernel(dtab, t, d)
+        if t + _TIME_TOL >= tn[0]:
+            params_at_kernel(base_p, ptab, t, p)
+            disturbance_at_kernel(dtab, t, d)
+            tn[0] = next_event_time(ptab, dtab, t)
         derivatives_kernel(x, wrench, p, d, k1)
         for k in range(12):
             xt[k] = x[k] + hh * k1[k]
@@ -126,6 +153,9 @@ def _run_one(step, r, x0, plant, refs, dtabs, ptabs, cparams, cstate0, nsub, h, 
     nsig = sigs.shape[2]
     p = np.empty(base_p.shape[0])
     d = np.zeros(6)
+    tn = np.full(1, -np.inf)
+    prec = np.empty(base_p.shape[0])
+    drec = np.zeros(6)
     k1 = np.empty(12)
     k2 = np.empty(12)
     k3 = np.empty(12)
@@ -157,27 +187,32 @@ def _run_one(step, r, x0, plant, refs, dtabs, ptabs, cparams, cstate0, nsub, h, 
             code = 5
             break
         if limit_rotors:
-            params_at_kernel(base_p, ptab, k * nsub * h, p)
-            if apply_rotor_limits(cmd, p, omega, sat, applied) > 0:
+            params_at_kernel(base_p, ptab, k * nsub * h, prec)
+            if apply_rotor_limits(cmd, prec, omega, sat, applied) > 0:
                 nsat += 1
         else:
             for c in range(4):
                 applied[c] = cmd[c]
-        if record:
-            disturbance_at_kernel(dtab, k * nsub * h, d)
+        if record[0]:
             for c in range(12):
                 states[r, k, c] = x[c]
+        if record[1]:
             for c in range(6):
                 refs_out[r, k, c] = ref[c]
-                dists[r, k, c] = d[c]
+        if record[2]:
             for c in range(4):
                 cmds[r, k, c] = applied[c]
+        if record[3]:
+            disturbance_at_kernel(dtab, k * nsub * h, drec)
+            for c in range(6):
+                dists[r, k, c] = drec[c]
+        if record[4]:
             for c in range(nsig):
                 sigs[r, k, c] = sig[c]
         if k == n_steps:
             k += 1
             break
-        rk4_hold(x, applied, base_p, ptab, dtab, k * nsub, nsub, h, p, d, k1, k2, k3, k4, xt)
+        rk4_hold(x, applied, base_p, ptab, dtab, k * nsub, nsub, h, p, d, k1, k2, k3, k4, xt, tn)
         k += 1
     for c in range(12):
         final[r, c] = x[c]
@@ -204,8 +239,12 @@ def run_batch(step, n_runs, x0, plant, refs, dtabs, ptabs, cparams, cstate0, nsu
     ``omega_max``) has its wrench clipped through the inverse mixer; otherwise
     actuators are ideal, as in the paper.
 
-    Recorded arrays have shape ``(n_runs, n_steps + 1, ...)``; rows at and after
-    a run's ``n_valid`` are left untouched (NaN-filled by the caller).
+    ``record`` holds one flag per series of :data:`RECORD_SERIES`. Recorded
+    arrays have shape ``(n_runs, n_steps + 1, ...)``; rows at and after a run's
+    ``n_valid`` are left untouched (the caller fills them with NaN). Call it
+    with ``numba.set_parallel_chunksize(1)`` so that runs are handed to the
+    threads one at a time and runs that stop early leave no core idle
+    (:func:`iadrc.sim.simulate` does).
     """
     for r in prange(n_runs):
         _run_one(step, r, x0, plant, refs, dtabs, ptabs, cparams, cstate0, nsub, h, n_steps,

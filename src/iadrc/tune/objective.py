@@ -300,7 +300,7 @@ class Objective:
             schedule=self._scheds * n,
             references=np.tile(self._refs, (n, 1, 1)),
             bounds=self.sim_bounds,
-            record=True,
+            record=("states", "refs", "commands"),  # all the OPI reads
             meta={"scenario": ",".join(self.scenario_names), "purpose": "tune"},
         )
         terms = np.zeros((n, len(self.scenarios), len(self.units), len(OPI_TERMS)))
