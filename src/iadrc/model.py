@@ -34,6 +34,8 @@ __all__ = [
     "derivatives_kernel",
     "mix_kernel",
     "unmix_kernel",
+    "derivatives_trig_kernel",
+    "shifted_sincos",
 ]
 
 STATE_NAMES = ("x", "y", "z", "u", "v", "w", "phi", "theta", "psi", "p", "q", "r")
@@ -66,6 +68,22 @@ def derivatives_kernel(x, wrench, p, dist, out):  # pragma: no cover - compiled
     out : float64[12]
         Receives the state derivative.
     """
+    derivatives_trig_kernel(
+        x, math.sin(x[6]), math.cos(x[6]), math.sin(x[7]), math.cos(x[7]),
+        math.sin(x[8]), math.cos(x[8]), wrench, p, dist, out,
+    )
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def derivatives_trig_kernel(x, sph, cph, sth, cth, sps, cps, wrench, p, dist, out):  # noqa: E501  # pragma: no cover
+    """Eq. (2) given the sines and cosines of the Euler angles of ``x``.
+
+    :func:`derivatives_kernel` calls it with libm's values; the RK4 loop
+    (:func:`iadrc.sim.engine.rk4_hold`) passes values shifted by
+    :func:`shifted_sincos` for its intermediate stages, which saves most of the
+    trigonometric work. Arguments as :func:`derivatives_kernel`, plus
+    ``sph, cph, sth, cth, sps, cps`` = sin/cos of phi, theta, psi.
+    """
     m = p[0]
     g = p[1]
     ix = p[2]
@@ -74,12 +92,6 @@ def derivatives_kernel(x, wrench, p, dist, out):  # pragma: no cover - compiled
     u = x[3]
     v = x[4]
     w = x[5]
-    sph = math.sin(x[6])
-    cph = math.cos(x[6])
-    sth = math.sin(x[7])
-    cth = math.cos(x[7])
-    sps = math.sin(x[8])
-    cps = math.cos(x[8])
     pr = x[9]
     q = x[10]
     r = x[11]
@@ -99,6 +111,26 @@ def derivatives_kernel(x, wrench, p, dist, out):  # pragma: no cover - compiled
     out[9] = (iy - iz) / ix * r * q + (wrench[1] + dist[3]) / ix
     out[10] = (iz - ix) / iy * pr * r + (wrench[2] + dist[4]) / iy
     out[11] = (ix - iy) / iz * pr * q + (wrench[3] + dist[5]) / iz
+
+
+# |delta| up to which shifted_sincos uses its series (truncation below 1e-20)
+_SHIFT_MAX = 0.01
+
+
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def shifted_sincos(s, c, a, delta):  # pragma: no cover - compiled
+    """``(sin(a + delta), cos(a + delta))`` from ``s = sin a``, ``c = cos a``.
+
+    For |delta| <= 0.01 rad (an RK4 stage moves an angle by far less) the
+    angle-addition formulas with Taylor series of sin(delta) to delta^7 and
+    cos(delta) to delta^6 are exact to rounding; larger shifts use libm.
+    """
+    if abs(delta) > _SHIFT_MAX:
+        return math.sin(a + delta), math.cos(a + delta)
+    d2 = delta * delta
+    sd = delta * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)))
+    cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0))
+    return s * cd + c * sd, c * cd - s * sd
 
 
 @njit(cache=True)

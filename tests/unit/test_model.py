@@ -138,3 +138,13 @@ def test_mixer_round_trip_and_saturation():
     bounded = QuadrotorParams(omega_max=200.0)
     omega, sat = wrench_to_rotor_speeds([4 * P.b * 250.0**2, 0, 0, 0], bounded)
     assert sat.all() and np.allclose(omega, 200.0)
+
+
+@pytest.mark.parametrize("delta", [0.0, 1e-9, -3e-5, 2e-3, -0.00999, 0.01, 0.02, -0.7])
+def test_shifted_sincos_is_exact_to_rounding(delta):
+    from iadrc.model import shifted_sincos
+
+    for a in np.linspace(-7.0, 7.0, 101):
+        s, c = shifted_sincos(np.sin(a), np.cos(a), a, delta)
+        assert s == pytest.approx(np.sin(a + delta), abs=4e-16)
+        assert c == pytest.approx(np.cos(a + delta), abs=4e-16)

@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit, prange, types
 
 from ..events import _TIME_TOL, disturbance_at_kernel, params_at_kernel
-from ..model import derivatives_kernel, mix_kernel, unmix_kernel
+from ..model import derivatives_trig_kernel, mix_kernel, shifted_sincos, unmix_kernel
 
 __all__ = [
     "STATUS_NAMES", "STEP_SIGNATURE", "RECORD_SERIES", "rk4_hold", "check_state", "run_batch"
@@ -69,6 +69,15 @@ def next_event_time(ptab, dtab, t):  # pragma: no cover - compiled
     return tn
 
 
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def _stage(x, xt, s0, c0, s1, c1, s2, c2, dt, kprev, wrench, p, d, out):  # pragma: no cover
+    # eq. (2) at xt = x + dt kprev, with the Euler-angle trigonometry shifted from x's
+    a0, b0 = shifted_sincos(s0, c0, x[6], dt * kprev[6])
+    a1, b1 = shifted_sincos(s1, c1, x[7], dt * kprev[7])
+    a2, b2 = shifted_sincos(s2, c2, x[8], dt * kprev[8])
+    derivatives_trig_kernel(xt, a0, b0, a1, b1, a2, b2, wrench, p, d, out)
+
+
 @njit(cache=True, fastmath=True, error_model="numpy")
 def rk4_hold(x, wrench, base_p, ptab, dtab, i0, nsub, h, p, d, k1, k2, k3, k4, xt, tn):  # noqa: E501
     """Advance ``x`` in place by ``nsub`` RK4 steps of ``h`` s with ``wrench`` held.
@@ -100,16 +109,20 @@ def rk4_hold(x, wrench, base_p, ptab, dtab, i0, nsub, h, p, d, k1, k2, k3, k4, x
             params_at_kernel(base_p, ptab, t, p)
             disturbance_at_kernel(dtab, t, d)
             tn[0] = next_event_time(ptab, dtab, t)
-        derivatives_kernel(x, wrench, p, d, k1)
+        # libm trigonometry once per sub-step; the stages shift it (exactly)
+        s0, c0 = math.sin(x[6]), math.cos(x[6])
+        s1, c1 = math.sin(x[7]), math.cos(x[7])
+        s2, c2 = math.sin(x[8]), math.cos(x[8])
+        derivatives_trig_kernel(x, s0, c0, s1, c1, s2, c2, wrench, p, d, k1)
         for k in range(12):
             xt[k] = x[k] + hh * k1[k]
-        derivatives_kernel(xt, wrench, p, d, k2)
+        _stage(x, xt, s0, c0, s1, c1, s2, c2, hh, k1, wrench, p, d, k2)
         for k in range(12):
             xt[k] = x[k] + hh * k2[k]
-        derivatives_kernel(xt, wrench, p, d, k3)
+        _stage(x, xt, s0, c0, s1, c1, s2, c2, hh, k2, wrench, p, d, k3)
         for k in range(12):
             xt[k] = x[k] + h * k3[k]
-        derivatives_kernel(xt, wrench, p, d, k4)
+        _stage(x, xt, s0, c0, s1, c1, s2, c2, h, k3, wrench, p, d, k4)
         for k in range(12):
             x[k] += h6 * (k1[k] + 2.0 * (k2[k] + k3[k]) + k4[k])
 
