@@ -14,7 +14,7 @@ sim_50s_batch1000_s
     1000 such runs in one batched call (all cores), s.
 python_loop_50s_ms
     The same run as a straightforward Python loop: RK4 in Python calling the
-    interpreted (``py_func``) version of the same model kernel, ms.
+    interpreted (``py_func``) version of the same eq. (2) kernel, ms.
 speedup_single_vs_python
     python_loop_50s_ms / sim_50s_single_ms.
 """
@@ -22,6 +22,7 @@ speedup_single_vs_python
 from __future__ import annotations
 
 import json
+import math
 import os
 import statistics
 import sys
@@ -30,7 +31,7 @@ import time
 import numpy as np
 
 from iadrc import QuadrotorParams, __version__
-from iadrc.model import derivatives_kernel
+from iadrc.model import derivatives_trig_kernel
 from iadrc.sim import hover_controller, simulate
 
 DURATION = 50.0
@@ -50,7 +51,11 @@ def _time(fn, repeats: int) -> list[float]:
 def python_loop(duration: float = DURATION) -> np.ndarray:
     """Plain-Python sampled-data loop: hover feed-forward, RK4 sub-steps."""
     p = QuadrotorParams().to_array()
-    f = derivatives_kernel.py_func
+    eq2 = derivatives_trig_kernel.py_func  # interpreted, not compiled
+
+    def f(x, w, p, d, out):
+        s, c = math.sin, math.cos
+        eq2(x, s(x[6]), c(x[6]), s(x[7]), c(x[7]), s(x[8]), c(x[8]), w, p, d, out)
     x = np.zeros(12)
     x[9] = 0.01
     d = np.zeros(6)

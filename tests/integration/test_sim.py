@@ -236,3 +236,14 @@ def test_stopped_run_rows_are_nan_after_the_stop():
     for arr in (res.states, res.refs, res.commands, res.disturbances):
         assert np.isnan(arr[0, n:]).all() and np.isfinite(arr[0, :n]).all()
         assert np.isfinite(arr[1]).all()
+
+
+def test_inputs_with_fewer_rows_are_used_cyclically():
+    x0s = X0 + np.array([[0.0], [0.05]])
+    ctrl = wiggle()
+    ctrl.params = np.array([[8.0], [9.0], [9.5], [10.0]])
+    cyc = simulate(ctrl, duration=1.0, x0=x0s)
+    tiled = simulate(ctrl, duration=1.0, x0=np.tile(x0s, (2, 1)))
+    np.testing.assert_array_equal(cyc.states, tiled.states)
+    with pytest.raises(ValueError, match="divides 4"):
+        simulate(ctrl, duration=1.0, x0=np.tile(X0, (3, 1)))

@@ -3,7 +3,9 @@
 :func:`simulate` runs one or many closed loops: the controller every ``T``
 seconds with its output held, the plant (eq. 2) integrated with fixed-step RK4
 at ``h``. Runs along the leading batch axis may differ in plant parameters,
-schedules, initial states, references and controller parameters. With a
+schedules, initial states, references and controller parameters; an input
+with m rows (m dividing the number of runs n) is used cyclically, run r taking
+row r mod m, so "candidates x cases" batches need no copies of the cases. With a
 :class:`~iadrc.sim.controller.CompiledController` the whole batch runs in the
 compiled loop of :mod:`iadrc.sim.engine` on all cores; a plain Python callable
 ``controller(t, x, ref) -> wrench`` is accepted too (slower, one run at a time).
@@ -237,8 +239,11 @@ def simulate(
     n = max(leads)
     names = ["params", "schedule", "schedule", "x0", "references", "controller.params"]
     for name, m in zip(names, leads, strict=False):
-        if m not in (1, n):
-            raise ValueError(f"{name} has {m} runs but the batch has {n}: use 1 or {n}")
+        if n % m:
+            raise ValueError(
+                f"{name} has {m} rows but the batch has {n} runs: use a number of rows that "
+                f"divides {n} (run r uses row r mod rows)"
+            )
 
     flags = _record_flags(record)
     nsig = len(controller.signal_names) if compiled else 0
@@ -256,8 +261,9 @@ def simulate(
     arrays = (flags, states, refs_out, cmds, dists, sigs, final, status, n_valid, n_sat)
 
     if compiled:
-        x0b = np.broadcast_to(x0a, (n, 12))
-        ref0 = np.broadcast_to(refs[:, 0, :], (n, 6))
+        rows = np.arange(n)
+        x0b = x0a[rows % x0a.shape[0]]
+        ref0 = refs[rows % refs.shape[0], 0, :]
         cstate0 = np.ascontiguousarray(
             np.atleast_2d(np.asarray(controller.init_state(x0b, ref0), dtype=np.float64))
         )

@@ -295,10 +295,10 @@ class Objective:
         res = simulate(
             replace(ctrl, params=np.repeat(rows, nc, axis=0)),
             duration=self.duration, T=self.T, h=self.h,
-            x0=np.tile(self._x0, (n, 1)),
+            x0=self._x0,  # cyclic: run (candidate i, case j) = row i * nc + j
             params=self.plant,
-            schedule=self._scheds * n,
-            references=np.tile(self._refs, (n, 1, 1)),
+            schedule=self._scheds,
+            references=self._refs,
             bounds=self.sim_bounds,
             record=("states", "refs", "commands"),  # all the OPI reads
             meta={"scenario": ",".join(self.scenario_names), "purpose": "tune"},
