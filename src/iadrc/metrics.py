@@ -104,8 +104,16 @@ def _out(x: Any) -> Result:
 
 
 def _trapezoid(t: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
+    # the trapezoid rule as one weighted sum, w = (dt_left + dt_right) / 2
+    # (np.trapezoid makes three temporaries of y's size); summed row by row, so
+    # a run's value does not depend on the batch it was computed in
+    dt = np.diff(t)
+    w = np.empty_like(t)
+    w[0] = 0.5 * dt[0]
+    w[-1] = 0.5 * dt[-1]
+    w[1:-1] = 0.5 * (dt[:-1] + dt[1:])
     with np.errstate(invalid="ignore", over="ignore"):
-        return np.trapezoid(y, t, axis=-1)
+        return (np.asarray(y, dtype=float) * w).sum(axis=-1)
 
 
 def _window(t: NDArray[np.float64], t0: float, t1: float | None) -> NDArray[np.bool_]:
