@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
+import tomllib
 from collections.abc import Iterator
 from importlib import resources
 from pathlib import Path
@@ -16,7 +17,7 @@ from typing import IO, Any
 
 from .errors import config_error
 
-__all__ = ["atomic_write", "atomic_path", "packaged_files", "resolve_named_file"]
+__all__ = ["atomic_write", "atomic_path", "packaged_files", "resolve_named_file", "read_toml"]
 
 
 @contextlib.contextmanager
@@ -84,3 +85,12 @@ def resolve_named_file(value: str | Path, what: str, package: str) -> tuple[Any,
             what, s, f"a packaged {what} among {sorted(packaged)} or a path to a .toml file"
         )
     return packaged[s], s
+
+
+def read_toml(path: Any, what: str) -> dict[str, Any]:
+    """Parse a TOML file (a path or a packaged resource); bad TOML is a ConfigError naming it."""
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise config_error(what, str(path), f"a valid TOML file ({exc})") from None

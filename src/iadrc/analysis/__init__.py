@@ -1,38 +1,11 @@
 """Stability analysis of the IADRC units: Theorems 1-2 and the discrete closed loop.
 
-See :mod:`iadrc.analysis.stability`.
+See :mod:`iadrc.analysis.stability`; its public names are re-exported here.
 """
 
 from __future__ import annotations
 
-from .stability import (
-    UnitStability,
-    check_preset,
-    check_unit,
-    closed_loop_matrix,
-    controller_maps,
-    observer_betas,
-    observer_matrix,
-    pd_ranges,
-    plant_gain,
-    plant_zoh,
-    routh_hurwitz_3,
-    sector_gains,
-    spectral_radius,
-)
+from . import stability
+from .stability import *  # noqa: F403
 
-__all__ = [
-    "UnitStability",
-    "check_preset",
-    "check_unit",
-    "closed_loop_matrix",
-    "controller_maps",
-    "observer_betas",
-    "observer_matrix",
-    "pd_ranges",
-    "plant_gain",
-    "plant_zoh",
-    "routh_hurwitz_3",
-    "sector_gains",
-    "spectral_radius",
-]
+__all__ = list(stability.__all__)

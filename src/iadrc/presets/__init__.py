@@ -67,7 +67,6 @@ outputs are the thrust in N and torques in N m.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -75,7 +74,7 @@ from typing import Any
 import tomli_w
 
 from ..errors import ConfigError, config_error
-from ..io import packaged_files, resolve_named_file
+from ..io import packaged_files, read_toml, resolve_named_file
 
 __all__ = [
     "CHANNELS",
@@ -564,12 +563,7 @@ def _is_plain_number(v: Any) -> bool:
 
 
 def _read(path: Any, name: str) -> Preset:
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise config_error("preset", str(path), f"a valid TOML file ({exc})") from None
-    return Preset.from_dict(data, name=name, source=str(path))
+    return Preset.from_dict(read_toml(path, "preset"), name=name, source=str(path))
 
 
 def load_preset(name_or_path: str | Path) -> Preset:

@@ -63,7 +63,6 @@ message names the file and the key path, e.g.
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -73,7 +72,7 @@ import numpy as np
 
 from ..errors import ConfigError, config_error
 from ..events import Schedule
-from ..io import packaged_files, resolve_named_file
+from ..io import packaged_files, read_toml, resolve_named_file
 from ..metrics import Step
 from ..params import QuadrotorParams
 from ..sim import REF_NAMES, SimBounds, time_grid
@@ -620,12 +619,7 @@ def scenario_names() -> list[str]:
 
 
 def _read(path: Any, name: str) -> Scenario:
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise config_error("scenario", str(path), f"a valid TOML file ({exc})") from None
-    return Scenario.from_dict(data, name=name, source=str(path))
+    return Scenario.from_dict(read_toml(path, "scenario"), name=name, source=str(path))
 
 
 def load_scenario(name_or_path: str | Path | Scenario) -> Scenario:
