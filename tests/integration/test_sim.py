@@ -247,3 +247,12 @@ def test_inputs_with_fewer_rows_are_used_cyclically():
     np.testing.assert_array_equal(cyc.states, tiled.states)
     with pytest.raises(ValueError, match="divides 4"):
         simulate(ctrl, duration=1.0, x0=np.tile(X0, (3, 1)))
+
+
+def test_csv_of_a_partial_record_has_only_the_recorded_columns(tmp_path):
+    res = simulate(wiggle(), duration=0.5, x0=X0, record=("states",))
+    path = res.save_csv(tmp_path / "p.csv")
+    header = path.read_text().splitlines()[1].split(",")
+    assert header == ["run", "t", *"x y z u v w phi theta psi p q r".split()]
+    first = path.read_text().splitlines()[2].split(",")
+    assert first[0] == "0"  # the run index is an integer

@@ -107,16 +107,20 @@ class SimResult:
         }
         return replace(self, **sliced, meta={**self.meta, **(meta or {})})
 
+    def _series(self) -> list[tuple[list[str], np.ndarray]]:
+        """(column names, array) of every recorded series (unrecorded ones are left out)."""
+        all_series = [
+            (list(STATE_NAMES), self.states),
+            ([f"ref_{n}" for n in REF_NAMES], self.refs),
+            (list(WRENCH_NAMES), self.commands),
+            (list(DISTURBANCE_NAMES), self.disturbances),
+            (list(self.signal_names), self.signals),
+        ]
+        return [(names, a) for names, a in all_series if a.shape[1] == self.t.shape[0]]
+
     def columns(self) -> list[str]:
         """Column names of the CSV file."""
-        return (
-            ["run", "t"]
-            + list(STATE_NAMES)
-            + [f"ref_{n}" for n in REF_NAMES]
-            + list(WRENCH_NAMES)
-            + list(DISTURBANCE_NAMES)
-            + list(self.signal_names)
-        )
+        return ["run", "t"] + [name for names, _ in self._series() for name in names]
 
     def save_csv(self, path: str | Path) -> Path:
         """Write every valid instant of every run as one CSV (long format, ``run`` column).
@@ -125,25 +129,15 @@ class SimResult:
         Written atomically (temporary name, then rename).
         """
         path = Path(path)
+        series = self._series()
         with atomic_write(path, newline="") as fh:
             fh.write("# " + json.dumps(self._meta_json()) + "\n")
             w = csv.writer(fh)
             w.writerow(self.columns())
             for r in range(self.n_runs):
                 n = self.valid(r).stop
-                block = np.concatenate(
-                    [
-                        np.full((n, 1), r),
-                        self.t[:n, None],
-                        self.states[r, :n],
-                        self.refs[r, :n],
-                        self.commands[r, :n],
-                        self.disturbances[r, :n],
-                        self.signals[r, :n],
-                    ],
-                    axis=1,
-                )
-                w.writerows(block.tolist())
+                block = np.concatenate([self.t[:n, None]] + [a[r, :n] for _, a in series], axis=1)
+                w.writerows([r, *row] for row in block.tolist())
         return path
 
     def _meta_json(self) -> dict[str, Any]:
