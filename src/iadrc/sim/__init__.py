@@ -22,10 +22,17 @@ import numpy as np
 
 from .. import __version__
 from ..errors import config_error
-from ..events import Schedule
+from ..events import Schedule, disturbance_at_kernel, params_at_kernel
 from ..params import N_PLANT, QuadrotorParams
 from .controller import REF_NAMES, CompiledController, hover_controller, open_loop_rotor_controller
-from .engine import RECORD_SERIES, STATUS_NAMES, check_state, rk4_hold, run_batch
+from .engine import (
+    RECORD_SERIES,
+    STATUS_NAMES,
+    apply_rotor_limits,
+    check_state,
+    rk4_hold,
+    run_batch,
+)
 from .result import SimResult
 
 __all__ = [
@@ -313,8 +320,6 @@ def simulate(
 def _run_python(controller, n, x0, plant, refs, dtabs, ptabs, nsub, h, n_steps, bounds,
                 record, states, refs_out, cmds, dists, sigs, final, status, n_valid, n_sat):
     """The slow path: a Python controller, the same compiled RK4 and checks."""
-    from ..events import disturbance_at_kernel
-    from .engine import apply_rotor_limits
 
     T = nsub * h
     for r in range(n):
@@ -337,8 +342,6 @@ def _run_python(controller, n, x0, plant, refs, dtabs, ptabs, nsub, h, n_steps, 
                 code = 5
                 break
             if limit:
-                from ..events import params_at_kernel
-
                 params_at_kernel(base_p, ptab, k * nsub * h, prec)
                 n_sat[r] += apply_rotor_limits(cmd, prec, omega, sat, applied) > 0
             else:
