@@ -35,6 +35,7 @@ __all__ = [
     "wrench_to_rotor_speeds",
     "derivatives_kernel",
     "mix_kernel",
+    "mix_effective_kernel",
     "unmix_kernel",
     "derivatives_trig_kernel",
     "shifted_sincos",
@@ -132,20 +133,43 @@ def shifted_sincos(s, c, a, delta):  # pragma: no cover - compiled
     return s * cd + c * sd, c * cd - s * sd
 
 
-@njit(cache=True)
-def mix_kernel(omega, p, out):  # pragma: no cover - compiled
-    """Eq. (1): rotor speeds (rad/s, float64[4]) to wrench ``out`` (float64[4])."""
+@njit(cache=True, inline="always")
+def _mix_squares(s1, s2, s3, s4, p, out):  # pragma: no cover - compiled
+    """Eq. (1) from the rotors' effective speeds squared ``s_i`` (rad^2/s^2) into ``out``."""
     b = p[5]
     d = p[6]
     bl = b * p[7]
-    s1 = omega[0] * omega[0]
-    s2 = omega[1] * omega[1]
-    s3 = omega[2] * omega[2]
-    s4 = omega[3] * omega[3]
     out[0] = b * (s1 + s2 + s3 + s4)
     out[1] = bl * (s3 - s1)
     out[2] = bl * (s4 - s2)
     out[3] = d * (s2 + s4 - s1 - s3)
+
+
+@njit(cache=True)
+def mix_kernel(omega, p, out):  # pragma: no cover - compiled
+    """Eq. (1): rotor speeds (rad/s, float64[4]) to wrench ``out`` (float64[4])."""
+    _mix_squares(omega[0] * omega[0], omega[1] * omega[1], omega[2] * omega[2],
+                 omega[3] * omega[3], p, out)
+
+
+@njit(cache=True)
+def mix_effective_kernel(omega, eff, p, out):  # pragma: no cover - compiled
+    """Eq. (1) with each rotor's thrust and drag torque scaled by its effectiveness.
+
+    Parameters
+    ----------
+    omega : float64[4]
+        Rotor speeds, rad/s.
+    eff : float64[4]
+        Effectiveness of each rotor in (0, 1]: the fraction of ``b`` and ``d``
+        it still has (1 = healthy; a loss-of-effectiveness fault lowers it).
+    p : float64[10]
+        Plant vector (uses b, d, l).
+    out : float64[4]
+        Receives ``[f_t, tau_x, tau_y, tau_z]``, N and N m.
+    """
+    _mix_squares(eff[0] * (omega[0] * omega[0]), eff[1] * (omega[1] * omega[1]),
+                 eff[2] * (omega[2] * omega[2]), eff[3] * (omega[3] * omega[3]), p, out)
 
 
 @njit(cache=True)

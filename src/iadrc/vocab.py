@@ -120,6 +120,7 @@ class Status(IntEnum):
     ALTITUDE_BOUND = 3     #: the altitude left the scenario's bounds
     SPEED_BOUND = 4        #: the body-frame speed exceeded the bound
     NONFINITE_COMMAND = 5  #: the controller returned a NaN or inf wrench
+    GROUND_IMPACT = 6      #: hit the ground plane faster than the conditions allow
 
 
 #: Status names by code (``STATUS_NAMES[Status.TILT_LIMIT] == "tilt_limit"``).

@@ -31,7 +31,7 @@ from iadrc.vocab import (
 
 def test_status_names_follow_the_enum():
     assert STATUS_NAMES == ("ok", "nonfinite_state", "tilt_limit", "altitude_bound",
-                            "speed_bound", "nonfinite_command")
+                            "speed_bound", "nonfinite_command", "ground_impact")
     for s in Status:
         assert STATUS_NAMES[s] == s.name.lower()
 

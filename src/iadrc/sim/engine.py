@@ -18,11 +18,46 @@ from numba import njit, prange, types
 
 from ..defaults import TIME_TOL
 from ..events import disturbance_at_kernel, params_at_kernel
-from ..model import derivatives_trig_kernel, mix_kernel, shifted_sincos, unmix_kernel
+from ..model import (
+    derivatives_trig_kernel,
+    mix_effective_kernel,
+    mix_kernel,
+    shifted_sincos,
+    unmix_kernel,
+)
 from ..vocab import STATUS_NAMES, Status
+from ..wind import drag_force_body, dryden_stationary_state, dryden_step, wind_ned
+from .actuators import apply_faults, ground_contact, motor_rate
+from .rng import STREAM_MOTOR_NOISE, STREAM_TURBULENCE, normal4
+from .sensors import sensor_active, sensor_measure
+from .world import (
+    D_AD,
+    D_AXES,
+    D_BD,
+    D_CD,
+    D_DD,
+    D_S0,
+    W_CLIN,
+    W_CQUAD,
+    W_DRAG,
+    W_GROUND,
+    W_IMPACT,
+    W_MODEL,
+    W_MOTOR_NOISE,
+    W_STEADY,
+    W_TAU_DOWN,
+    W_TAU_UP,
+    W_TURB,
+    WS_DRYDEN,
+    WS_OMEGA,
+    WS_SENSOR,
+    WS_STARTED,
+    WS_STUCK,
+)
 
 __all__ = [
-    "STATUS_NAMES", "STEP_SIGNATURE", "RECORD_SERIES", "rk4_hold", "check_state", "run_batch"
+    "STATUS_NAMES", "STEP_SIGNATURE", "RECORD_SERIES", "RECORD_SERIES_WORLD", "rk4_hold",
+    "rk4_world", "check_state", "run_batch", "run_batch_world",
 ]
 
 
@@ -463,3 +498,437 @@ def run_batch(step, n_runs, k_end, every, plant, refs, dtabs, ptabs, cparams, ns
         _run_one(step, r, k_end, every, plant, refs, dtabs, ptabs, cparams, nsub, h, n_steps,
                  bounds, record, states, refs_out, cmds, dists, sigs,
                  xs, cstates, pv, dv, tnv, status, k_next, n_sat, active)
+
+
+# ---------------------------------------------------------------------------
+# The realistic world: actuators -> rigid body (eq. 1-2) -> ground, sensors -> controller
+# ---------------------------------------------------------------------------
+
+#: Series of :func:`run_batch_world`: those of :data:`RECORD_SERIES`, then the
+#: controller's own (commanded) wrench, the rotor speeds and the measurements.
+RECORD_SERIES_WORLD = RECORD_SERIES + ("commanded", "rotor_speeds", "measurements")
+
+_RUN_BATCH_WORLD_SIGNATURE = types.void(
+    types.FunctionType(STEP_SIGNATURE), types.int64, types.int64, types.int64,
+    _M, _C, _C, _C, _M, types.int64, types.float64, types.int64, _V, _B,
+    _C, _C, _C, _C, _C, _C, _C, _C,
+    _M, _M, _M, _M, _M, _I, _I, _I, _B,
+    _M, _C, _C, _M, _M, _I, _I, _M,
+)
+
+_MOTOR = 2
+_LIMITED = 1
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _world_derivatives(xt, om, sph, cph, sth, cth, sps, cps, motor, held, omc, eff, wrow,
+                       wned, p, d, dd, wr, out, dom):  # pragma: no cover - compiled
+    """dx/dt (eq. 2) and d omega/dt at one RK4 stage of the realistic plant.
+
+    The wrench is eq. (1) of the stage's rotor speeds with the ``motor``
+    model (else the held ``held``); the disturbance is the scheduled ``d``
+    plus the vehicle's drag in the air-relative velocity (body axes: the
+    earth-frame wind ``wned`` rotated by the transpose of eq. 2.a's matrix).
+    """
+    if motor:
+        mix_effective_kernel(om, eff, p, wr)
+        tu = wrow[W_TAU_UP]
+        td = wrow[W_TAU_DOWN]
+        for i in range(4):
+            dom[i] = motor_rate(om[i], omc[i], tu, td)
+    else:
+        for i in range(4):
+            wr[i] = held[i]
+    for c in range(6):
+        dd[c] = d[c]
+    if wrow[W_DRAG] != 0.0:
+        wn = wned[0]
+        we = wned[1]
+        wd = wned[2]
+        ua = xt[3] - (cps * cth * wn + cth * sps * we - sth * wd)
+        va = xt[4] - ((cps * sph * sth - cph * sps) * wn + (cph * cps + sph * sps * sth) * we
+                      + cth * sph * wd)
+        wa = xt[5] - ((sph * sps + cph * cps * sth) * wn + (cph * sps * sth - cps * sph) * we
+                      + cph * cth * wd)
+        speed = math.sqrt(ua * ua + va * va + wa * wa)
+        dd[0] -= (wrow[W_CLIN] + wrow[W_CQUAD] * speed) * ua
+        dd[1] -= (wrow[W_CLIN + 1] + wrow[W_CQUAD + 1] * speed) * va
+        dd[2] -= (wrow[W_CLIN + 2] + wrow[W_CQUAD + 2] * speed) * wa
+    derivatives_trig_kernel(xt, sph, cph, sth, cth, sps, cps, wr, p, dd, out)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _world_stage(x, om, s0, c0, s1, c1, s2, c2, dt, kprev, mprev, xt, mt, motor, held, omc, eff,
+                 wrow, wned, p, d, dd, out, mout):  # pragma: no cover - compiled
+    """One intermediate RK4 stage at ``x + dt kprev``, ``om + dt mprev`` (trigonometry shifted)."""
+    for c in range(12):
+        xt[c] = x[c] + dt * kprev[c]
+    for i in range(4):
+        mt[i] = om[i] + dt * mprev[i]
+    a0, b0 = shifted_sincos(s0, c0, x[6], dt * kprev[6])
+    a1, b1 = shifted_sincos(s1, c1, x[7], dt * kprev[7])
+    a2, b2 = shifted_sincos(s2, c2, x[8], dt * kprev[8])
+    _world_derivatives(xt, mt[0:4], a0, b0, a1, b1, a2, b2, motor, held, omc, eff, wrow, wned,
+                       p, d, dd[0:6], dd[6:10], out, mout)
+
+
+@njit(cache=True, error_model="numpy")
+def rk4_world(x, om, omc, eff, held, wrow, wned, base_p, ptab, dtab, i0, nsub, h, p, d, tn,
+              work):  # pragma: no cover - compiled
+    """Advance the realistic plant by ``nsub`` RK4 steps of ``h`` s; the status of the ground.
+
+    Parameters
+    ----------
+    x : float64[12]
+        Rigid-body state at sub-step ``i0``; overwritten.
+    om : float64[4]
+        Rotor speeds, rad/s; integrated with the ``motor`` model, else held.
+    omc, eff : float64[4]
+        Commanded rotor speeds (rad/s) and rotor effectiveness, held.
+    held : float64[4]
+        Wrench held over the period when the rotor speeds are not states, N, N m.
+    wrow : float64[N_WORLD]
+        The run's world row (:mod:`iadrc.sim.world`).
+    wned : float64[3]
+        Wind velocity (N, E, D) held over the period, m/s.
+    base_p, ptab, dtab, i0, nsub, h, p, d, tn
+        As :func:`rk4_hold`.
+    work : float64[8, 12]
+        Work rows.
+
+    Returns
+    -------
+    int
+        0, or ``Status.GROUND_IMPACT`` (the run ends at that sub-step).
+    """
+    motor = wrow[W_MODEL] == _MOTOR
+    ground = wrow[W_GROUND] != 0.0
+    impact = wrow[W_IMPACT]
+    k1 = work[0]
+    k2 = work[1]
+    k3 = work[2]
+    k4 = work[3]
+    xt = work[4]
+    m = work[5]        # m[0:4] .. rotor-speed slopes of stages 1-4 in m[0:4], m[4:8], m[8:12]
+    mt = work[6]       # mt[0:4] stage rotor speeds, mt[4:8] stage 4 slopes
+    dd = work[7]       # dd[0:6] disturbance + drag, dd[6:10] stage wrench
+    hh = 0.5 * h
+    h6 = h / 6.0
+    for j in range(nsub):
+        t = (i0 + j) * h
+        if t + TIME_TOL >= tn[0]:
+            params_at_kernel(base_p, ptab, t, p)
+            disturbance_at_kernel(dtab, t, d)
+            tn[0] = next_event_time(ptab, dtab, t)
+        s0, c0 = math.sin(x[6]), math.cos(x[6])
+        s1, c1 = math.sin(x[7]), math.cos(x[7])
+        s2, c2 = math.sin(x[8]), math.cos(x[8])
+        _world_derivatives(x, om, s0, c0, s1, c1, s2, c2, motor, held, omc, eff, wrow, wned,
+                           p, d, dd[0:6], dd[6:10], k1, m[0:4])
+        _world_stage(x, om, s0, c0, s1, c1, s2, c2, hh, k1, m[0:4], xt, mt, motor, held, omc,
+                     eff, wrow, wned, p, d, dd, k2, m[4:8])
+        _world_stage(x, om, s0, c0, s1, c1, s2, c2, hh, k2, m[4:8], xt, mt, motor, held, omc,
+                     eff, wrow, wned, p, d, dd, k3, m[8:12])
+        _world_stage(x, om, s0, c0, s1, c1, s2, c2, h, k3, m[8:12], xt, mt, motor, held, omc,
+                     eff, wrow, wned, p, d, dd, k4, mt[4:8])
+        for c in range(12):
+            x[c] += h6 * (k1[c] + 2.0 * (k2[c] + k3[c]) + k4[c])
+        if motor:
+            for i in range(4):
+                om[i] += h6 * (m[i] + 2.0 * (m[4 + i] + m[8 + i]) + mt[4 + i])
+        if ground:
+            code = ground_contact(x, impact)
+            if code != _OK:
+                return code
+    return _OK
+
+
+@njit(cache=True, inline="always")
+def _dryden_unpack(drow, Ad, Bd, Cd, Dd, axes, S0):  # pragma: no cover - compiled
+    """Copy a flat Dryden row (:mod:`iadrc.sim.world`) into its matrices."""
+    for i in range(3):
+        for a in range(2):
+            Bd[i, a] = drow[D_BD + 2 * i + a]
+            Cd[i, a] = drow[D_CD + 2 * i + a]
+            for b in range(2):
+                Ad[i, a, b] = drow[D_AD + 4 * i + 2 * a + b]
+                S0[i, a, b] = drow[D_S0 + 4 * i + 2 * a + b]
+        Dd[i] = drow[D_DD + i]
+        for c in range(3):
+            axes[i, c] = drow[D_AXES + 3 * i + c]
+
+
+@njit(cache=True, inline="always")
+def _actuate(cmd, prec, wrow, k, seed, run, ftab, t_sub, om, omc, eff, stuck, started, sat,
+             applied):  # pragma: no cover - compiled
+    """Commanded wrench -> rotor commands (clipped, noisy, faulted) -> applied wrench.
+
+    Returns
+    -------
+    int
+        Number of rotors the inverse mixer clipped (before noise and faults).
+    """
+    n = unmix_kernel(cmd, prec, omc, sat)
+    std = wrow[W_MOTOR_NOISE]
+    if std > 0.0:
+        lo = prec[8]
+        hi = prec[9]
+        e0, e1, e2, e3 = normal4(seed, run, STREAM_MOTOR_NOISE, k, 0)
+        omc[0] = min(max(omc[0] + std * e0, lo), hi)
+        omc[1] = min(max(omc[1] + std * e1, lo), hi)
+        omc[2] = min(max(omc[2] + std * e2, lo), hi)
+        omc[3] = min(max(omc[3] + std * e3, lo), hi)
+    if not started or wrow[W_MODEL] != _MOTOR:
+        for i in range(4):
+            om[i] = omc[i]        # limited: at once; motor: in steady state at the start
+    apply_faults(ftab, t_sub, om, omc, eff, stuck)
+    mix_effective_kernel(om, eff, prec, applied)
+    return n
+
+
+@njit(cache=True, inline="always")
+def _turbulence(started, k, seed, run, Ad, Bd, Cd, Dd, S0, dstate, white, white6,
+                turb):  # pragma: no cover - compiled
+    """Advance the Dryden filters one control period (a stationary start at the first one)."""
+    if not started:
+        a, b, c, e = normal4(seed, run, STREAM_TURBULENCE, 0, 1)
+        f, g, _, _ = normal4(seed, run, STREAM_TURBULENCE, 0, 2)
+        white6[0, 0] = a
+        white6[0, 1] = b
+        white6[1, 0] = c
+        white6[1, 1] = e
+        white6[2, 0] = f
+        white6[2, 1] = g
+        dryden_stationary_state(S0, white6, dstate)
+    a, b, c, _ = normal4(seed, run, STREAM_TURBULENCE, k, 0)
+    white[0] = a
+    white[1] = b
+    white[2] = c
+    dryden_step(dstate, Ad, Bd, Cd, Dd, white, turb)
+
+
+@njit(cache=True, inline="always")
+def _apply_world(uses_rotors, limit_rotors, cmd, prec, wrow, k, seed, run, ftab, t_sub, om, omc,
+                 eff, stuck, started, sat, applied):  # pragma: no cover - compiled
+    """The wrench the vehicle receives for command ``cmd``; 1 when a rotor was clipped, else 0."""
+    if uses_rotors:
+        n = _actuate(cmd, prec, wrow, k, seed, run, ftab, t_sub, om, omc, eff, stuck, started,
+                     sat, applied)
+    elif limit_rotors:
+        n = apply_rotor_limits(cmd, prec, omc, sat, applied)
+    else:
+        _copy(applied, cmd)
+        n = 0
+    return 1 if n > 0 else 0
+
+
+@njit(cache=True, inline="always")
+def _record_world(record, r, kr, x, dtab, t_sub, drag, wned, wrow, cmd, om, y, drec, vb, fd,
+                  commanded, omegas, meas):  # pragma: no cover - compiled
+    """Disturbance (scheduled + drag) into ``drec``; the world's own series of step ``kr``."""
+    if record[3]:
+        disturbance_at_kernel(dtab, t_sub, drec)
+        if drag:
+            _body_air_velocity(x, wned, vb)
+            drag_force_body(vb, wrow[W_CLIN:W_CLIN + 3], wrow[W_CQUAD:W_CQUAD + 3], fd)
+            for i in range(3):
+                drec[i] += fd[i]
+    if record[5]:
+        for c in range(4):
+            commanded[r, kr, c] = cmd[c]
+    if record[6]:
+        for c in range(4):
+            omegas[r, kr, c] = om[c]
+    if record[7]:
+        for c in range(12):
+            meas[r, kr, c] = y[c]
+
+
+@njit(cache=True, inline="always")
+def _unpack_world_state(ws, om, stuck, dstate, sstate):  # pragma: no cover - compiled
+    """Copy a run's carried world state (:mod:`iadrc.sim.world`) into its working arrays."""
+    for i in range(4):
+        om[i] = ws[WS_OMEGA + i]
+        stuck[i] = ws[WS_STUCK + i]
+    for i in range(3):
+        dstate[i, 0] = ws[WS_DRYDEN + 2 * i]
+        dstate[i, 1] = ws[WS_DRYDEN + 2 * i + 1]
+    for c in range(sstate.shape[0]):
+        sstate[c] = ws[WS_SENSOR + c]
+
+
+@njit(cache=True, inline="always")
+def _pack_world_state(ws, om, stuck, dstate, sstate, started):  # pragma: no cover - compiled
+    """Write the working arrays back into a run's carried world state."""
+    for i in range(4):
+        ws[WS_OMEGA + i] = om[i]
+        ws[WS_STUCK + i] = stuck[i]
+    for i in range(3):
+        ws[WS_DRYDEN + 2 * i] = dstate[i, 0]
+        ws[WS_DRYDEN + 2 * i + 1] = dstate[i, 1]
+    ws[WS_STARTED] = 1.0 if started else 0.0
+    for c in range(sstate.shape[0]):
+        ws[WS_SENSOR + c] = sstate[c]
+
+
+@njit(cache=True)
+def _run_one_world(step, r, k_end, every, plant, refs, dtabs, ptabs, cparams, nsub, h, n_steps,
+                   bounds, record, states, refs_out, cmds, dists, sigs, commanded, omegas, meas,
+                   xs, cstates, pv, dv, tnv, status, k_next, n_sat, active,
+                   wrows, ftabs, gtabs, drows, sps, seeds, run_ids, wss):  # pragma: no cover
+    """Advance run ``r`` of :func:`run_batch_world` up to control step ``k_end``.
+
+    As :func:`_run_one`, with the pipeline of :mod:`iadrc.sim.world` around
+    the rigid body: sensors between the plant and the controller, actuators
+    (rotor limits, motor lag and noise, faults) and drag in wind before it, the
+    ground after it. The world state (rotor speeds, stuck speeds, Dryden and
+    sensor states) is carried in ``wss[r]``.
+    """
+    if not active[r]:
+        return
+    x = xs[r].copy()
+    cs = cstates[r].copy()
+    p = pv[r].copy()
+    d = dv[r].copy()
+    tn = tnv[r].copy()
+    ws = wss[r]
+    base_p = _row(plant, r)
+    dtab = _row(dtabs, r)
+    ptab = _row(ptabs, r)
+    cp = _row(cparams, r)
+    rtab = _row(refs, r)
+    wrow = _row(wrows, r)
+    ftab = _row(ftabs, r)
+    gtab = _row(gtabs, r)
+    sp = _row(sps, r)
+    seed = seeds[r % seeds.shape[0]]
+    run = run_ids[r]
+    sensing = sensor_active(sp)
+    uses_rotors = wrow[W_MODEL] != 0.0
+    limit_rotors = _has_rotor_limits(base_p)
+    turbulent = wrow[W_TURB] != 0.0
+    drag = wrow[W_DRAG] != 0.0
+    Ad = np.empty((3, 2, 2))
+    Bd = np.empty((3, 2))
+    Cd = np.empty((3, 2))
+    Dd = np.empty(3)
+    axes = np.empty((3, 3))
+    S0 = np.empty((3, 2, 2))
+    _dryden_unpack(_row(drows, r), Ad, Bd, Cd, Dd, axes, S0)
+    dstate = np.empty((3, 2))
+    sstate = np.empty(ws.shape[0] - WS_SENSOR)
+    om = np.empty(4)
+    stuck = np.empty(4)
+    _unpack_world_state(ws, om, stuck, dstate, sstate)
+    started = ws[WS_STARTED] != 0.0
+    # work arrays
+    prec = np.empty(base_p.shape[0])
+    drec = np.zeros(6)
+    work = np.empty((8, 12))
+    ref = np.empty(6)
+    cmd = np.zeros(4)
+    applied = np.zeros(4)
+    omc = np.zeros(4)
+    eff = np.ones(4)
+    sat = np.zeros(4, dtype=np.bool_)
+    y = np.empty(12)
+    white = np.empty(3)
+    white6 = np.empty((3, 2))
+    turb = np.zeros(3)
+    wned = np.zeros(3)
+    vb = np.zeros(3)
+    fd = np.zeros(3)
+    sig = np.zeros(sigs.shape[2])
+    T = nsub * h
+    k = k_next[r]
+    nsat = n_sat[r]
+    while k < k_end:
+        code = check_state(x, bounds)
+        if code != _OK:
+            status[r] = code
+            active[r] = False
+            break
+        if sensing:
+            sensor_measure(x, k, seed, run, sp, sstate, y)
+        else:
+            _copy(y, x)
+        _copy_row(ref, rtab, k)
+        step(k * T, y, ref, cs, cp, cmd, sig)
+        if not _all_finite(cmd):
+            status[r] = _NONFINITE_COMMAND
+            active[r] = False
+            break
+        t_sub = k * nsub * h
+        params_at_kernel(base_p, ptab, t_sub, prec)
+        nsat += _apply_world(uses_rotors, limit_rotors, cmd, prec, wrow, k, seed, run, ftab, t_sub,
+                             om, omc, eff, stuck, started, sat, applied)
+        if turbulent:
+            _turbulence(started, k, seed, run, Ad, Bd, Cd, Dd, S0, dstate, white, white6, turb)
+        started = True
+        if drag:
+            wind_ned(t_sub, wrow[W_STEADY:W_STEADY + 3], gtab, axes, turb, wned)
+        if k % every == 0:
+            kr = k // every
+            _record_world(record, r, kr, x, dtab, t_sub, drag, wned, wrow, cmd, om, y, drec, vb,
+                          fd, commanded, omegas, meas)
+            _record_plant(record, r, kr, x, applied, drec, states, cmds, dists)
+            _record_controller(record, r, kr, ref, sig, refs_out, sigs)
+        if k == n_steps:
+            k += 1
+            active[r] = False
+            break
+        code = rk4_world(x, om, omc, eff, applied, wrow, wned, base_p, ptab, dtab, k * nsub,
+                         nsub, h, p, d, tn, work)
+        k += 1
+        if code != _OK:
+            status[r] = code
+            active[r] = False
+            break
+    _copy(xs[r], x)
+    _copy(cstates[r], cs)
+    _copy(pv[r], p)
+    _copy(dv[r], d)
+    _copy(tnv[r], tn)
+    _pack_world_state(ws, om, stuck, dstate, sstate, started)
+    k_next[r] = k
+    n_sat[r] = nsat
+
+
+@njit(cache=True, inline="always")
+def _body_air_velocity(x, wned, out):  # pragma: no cover - compiled
+    """Velocity relative to the air in body axes: ``(u, v, w) - R^T wned`` (eq. 2.a's R), m/s."""
+    sph, cph = math.sin(x[6]), math.cos(x[6])
+    sth, cth = math.sin(x[7]), math.cos(x[7])
+    sps, cps = math.sin(x[8]), math.cos(x[8])
+    wn = wned[0]
+    we = wned[1]
+    wd = wned[2]
+    out[0] = x[3] - (cps * cth * wn + cth * sps * we - sth * wd)
+    out[1] = x[4] - ((cps * sph * sth - cph * sps) * wn + (cph * cps + sph * sps * sth) * we
+                     + cth * sph * wd)
+    out[2] = x[5] - ((sph * sps + cph * cps * sth) * wn + (cph * sps * sth - cps * sph) * we
+                     + cph * cth * wd)
+
+
+@njit(_RUN_BATCH_WORLD_SIGNATURE, cache=True, parallel=True)
+def run_batch_world(step, n_runs, k_end, every, plant, refs, dtabs, ptabs, cparams, nsub, h,
+                    n_steps, bounds, record, states, refs_out, cmds, dists, sigs, commanded,
+                    omegas, meas, xs, cstates, pv, dv, tnv, status, k_next, n_sat, active,
+                    wrows, ftabs, gtabs, drows, sps, seeds, run_ids, wss):  # pragma: no cover
+    """:func:`run_batch` in the realistic world of :mod:`iadrc.sim.world`.
+
+    Arguments as :func:`run_batch`, plus: ``commanded``, ``omegas``, ``meas``
+    (the series ``commanded``, ``rotor_speeds``, ``measurements`` of
+    :data:`RECORD_SERIES_WORLD`, flags 5-7 of ``record``); ``wrows``,
+    ``ftabs``, ``gtabs``, ``drows``, ``sps``, ``seeds`` (world rows, fault
+    tables, gust tables, Dryden rows, sensor rows, seeds; run ``r`` uses row
+    ``r mod m``); ``run_ids`` (int64[n_runs], the identity of each run in the
+    random streams, so a run's noise does not depend on its place in the
+    batch); ``wss`` (world states, carried). ``cmds`` records the wrench the
+    rotors apply at each control instant, ``commanded`` the controller's.
+    """
+    for r in prange(n_runs):
+        _run_one_world(step, r, k_end, every, plant, refs, dtabs, ptabs, cparams, nsub, h,
+                       n_steps, bounds, record, states, refs_out, cmds, dists, sigs, commanded,
+                       omegas, meas, xs, cstates, pv, dv, tnv, status, k_next, n_sat, active,
+                       wrows, ftabs, gtabs, drows, sps, seeds, run_ids, wss)

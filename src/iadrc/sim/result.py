@@ -15,7 +15,12 @@ from ..model import DISTURBANCE_NAMES, STATE_NAMES, WRENCH_NAMES
 from .controller import REF_NAMES
 from .engine import STATUS_NAMES
 
-__all__ = ["SimResult"]
+__all__ = ["SimResult", "ROTOR_SPEED_NAMES", "WORLD_SERIES"]
+
+#: Column names of the rotor speeds (rad/s), rotors numbered as eq. (1).
+ROTOR_SPEED_NAMES = ("omega_1", "omega_2", "omega_3", "omega_4")
+#: The optional series of a realistic run, as saved in ``.npz`` files.
+WORLD_SERIES = ("commanded", "rotor_speeds", "measurements")
 
 
 @dataclass
@@ -50,6 +55,13 @@ class SimResult:
         failed a check, or the end of the run for ``ok`` runs.
     meta : dict
         Provenance: version, controller, preset, scenario, seed, T, h, ...
+    commanded : numpy.ndarray, shape (n, K + 1, 4), or None
+        Under non-ideal conditions (:mod:`iadrc.sim.world`): the wrench the
+        controller commanded, N, N m (``commands`` is then what the rotors applied).
+    rotor_speeds : numpy.ndarray, shape (n, K + 1, 4), or None
+        Under conditions whose actuators have rotors: the rotor speeds, rad/s.
+    measurements : numpy.ndarray, shape (n, K + 1, 12), or None
+        Under non-ideal conditions: the measured state the controller received.
     """
 
     t: np.ndarray
@@ -65,6 +77,9 @@ class SimResult:
     final_state: np.ndarray
     stop_time: np.ndarray
     meta: dict[str, Any] = field(default_factory=dict)
+    commanded: np.ndarray | None = None
+    rotor_speeds: np.ndarray | None = None
+    measurements: np.ndarray | None = None
 
     @property
     def n_runs(self) -> int:
@@ -116,6 +131,11 @@ class SimResult:
             (list(DISTURBANCE_NAMES), self.disturbances),
             (list(self.signal_names), self.signals),
         ]
+        for prefix, names, a in (("cmd_", WRENCH_NAMES, self.commanded),
+                                 ("", ROTOR_SPEED_NAMES, self.rotor_speeds),
+                                 ("meas_", STATE_NAMES, self.measurements)):
+            if a is not None:
+                all_series.append(([prefix + n for n in names], a))
         return [(names, a) for names, a in all_series if a.shape[1] == self.t.shape[0]]
 
     def columns(self) -> list[str]:
@@ -167,6 +187,7 @@ class SimResult:
                     final_state=self.final_state,
                     stop_time=self.stop_time,
                     meta=np.array(json.dumps(self._meta_json())),
+                    **{k: getattr(self, k) for k in WORLD_SERIES if getattr(self, k) is not None},
                 )
         return path
 
@@ -188,4 +209,5 @@ class SimResult:
                 final_state=z["final_state"],
                 stop_time=z["stop_time"],
                 meta=json.loads(str(z["meta"])),
+                **{k: z[k] for k in WORLD_SERIES if k in z.files},
             )

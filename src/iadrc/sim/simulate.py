@@ -21,6 +21,7 @@ import numba
 import numpy as np
 
 from .. import __version__, budget, defaults, validate
+from ..conditions import Conditions, Vehicle, load_conditions, load_vehicle
 from ..errors import config_error
 from ..events import Schedule, disturbance_at_kernel, params_at_kernel
 from ..params import N_PLANT, QuadrotorParams
@@ -28,12 +29,15 @@ from ..vocab import Status
 from .controller import CompiledController
 from .engine import (
     RECORD_SERIES,
+    RECORD_SERIES_WORLD,
     apply_rotor_limits,
     check_state,
     rk4_hold,
     run_batch,
+    run_batch_world,
 )
 from .result import SimResult
+from .world import World, new_world_state, pack_world
 
 __all__ = ["simulate", "SimBounds", "time_grid"]
 
@@ -107,14 +111,15 @@ def _pad_tables(tables: list[np.ndarray], pad_row: list[float]) -> np.ndarray:
 
 
 def _record_flags(record: bool | Sequence[str]) -> np.ndarray:
+    """One flag per series of RECORD_SERIES_WORLD (the last three only matter in a world run)."""
     if isinstance(record, bool):
-        return np.full(len(RECORD_SERIES), record)
+        return np.full(len(RECORD_SERIES_WORLD), record)
     chosen = set(record)
-    unknown = chosen - set(RECORD_SERIES)
+    unknown = chosen - set(RECORD_SERIES_WORLD)
     if unknown:
-        allowed = f"True, False or names among {list(RECORD_SERIES)}"
+        allowed = f"True, False or names among {list(RECORD_SERIES_WORLD)}"
         raise config_error("record", sorted(unknown)[0], allowed)
-    return np.array([name in chosen for name in RECORD_SERIES])
+    return np.array([name in chosen for name in RECORD_SERIES_WORLD])
 
 
 def _as_list(x, kind):
@@ -175,6 +180,9 @@ def simulate(
     record: bool | Sequence[str] = True,
     record_every: int = 1,
     meta: dict | None = None,
+    vehicle: Vehicle | str | Sequence[Vehicle | str] | None = None,
+    conditions: Conditions | str | Sequence[Conditions | str] | None = None,
+    run_ids: np.ndarray | Sequence[int] | None = None,
 ) -> SimResult:
     """Simulate one or many sampled-data closed loops.
 
@@ -215,6 +223,22 @@ def simulate(
         ``t[::record_every]``. The loop itself still runs every period.
     meta : dict, optional
         Provenance copied into the result (preset, scenario, seed, ...).
+    vehicle : Vehicle, str or sequence of them, optional
+        The airframe per run (:func:`iadrc.conditions.load_vehicle`; default
+        ``"paper"`` when ``conditions`` is given). Replaces ``params`` (give
+        one or the other).
+    conditions : Conditions, str or sequence of them, optional
+        The world per run (:func:`iadrc.conditions.load_conditions`; default
+        ``"ideal"``). Under ``ideal`` the loop is the paper's, bit for bit; any
+        other conditions run the realistic pipeline of :mod:`iadrc.sim.world`
+        (rotors and motors, faults, drag in wind, sensors, ground) and the
+        result also holds ``commanded``, ``rotor_speeds`` and ``measurements``
+        (names ``"commanded"``, ``"rotor_speeds"``, ``"measurements"`` for
+        ``record``). Needs a compiled controller.
+    run_ids : array_like of int, shape (n,), optional
+        Identity of each run in the random streams (default ``0..n-1``): the
+        same id and seed give the same noise, wherever the run sits in a batch
+        (give several runs one id for common random numbers).
 
     Returns
     -------
@@ -236,48 +260,44 @@ def simulate(
     nsub = validate.multiple("T", T, h, "h")
     bounds = bounds or SimBounds()
 
-    plants = [(p or QuadrotorParams()).to_array() for p in _as_list(params, QuadrotorParams)]
-    plant = np.array(plants).reshape(-1, N_PLANT)
+    world = _world(vehicle, conditions, params, T)
+    if world is not None:
+        plant = np.array(world.plants).reshape(-1, N_PLANT)
+        if world.ideal:
+            world = None        # the paper's world: the paper's loop, bit for bit
+    else:
+        plants = [(p or QuadrotorParams()).to_array() for p in _as_list(params, QuadrotorParams)]
+        plant = np.array(plants).reshape(-1, N_PLANT)
     scheds = [(s or Schedule()).validate(duration) for s in _as_list(schedule, Schedule)]
     dtabs = _pad_tables([s.disturbance_table() for s in scheds], [0, math.inf, math.inf, 0.0])
     ptabs = _pad_tables([s.param_table() for s in scheds], [math.inf, 0, 0, 1.0])
     x0a = _rows("x0", np.zeros(12) if x0 is None else x0, 12)
     n_ref_rows = 1 if references is None or callable(references) or np.ndim(references) < 3 \
         else int(np.shape(references)[0])
-
-    # the compiled controller, or None for a plain Python callable
-    cc = controller if isinstance(controller, CompiledController) else None
-    designed_T = cc.meta.get("control_period") if cc is not None else None
-    if cc is not None and designed_T is not None and abs(designed_T - T) > 1e-12:
-        raise config_error(
-            "T", T, f"the period the controller {cc.name!r} was built for, {designed_T} s"
-        )
+    cc = _compiled_or_none(controller, T, world)
     leads = [plant.shape[0], dtabs.shape[0], ptabs.shape[0], x0a.shape[0], n_ref_rows]
     if cc is not None:
         leads.append(cc.params.shape[0])
-    n = max(leads)
-    names = ["params", "schedule", "schedule", "x0", "references", "controller.params"]
-    for name, m in zip(names, leads, strict=False):
-        if m == 0:
-            raise config_error(name, "0 rows", "at least one row (a batch of at least one run)")
-        if n % m:
-            raise config_error(name, f"{m} rows", f"a number of rows that divides {n}, the "
-                               "number of runs of the batch (run r uses row r mod rows)")
+    n = _batch_size(leads)
 
     flags = _record_flags(record)
+    if world is None:
+        flags[len(RECORD_SERIES):] = False
     every = validate.integer("record_every", record_every, 1)
     n_rec = n_steps // every + 1
     nsig = len(cc.signal_names) if cc is not None else 0
-    _check_budget(cc, n, n_steps, nsub, n_ref_rows, flags, (12, 6, 4, 6, nsig), duration, n_rec)
+    widths = (12, 6, 4, 6, nsig, 4, 4, 12)
+    _check_budget(cc, n, n_steps, nsub, n_ref_rows, flags, widths, duration, n_rec)
     t = time_grid(duration, T)
     refs = _references(references, t, duration, T)
     # np.empty, not np.full: the pages are first touched by the threads that
     # write them; only the rows after a stop are filled with NaN afterwards
     series = [
         np.empty((n, n_rec if on else 1, w)) if on else np.full((n, 1, w), np.nan)
-        for on, w in zip(flags, (12, 6, 4, 6, nsig), strict=True)
+        for on, w in zip(flags, widths, strict=True)
     ]
-    states, refs_out, cmds, dists, sigs = series
+    states, refs_out, cmds, dists, sigs = series[:5]
+    ids = _run_ids(run_ids, n)
     rows = np.arange(n)
     xs = np.ascontiguousarray(x0a[rows % x0a.shape[0]])
     status = np.zeros(n, dtype=np.int64)
@@ -290,12 +310,14 @@ def simulate(
             np.atleast_2d(np.asarray(cc.init_state(xs.copy(), ref0), dtype=np.float64))
         )
         _run_compiled(cc, n, every, plant, refs, dtabs, ptabs, nsub, h, n_steps, bounds,
-                      flags, series, xs, cstates, status, k_next, n_sat)
+                      flags, series, xs, cstates, status, k_next, n_sat, world, ids)
         name = cc.name
         extra = dict(cc.meta)
+        if world is not None:
+            extra["world"] = ",".join(sorted(set(world.labels)))
     else:
         _run_python(controller, n, every, plant, refs, dtabs, ptabs, nsub, h, n_steps,
-                    bounds.to_array(), flags, states, refs_out, cmds, dists, sigs,
+                    bounds.to_array(), flags[:5], states, refs_out, cmds, dists, sigs,
                     xs, status, k_next, n_sat)
         name = getattr(controller, "__name__", type(controller).__name__)
         extra = {}
@@ -307,6 +329,10 @@ def simulate(
             for r in np.flatnonzero(n_valid < n_rec):
                 arr[r, n_valid[r]:] = np.nan
 
+    extra_series = {}
+    if world is not None:
+        extra_series = {k: a for k, a, on in zip(("commanded", "rotor_speeds", "measurements"),
+                                                 series[5:], flags[5:], strict=True) if on}
     info = {"version": __version__, "controller": name, "T": T, "h": h, "duration": duration}
     if every > 1:
         info["record_every"] = every
@@ -327,6 +353,7 @@ def simulate(
         final_state=final,
         stop_time=np.where(status == 0, float(t[-1]), k_next * T),
         meta=info,
+        **extra_series,
     )
 
 
@@ -335,8 +362,63 @@ def simulate(
 WINDOW_SUBSTEPS = 4e6
 
 
+def _compiled_or_none(controller, T: float, world: World | None) -> CompiledController | None:
+    """The compiled controller (checked against ``T``), or None for a plain Python callable."""
+    cc = controller if isinstance(controller, CompiledController) else None
+    designed_T = cc.meta.get("control_period") if cc is not None else None
+    if cc is not None and designed_T is not None and abs(designed_T - T) > 1e-12:
+        raise config_error(
+            "T", T, f"the period the controller {cc.name!r} was built for, {designed_T} s"
+        )
+    if world is not None and cc is None:
+        raise config_error("conditions", ", ".join(world.labels),
+                           "the ideal conditions for a plain Python controller (other "
+                           "conditions need a compiled controller)")
+    return cc
+
+
+def _batch_size(leads: list[int]) -> int:
+    """The number of runs: the largest row count, which every other must divide."""
+    n = max(leads)
+    names = ["params", "schedule", "schedule", "x0", "references", "controller.params"]
+    for name, m in zip(names, leads, strict=False):
+        if m == 0:
+            raise config_error(name, "0 rows", "at least one row (a batch of at least one run)")
+        if n % m:
+            raise config_error(name, f"{m} rows", f"a number of rows that divides {n}, the "
+                               "number of runs of the batch (run r uses row r mod rows)")
+    return n
+
+
+def _world(vehicle, conditions, params, T: float) -> World | None:
+    """The packed world of ``vehicle`` x ``conditions``, or None when neither is given."""
+    if vehicle is None and conditions is None:
+        return None
+    if params is not None:
+        raise config_error("params", "given with a vehicle or conditions",
+                           "either params, or vehicle and conditions (the vehicle holds the plant)")
+    vs = [load_vehicle(v) for v in _as_list("paper" if vehicle is None else vehicle,
+                                            (str, Vehicle))]
+    cs = [load_conditions(c) for c in _as_list("ideal" if conditions is None else conditions,
+                                               (str, Conditions))]
+    if len(vs) != len(cs) and 1 not in (len(vs), len(cs)):
+        raise config_error("conditions", f"{len(cs)} entries",
+                           f"1 or as many as the vehicles ({len(vs)})")
+    return pack_world(vs, cs, T)
+
+
+def _run_ids(run_ids, n: int) -> np.ndarray:
+    if run_ids is None:
+        return np.arange(n, dtype=np.int64)
+    ids = np.asarray(run_ids)
+    if ids.shape != (n,) or not np.issubdtype(ids.dtype, np.integer) or (ids < 0).any():
+        raise config_error("run_ids", f"an array of shape {ids.shape} and type {ids.dtype}",
+                           f"{n} integers >= 0, one per run")
+    return np.ascontiguousarray(ids, dtype=np.int64)
+
+
 def _run_compiled(cc, n, every, plant, refs, dtabs, ptabs, nsub, h, n_steps, bounds, flags,
-                  series, xs, cstates, status, k_next, n_sat) -> None:
+                  series, xs, cstates, status, k_next, n_sat, world=None, ids=None) -> None:
     """The compiled loop over the whole batch, in windows of control steps."""
     inner = 0.0
     if cc.work_per_period is not None:
@@ -349,14 +431,24 @@ def _run_compiled(cc, n, every, plant, refs, dtabs, ptabs, nsub, h, n_steps, bou
     active = np.ones(n, dtype=np.bool_)
     params = np.ascontiguousarray(cc.params)
     b = bounds.to_array()
-    states, refs_out, cmds, dists, sigs = series
+    states, refs_out, cmds, dists, sigs, commanded, omegas, meas = series
     chunk = numba.get_parallel_chunksize()
     numba.set_parallel_chunksize(1)
+    if world is not None:
+        wss = new_world_state(n, world.d_max)
     try:
         for k_end in range(window, n_steps + 1 + window, window):
-            run_batch(cc.step, n, min(k_end, n_steps + 1), every, plant, refs, dtabs, ptabs,
-                      params, nsub, h, n_steps, b, flags, states, refs_out, cmds, dists, sigs,
-                      xs, cstates, pv, dv, tnv, status, k_next, n_sat, active)
+            if world is None:
+                run_batch(cc.step, n, min(k_end, n_steps + 1), every, plant, refs, dtabs, ptabs,
+                          params, nsub, h, n_steps, b, flags[:5], states, refs_out, cmds, dists,
+                          sigs, xs, cstates, pv, dv, tnv, status, k_next, n_sat, active)
+            else:
+                run_batch_world(
+                    cc.step, n, min(k_end, n_steps + 1), every, plant, refs, dtabs, ptabs,
+                    params, nsub, h, n_steps, b, flags, states, refs_out, cmds, dists, sigs,
+                    commanded, omegas, meas, xs, cstates, pv, dv, tnv, status, k_next, n_sat,
+                    active, world.rows, world.faults, world.gusts, world.dryden, world.sensors,
+                    world.seeds, ids, wss)
             if not active.any():
                 break
     finally:

@@ -1,0 +1,147 @@
+"""Compiled stages around the rigid body: rotors, motors, faults and the ground.
+
+These kernels are the realistic plant's pipeline (:func:`iadrc.sim.engine.run_batch_world`);
+the paper's ideal world uses none of them.
+
+Rotors and motors
+-----------------
+The controller's wrench is solved for the rotor speeds squared by the inverse
+of eq. (1) (:func:`iadrc.model.unmix_kernel`), clipped to
+``[omega_min^2, omega_max^2]`` (never below 0): the commanded rotor speeds
+``omega_c``. With the ``motor`` actuator model each rotor speed is a plant
+state following the first-order lag
+
+``omega_c``. With the ``motor`` actuator model each rotor speed is a plant
+
+integrated by the same RK4 as eq. (2); the wrench at each RK4 stage is eq. (1)
+of the stage's rotor speeds (:func:`iadrc.model.mix_effective_kernel`).
+
+Faults
+------
+A fault table row is ``[time (s), rotor index 0..3, kind, value]``: kind
+:data:`FAULT_LOE` scales that rotor's b and d by ``value`` (its effectiveness)
+from ``time`` on; kind :data:`FAULT_STUCK` holds its speed at ``value`` rad/s,
+or at its speed when the fault occurs if ``value`` is NaN. Faults act from the
+first control instant at or after their time. Padding rows have time = inf.
+
+Ground
+------
+A plane at altitude 0 (z = 0, NED). After every RK4 sub-step below it
+(z > 0): with a downward speed above the impact limit the run ends with
+``ground_impact`` (the state is put back on the plane, so no trajectory is
+recorded underground); slower, the vehicle rests: z = 0 and the body
+velocities and rates are zeroed (no bounce, no sliding).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Final
+
+from numba import njit
+
+from .. import _jitcache  # noqa: F401  (the package-wide cache stamp, before any @njit)
+from ..defaults import TIME_TOL
+from ..vocab import Status
+
+__all__ = [
+    "FAULT_LOE",
+    "FAULT_STUCK",
+    "motor_rate",
+    "apply_faults",
+    "ground_contact",
+]
+
+#: Fault kind codes of a fault-table row (column 2).
+FAULT_LOE: Final = 0
+FAULT_STUCK: Final = 1
+
+_OK = int(Status.OK)
+_GROUND_IMPACT = int(Status.GROUND_IMPACT)
+
+
+@njit(cache=True, inline="always")
+def motor_rate(omega, omega_cmd, tau_up, tau_down):  # pragma: no cover - compiled
+    """First-order motor lag: ``d omega / dt`` of one rotor, rad/s^2.
+
+    Parameters
+    ----------
+    omega, omega_cmd : float
+        Rotor speed and its command, rad/s.
+    tau_up, tau_down : float
+        Time constants when speeding up and slowing down, s (> 0).
+
+    Returns
+    -------
+    float
+        ``(omega_cmd - omega) / tau`` with the time constant of the direction.
+    """
+    tau = tau_up if omega_cmd > omega else tau_down
+    return (omega_cmd - omega) / tau
+
+
+@njit(cache=True, inline="always")
+def apply_faults(ftab, t, omega, omega_cmd, eff, stuck):  # pragma: no cover - compiled
+    """Apply the faults in force at time ``t`` to the rotors.
+
+    Parameters
+    ----------
+    ftab : float64[n, 4]
+        Fault table (module docstring).
+    t : float
+        Time of the control instant, s.
+    omega : float64[4]
+        Rotor speeds, rad/s (a stuck rotor's is overwritten with its stuck speed).
+    omega_cmd : float64[4]
+        Commanded rotor speeds, rad/s (a stuck rotor's is overwritten).
+    eff : float64[4]
+        Effectiveness of each rotor; overwritten (1 unless a loss of effectiveness acts).
+    stuck : float64[4]
+        Stuck speed of each rotor, rad/s, NaN while it is free; set when a
+        stuck-rotor fault begins, kept between calls.
+    """
+    for i in range(4):
+        eff[i] = 1.0
+    for j in range(ftab.shape[0]):
+        if ftab[j, 0] > t + TIME_TOL:
+            continue
+        i = int(ftab[j, 1])
+        if ftab[j, 2] == FAULT_LOE:
+            eff[i] = eff[i] * ftab[j, 3]
+        else:
+            if math.isnan(stuck[i]):
+                v = ftab[j, 3]
+                stuck[i] = omega[i] if math.isnan(v) else v
+            omega_cmd[i] = stuck[i]
+            omega[i] = stuck[i]
+
+
+@njit(cache=True, inline="always")
+def ground_contact(x, max_impact_speed):  # pragma: no cover - compiled
+    """Keep the state on or above the ground plane z = 0 (NED); the status of the contact.
+
+    Parameters
+    ----------
+    x : float64[12]
+        State after a sub-step; put back on the plane (and at rest) when below it.
+    max_impact_speed : float
+        Largest downward speed at touch-down that is not a crash, m/s.
+
+    Returns
+    -------
+    int
+        0 (ok: above the plane, or resting on it) or ``Status.GROUND_IMPACT``.
+    """
+    if not x[2] > 0.0:
+        return _OK
+    sph, cph = math.sin(x[6]), math.cos(x[6])
+    sth, cth = math.sin(x[7]), math.cos(x[7])
+    z_rate = -sth * x[3] + cth * sph * x[4] + cph * cth * x[5]   # eq. (2.c), down positive
+    x[2] = 0.0
+    if z_rate > max_impact_speed:
+        return _GROUND_IMPACT
+    for c in range(3, 6):
+        x[c] = 0.0
+    for c in range(9, 12):
+        x[c] = 0.0
+    return _OK
