@@ -12,6 +12,17 @@ sim_50s_single_ms
     controller (thrust feed-forward), median of repeats, ms.
 sim_50s_batch1000_s
     1000 such runs in one batched call (all cores), s.
+sim_50s_realistic_ms
+    The same run on the paper's vehicle under the ``realistic`` conditions
+    (rotor limits, 20 ms motors, onboard sensors with noise, bias walk,
+    quantisation and one period of delay, Dryden turbulence, ground), ms.
+sim_50s_realistic_batch1000_s
+    1000 of them in one batch (each its own noise: run ids 0..999), s.
+realistic_vs_ideal_single, realistic_vs_ideal_batch1000
+    The ratios realistic / ideal of the two pairs above (target: at most 1.5).
+sim_50s_realistic_drag_ms
+    One realistic run of the Hummingbird (which has drag, so the wind acts
+    through it every RK4 stage), ms.
 python_loop_50s_ms
     The same run as a straightforward Python loop: RK4 in Python calling the
     interpreted (``py_func``) version of the same eq. (2) kernel, ms.
@@ -31,6 +42,7 @@ import time
 import numpy as np
 
 from iadrc import QuadrotorParams, __version__
+from iadrc.conditions import load_vehicle
 from iadrc.model import derivatives_trig_kernel
 from iadrc.sim import hover_controller, simulate
 
@@ -83,10 +95,30 @@ def main() -> None:
     def batch():
         simulate(ctrl, duration=DURATION, T=T, h=H, x0=np.tile(x0, (1000, 1)), record=False)
 
-    single()  # compile / load cache
+    real = {"vehicle": "paper", "conditions": "realistic"}
+
+    def single_real():
+        simulate(ctrl, duration=DURATION, T=T, h=H, x0=x0, **real)
+
+    def batch_real():
+        simulate(ctrl, duration=DURATION, T=T, h=H, x0=np.tile(x0, (1000, 1)), record=False,
+                 **real)
+
+    hb = hover_controller(load_vehicle("hummingbird").to_params())
+
+    def single_drag():
+        simulate(hb, duration=DURATION, T=T, h=H, x0=x0, vehicle="hummingbird",
+                 conditions="realistic")
+
+    for f in (single, single_real, single_drag):   # compile / load cache
+        f()
     simulate(ctrl, duration=1.0, x0=np.tile(x0, (4, 1)), record=False)
+    simulate(ctrl, duration=1.0, x0=np.tile(x0, (4, 1)), record=False, **real)
     single_ms = statistics.median(_time(single, 15)) * 1e3
+    real_ms = statistics.median(_time(single_real, 15)) * 1e3
+    drag_ms = statistics.median(_time(single_drag, 15)) * 1e3
     batch_s = statistics.median(_time(batch, 3))
+    real_batch_s = statistics.median(_time(batch_real, 3))
     py_ms = _time(python_loop, 1)[0] * 1e3
 
     figures = {
@@ -94,6 +126,11 @@ def main() -> None:
         "cpu_count": os.cpu_count(),
         "sim_50s_single_ms": round(single_ms, 3),
         "sim_50s_batch1000_s": round(batch_s, 3),
+        "sim_50s_realistic_ms": round(real_ms, 3),
+        "sim_50s_realistic_batch1000_s": round(real_batch_s, 3),
+        "realistic_vs_ideal_single": round(real_ms / single_ms, 3),
+        "realistic_vs_ideal_batch1000": round(real_batch_s / batch_s, 3),
+        "sim_50s_realistic_drag_ms": round(drag_ms, 3),
         "python_loop_50s_ms": round(py_ms, 1),
         "speedup_single_vs_python": round(py_ms / single_ms, 1),
     }

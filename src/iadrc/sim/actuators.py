@@ -116,7 +116,7 @@ def apply_faults(ftab, t, omega, omega_cmd, eff, stuck):  # pragma: no cover - c
             omega[i] = stuck[i]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def ground_contact(x, max_impact_speed):  # pragma: no cover - compiled
     """Keep the state on or above the ground plane z = 0 (NED); the status of the contact.
 

@@ -19,6 +19,7 @@ from numba import njit, prange, types
 from ..defaults import TIME_TOL
 from ..events import disturbance_at_kernel, params_at_kernel
 from ..model import (
+    _mix_squares,
     derivatives_trig_kernel,
     mix_effective_kernel,
     mix_kernel,
@@ -519,82 +520,144 @@ _RUN_BATCH_WORLD_SIGNATURE = types.void(
 _MOTOR = 2
 _LIMITED = 1
 
+def _make_world_derivatives(motor: bool, drag: bool):
+    """d/dt of the 16 realistic states at one RK4 stage, for a motor model and drag (frozen).
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _world_derivatives(xt, om, sph, cph, sth, cth, sps, cps, motor, held, omc, eff, wrow,
-                       wned, p, d, dd, wr, out, dom):  # pragma: no cover - compiled
-    """dx/dt (eq. 2) and d omega/dt at one RK4 stage of the realistic plant.
-
-    The wrench is eq. (1) of the stage's rotor speeds with the ``motor``
-    model (else the held ``held``); the disturbance is the scheduled ``d``
-    plus the vehicle's drag in the air-relative velocity (body axes: the
-    earth-frame wind ``wned`` rotated by the transpose of eq. 2.a's matrix).
+    ``out[:12]`` is eq. (2), ``out[12:]`` the motors' first-order lag; the
+    wrench is eq. (1) of the stage's rotor speeds with ``motor`` (else the held
+    one); the disturbance is the scheduled one plus, with ``drag``, the drag in
+    the air-relative velocity.
     """
-    if motor:
-        mix_effective_kernel(om, eff, p, wr)
-        tu = wrow[W_TAU_UP]
-        td = wrow[W_TAU_DOWN]
-        for i in range(4):
-            dom[i] = motor_rate(om[i], omc[i], tu, td)
-    else:
-        for i in range(4):
-            wr[i] = held[i]
-    for c in range(6):
-        dd[c] = d[c]
-    if wrow[W_DRAG] != 0.0:
-        wn = wned[0]
-        we = wned[1]
-        wd = wned[2]
-        ua = xt[3] - (cps * cth * wn + cth * sps * we - sth * wd)
-        va = xt[4] - ((cps * sph * sth - cph * sps) * wn + (cph * cps + sph * sps * sth) * we
-                      + cth * sph * wd)
-        wa = xt[5] - ((sph * sps + cph * cps * sth) * wn + (cph * sps * sth - cps * sph) * we
-                      + cph * cth * wd)
-        speed = math.sqrt(ua * ua + va * va + wa * wa)
-        dd[0] -= (wrow[W_CLIN] + wrow[W_CQUAD] * speed) * ua
-        dd[1] -= (wrow[W_CLIN + 1] + wrow[W_CQUAD + 1] * speed) * va
-        dd[2] -= (wrow[W_CLIN + 2] + wrow[W_CQUAD + 2] * speed) * wa
-    derivatives_trig_kernel(xt, sph, cph, sth, cth, sps, cps, wr, p, dd, out)
+
+    @njit(cache=True, error_model="numpy", inline="always")
+    def derivatives(xt, sph, cph, sth, cth, sps, cps, held, omc, eff, wrow, wned, p, d, dd, wr,
+                    out):  # pragma: no cover - compiled
+        # the wrench: eq. (1) of the stage's rotor speeds xt[12:16], or the held one
+        if motor:
+            _mix_squares(eff[0] * (xt[12] * xt[12]), eff[1] * (xt[13] * xt[13]),
+                         eff[2] * (xt[14] * xt[14]), eff[3] * (xt[15] * xt[15]), p, wr)
+            tu = wrow[W_TAU_UP]
+            td = wrow[W_TAU_DOWN]
+            for i in range(4):
+                out[12 + i] = motor_rate(xt[12 + i], omc[i], tu, td)
+        else:
+            for i in range(4):
+                wr[i] = held[i]
+                out[12 + i] = 0.0
+        for c in range(6):
+            dd[c] = d[c]
+        if drag:
+            # drag in the air-relative velocity, body axes: the wind rotated by R^T (eq. 2.a)
+            wn = wned[0]
+            we = wned[1]
+            wd = wned[2]
+            ua = xt[3] - (cps * cth * wn + cth * sps * we - sth * wd)
+            va = xt[4] - ((cps * sph * sth - cph * sps) * wn
+                          + (cph * cps + sph * sps * sth) * we + cth * sph * wd)
+            wa = xt[5] - ((sph * sps + cph * cps * sth) * wn
+                          + (cph * sps * sth - cps * sph) * we + cph * cth * wd)
+            speed = math.sqrt(ua * ua + va * va + wa * wa)
+            dd[0] -= (wrow[W_CLIN] + wrow[W_CQUAD] * speed) * ua
+            dd[1] -= (wrow[W_CLIN + 1] + wrow[W_CQUAD + 1] * speed) * va
+            dd[2] -= (wrow[W_CLIN + 2] + wrow[W_CQUAD + 2] * speed) * wa
+        derivatives_trig_kernel(xt, sph, cph, sth, cth, sps, cps, wr, p, dd, out)
+
+    return derivatives
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _world_stage(x, om, s0, c0, s1, c1, s2, c2, dt, kprev, mprev, xt, mt, motor, held, omc, eff,
-                 wrow, wned, p, d, dd, out, mout):  # pragma: no cover - compiled
-    """One intermediate RK4 stage at ``x + dt kprev``, ``om + dt mprev`` (trigonometry shifted)."""
-    for c in range(12):
-        xt[c] = x[c] + dt * kprev[c]
-    for i in range(4):
-        mt[i] = om[i] + dt * mprev[i]
-    a0, b0 = shifted_sincos(s0, c0, x[6], dt * kprev[6])
-    a1, b1 = shifted_sincos(s1, c1, x[7], dt * kprev[7])
-    a2, b2 = shifted_sincos(s2, c2, x[8], dt * kprev[8])
-    _world_derivatives(xt, mt[0:4], a0, b0, a1, b1, a2, b2, motor, held, omc, eff, wrow, wned,
-                       p, d, dd[0:6], dd[6:10], out, mout)
+def _make_rk4_world(motor: bool, drag: bool):
+    """The realistic RK4 specialised for a motor model and drag (frozen, so dead code is gone).
+
+    Branching on them at run time inside the RK4 stages made the loop about 3x
+    slower than the paper's, even where the branch was never taken (measured);
+    specialised, the realistic loop costs 1.2-1.4x the paper's.
+    """
+    derivatives = _make_world_derivatives(motor, drag)
+
+    @njit(cache=True, error_model="numpy", inline="always")
+    def stage(x, s0, c0, s1, c1, s2, c2, dt, kprev, xt, held, omc, eff, wrow, wned, p, d, dd,
+              wr, out):  # pragma: no cover - compiled
+        for c in range(16):
+            xt[c] = x[c] + dt * kprev[c]
+        a0, b0 = shifted_sincos(s0, c0, x[6], dt * kprev[6])
+        a1, b1 = shifted_sincos(s1, c1, x[7], dt * kprev[7])
+        a2, b2 = shifted_sincos(s2, c2, x[8], dt * kprev[8])
+        derivatives(xt, a0, b0, a1, b1, a2, b2, held, omc, eff, wrow, wned, p, d, dd, wr, out)
+
+    @njit(cache=True, error_model="numpy")
+    def rk4(x, omc, eff, held, wrow, wned, base_p, ptab, dtab, i0, nsub, h, p, d, tn,
+            k1, k2, k3, k4, xt, dd, wr):  # pragma: no cover - compiled
+        ground = wrow[W_GROUND] != 0.0
+        impact = wrow[W_IMPACT]
+        hh = 0.5 * h
+        h6 = h / 6.0
+        for j in range(nsub):
+            t = (i0 + j) * h
+            if t + TIME_TOL >= tn[0]:
+                params_at_kernel(base_p, ptab, t, p)
+                disturbance_at_kernel(dtab, t, d)
+                tn[0] = next_event_time(ptab, dtab, t)
+            s0, c0 = math.sin(x[6]), math.cos(x[6])
+            s1, c1 = math.sin(x[7]), math.cos(x[7])
+            s2, c2 = math.sin(x[8]), math.cos(x[8])
+            derivatives(x, s0, c0, s1, c1, s2, c2, held, omc, eff, wrow, wned, p, d, dd, wr, k1)
+            stage(x, s0, c0, s1, c1, s2, c2, hh, k1, xt, held, omc, eff, wrow, wned, p, d, dd,
+                  wr, k2)
+            stage(x, s0, c0, s1, c1, s2, c2, hh, k2, xt, held, omc, eff, wrow, wned, p, d, dd,
+                  wr, k3)
+            stage(x, s0, c0, s1, c1, s2, c2, h, k3, xt, held, omc, eff, wrow, wned, p, d, dd,
+                  wr, k4)
+            for c in range(12):
+                x[c] += h6 * (k1[c] + 2.0 * (k2[c] + k3[c]) + k4[c])
+            if motor:
+                for c in range(12, 16):
+                    x[c] += h6 * (k1[c] + 2.0 * (k2[c] + k3[c]) + k4[c])
+            if ground and x[2] > 0.0:
+                code = ground_contact(x, impact)
+                if code != _OK:
+                    return code
+        return _OK
+
+    return rk4
 
 
-@njit(cache=True, error_model="numpy")
-def rk4_world(x, om, omc, eff, held, wrow, wned, base_p, ptab, dtab, i0, nsub, h, p, d, tn,
-              work):  # pragma: no cover - compiled
+_rk4_held = _make_rk4_world(False, False)
+_rk4_motor = _make_rk4_world(True, False)
+_rk4_held_drag = _make_rk4_world(False, True)
+_rk4_motor_drag = _make_rk4_world(True, True)
+
+
+@njit(cache=True)
+def rk4_world(x, omc, eff, held, wrow, wned, base_p, ptab, dtab, i0, nsub, h, p, d, tn,
+              k1, k2, k3, k4, xt, dd, wr):  # pragma: no cover - compiled
     """Advance the realistic plant by ``nsub`` RK4 steps of ``h`` s; the status of the ground.
 
     Parameters
     ----------
-    x : float64[12]
-        Rigid-body state at sub-step ``i0``; overwritten.
-    om : float64[4]
-        Rotor speeds, rad/s; integrated with the ``motor`` model, else held.
+    x : float64[16]
+        Rigid-body state (12, as eq. 2) and the four rotor speeds (rad/s) at
+        sub-step ``i0``; overwritten. The rotor speeds are integrated with the
+        ``motor`` model (first-order lag, :func:`iadrc.sim.actuators.motor_rate`;
+        the wrench at each stage is eq. (1) of the stage's speeds), else held
+        with the wrench ``held``.
     omc, eff : float64[4]
         Commanded rotor speeds (rad/s) and rotor effectiveness, held.
     held : float64[4]
         Wrench held over the period when the rotor speeds are not states, N, N m.
     wrow : float64[N_WORLD]
-        The run's world row (:mod:`iadrc.sim.world`).
+        The run's world row (:mod:`iadrc.sim.world`): the actuator model, the
+        motor constants, the drag coefficients (applied in the wind ``wned``
+        when the vehicle has drag) and the ground.
     wned : float64[3]
         Wind velocity (N, E, D) held over the period, m/s.
     base_p, ptab, dtab, i0, nsub, h, p, d, tn
         As :func:`rk4_hold`.
-    work : float64[8, 12]
-        Work rows.
+    k1, k2, k3, k4, xt : float64[16]
+        Work arrays.
+    dd : float64[6]
+        Work array (disturbance plus drag).
+    wr : float64[4]
+        Work array (stage wrench).
 
     Returns
     -------
@@ -602,45 +665,17 @@ def rk4_world(x, om, omc, eff, held, wrow, wned, base_p, ptab, dtab, i0, nsub, h
         0, or ``Status.GROUND_IMPACT`` (the run ends at that sub-step).
     """
     motor = wrow[W_MODEL] == _MOTOR
-    ground = wrow[W_GROUND] != 0.0
-    impact = wrow[W_IMPACT]
-    k1 = work[0]
-    k2 = work[1]
-    k3 = work[2]
-    k4 = work[3]
-    xt = work[4]
-    m = work[5]        # m[0:4] .. rotor-speed slopes of stages 1-4 in m[0:4], m[4:8], m[8:12]
-    mt = work[6]       # mt[0:4] stage rotor speeds, mt[4:8] stage 4 slopes
-    dd = work[7]       # dd[0:6] disturbance + drag, dd[6:10] stage wrench
-    hh = 0.5 * h
-    h6 = h / 6.0
-    for j in range(nsub):
-        t = (i0 + j) * h
-        if t + TIME_TOL >= tn[0]:
-            params_at_kernel(base_p, ptab, t, p)
-            disturbance_at_kernel(dtab, t, d)
-            tn[0] = next_event_time(ptab, dtab, t)
-        s0, c0 = math.sin(x[6]), math.cos(x[6])
-        s1, c1 = math.sin(x[7]), math.cos(x[7])
-        s2, c2 = math.sin(x[8]), math.cos(x[8])
-        _world_derivatives(x, om, s0, c0, s1, c1, s2, c2, motor, held, omc, eff, wrow, wned,
-                           p, d, dd[0:6], dd[6:10], k1, m[0:4])
-        _world_stage(x, om, s0, c0, s1, c1, s2, c2, hh, k1, m[0:4], xt, mt, motor, held, omc,
-                     eff, wrow, wned, p, d, dd, k2, m[4:8])
-        _world_stage(x, om, s0, c0, s1, c1, s2, c2, hh, k2, m[4:8], xt, mt, motor, held, omc,
-                     eff, wrow, wned, p, d, dd, k3, m[8:12])
-        _world_stage(x, om, s0, c0, s1, c1, s2, c2, h, k3, m[8:12], xt, mt, motor, held, omc,
-                     eff, wrow, wned, p, d, dd, k4, mt[4:8])
-        for c in range(12):
-            x[c] += h6 * (k1[c] + 2.0 * (k2[c] + k3[c]) + k4[c])
+    if wrow[W_DRAG] != 0.0:
         if motor:
-            for i in range(4):
-                om[i] += h6 * (m[i] + 2.0 * (m[4 + i] + m[8 + i]) + mt[4 + i])
-        if ground:
-            code = ground_contact(x, impact)
-            if code != _OK:
-                return code
-    return _OK
+            return _rk4_motor_drag(x, omc, eff, held, wrow, wned, base_p, ptab, dtab, i0, nsub,
+                                   h, p, d, tn, k1, k2, k3, k4, xt, dd, wr)
+        return _rk4_held_drag(x, omc, eff, held, wrow, wned, base_p, ptab, dtab, i0, nsub, h,
+                              p, d, tn, k1, k2, k3, k4, xt, dd, wr)
+    if motor:
+        return _rk4_motor(x, omc, eff, held, wrow, wned, base_p, ptab, dtab, i0, nsub, h, p, d,
+                          tn, k1, k2, k3, k4, xt, dd, wr)
+    return _rk4_held(x, omc, eff, held, wrow, wned, base_p, ptab, dtab, i0, nsub, h, p, d, tn,
+                     k1, k2, k3, k4, xt, dd, wr)
 
 
 @njit(cache=True, inline="always")
@@ -771,6 +806,40 @@ def _pack_world_state(ws, om, stuck, dstate, sstate, started):  # pragma: no cov
         ws[WS_SENSOR + c] = sstate[c]
 
 
+# (at most 30 arguments: CPython 3.11 passes more as *args, which numba cannot inline)
+@njit(cache=True, inline="always")
+def _world_inputs(uses_rotors, limit_rotors, cmd, prec, wrow, k, seed, run, ftab, t_sub, x, om,
+                  omc, eff, stuck, started, sat, applied):  # pragma: no cover - compiled
+    """The applied wrench and rotor speeds (``x[12:16]``) of the next period; 1: a rotor clipped."""
+    for i in range(4):
+        om[i] = x[12 + i]
+    n = _apply_world(uses_rotors, limit_rotors, cmd, prec, wrow, k, seed, run, ftab, t_sub,
+                     om, omc, eff, stuck, started, sat, applied)
+    for i in range(4):
+        x[12 + i] = om[i]
+    return n
+
+
+@njit(cache=True, inline="always")
+def _wind(turbulent, drag, started, k, t_sub, seed, run, wrow, Ad, Bd, Cd, Dd, S0, axes, gtab,
+          dstate, white, white6, turb, wned):  # pragma: no cover - compiled
+    """The wind ``wned`` (NED, m/s) over the next period: steady, gusts, Dryden turbulence."""
+    if turbulent:
+        _turbulence(started, k, seed, run, Ad, Bd, Cd, Dd, S0, dstate, white, white6, turb)
+    if drag:
+        wind_ned(t_sub, wrow[W_STEADY:W_STEADY + 3], gtab, axes, turb, wned)
+
+
+@njit(cache=True, inline="always")
+def _measure(sensing, x, k, seed, run, sp, sstate, y, ref, rtab):  # pragma: no cover - compiled
+    """The measurement ``y`` of the true state ``x`` and the references of step ``k``."""
+    if sensing:
+        sensor_measure(x, k, seed, run, sp, sstate, y)
+    else:
+        _copy(y, x)
+    _copy_row(ref, rtab, k)
+
+
 @njit(cache=True)
 def _run_one_world(step, r, k_end, every, plant, refs, dtabs, ptabs, cparams, nsub, h, n_steps,
                    bounds, record, states, refs_out, cmds, dists, sigs, commanded, omegas, meas,
@@ -786,7 +855,9 @@ def _run_one_world(step, r, k_end, every, plant, refs, dtabs, ptabs, cparams, ns
     """
     if not active[r]:
         return
-    x = xs[r].copy()
+    x = np.empty(16)           # the rigid body (12) and the rotor speeds (4), one RK4 state
+    for c in range(12):
+        x[c] = xs[r, c]
     cs = cstates[r].copy()
     p = pv[r].copy()
     d = dv[r].copy()
@@ -820,11 +891,19 @@ def _run_one_world(step, r, k_end, every, plant, refs, dtabs, ptabs, cparams, ns
     om = np.empty(4)
     stuck = np.empty(4)
     _unpack_world_state(ws, om, stuck, dstate, sstate)
+    for i in range(4):
+        x[12 + i] = om[i]
     started = ws[WS_STARTED] != 0.0
     # work arrays
     prec = np.empty(base_p.shape[0])
     drec = np.zeros(6)
-    work = np.empty((8, 12))
+    k1 = np.empty(16)
+    k2 = np.empty(16)
+    k3 = np.empty(16)
+    k4 = np.empty(16)
+    xt = np.empty(16)
+    dd = np.empty(6)
+    wr = np.empty(4)
     ref = np.empty(6)
     cmd = np.zeros(4)
     applied = np.zeros(4)
@@ -848,11 +927,7 @@ def _run_one_world(step, r, k_end, every, plant, refs, dtabs, ptabs, cparams, ns
             status[r] = code
             active[r] = False
             break
-        if sensing:
-            sensor_measure(x, k, seed, run, sp, sstate, y)
-        else:
-            _copy(y, x)
-        _copy_row(ref, rtab, k)
+        _measure(sensing, x, k, seed, run, sp, sstate, y, ref, rtab)
         step(k * T, y, ref, cs, cp, cmd, sig)
         if not _all_finite(cmd):
             status[r] = _NONFINITE_COMMAND
@@ -860,13 +935,11 @@ def _run_one_world(step, r, k_end, every, plant, refs, dtabs, ptabs, cparams, ns
             break
         t_sub = k * nsub * h
         params_at_kernel(base_p, ptab, t_sub, prec)
-        nsat += _apply_world(uses_rotors, limit_rotors, cmd, prec, wrow, k, seed, run, ftab, t_sub,
-                             om, omc, eff, stuck, started, sat, applied)
-        if turbulent:
-            _turbulence(started, k, seed, run, Ad, Bd, Cd, Dd, S0, dstate, white, white6, turb)
+        nsat += _world_inputs(uses_rotors, limit_rotors, cmd, prec, wrow, k, seed, run, ftab,
+                              t_sub, x, om, omc, eff, stuck, started, sat, applied)
+        _wind(turbulent, drag, started, k, t_sub, seed, run, wrow, Ad, Bd, Cd, Dd, S0, axes,
+              gtab, dstate, white, white6, turb, wned)
         started = True
-        if drag:
-            wind_ned(t_sub, wrow[W_STEADY:W_STEADY + 3], gtab, axes, turb, wned)
         if k % every == 0:
             kr = k // every
             _record_world(record, r, kr, x, dtab, t_sub, drag, wned, wrow, cmd, om, y, drec, vb,
@@ -877,14 +950,17 @@ def _run_one_world(step, r, k_end, every, plant, refs, dtabs, ptabs, cparams, ns
             k += 1
             active[r] = False
             break
-        code = rk4_world(x, om, omc, eff, applied, wrow, wned, base_p, ptab, dtab, k * nsub,
-                         nsub, h, p, d, tn, work)
+        code = rk4_world(x, omc, eff, applied, wrow, wned, base_p, ptab, dtab, k * nsub, nsub, h,
+                         p, d, tn, k1, k2, k3, k4, xt, dd, wr)
         k += 1
         if code != _OK:
             status[r] = code
             active[r] = False
             break
-    _copy(xs[r], x)
+    for c in range(12):
+        xs[r, c] = x[c]
+    for i in range(4):
+        om[i] = x[12 + i]
     _copy(cstates[r], cs)
     _copy(pv[r], p)
     _copy(dv[r], d)
