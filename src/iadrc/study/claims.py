@@ -3,14 +3,22 @@
 Each claim of the paper (section 6) becomes a check with an explicit threshold
 (:data:`CLAIM_LIMITS`, the project's choice); a run that stopped fails every
 claim it enters; a claim whose scenario or controllers were not run is None.
+
+Besides the verdict and the long ``measured`` text, each check names its key
+figure (:attr:`Claim.key`): the one comparison that decides it. For a claim
+that failed, the figure furthest on the failing side of its threshold or
+comparison (or the run that stopped); for one that held, the figure closest to
+failing, i.e. the claim's margin. "Furthest" and "closest" are read as the
+ratio of the figure to its threshold or to the other controller's figure.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from types import MappingProxyType
-from typing import Any
+from typing import Any, NamedTuple
 
 from ..vocab import ANGLE_CHANNELS, KINDS
 
@@ -52,6 +60,12 @@ class Claim:
         What was measured.
     held : bool or None
         True or False, None when not checked (scenario or controllers not run).
+    key : str
+        The figure that decides the verdict, compactly (``"IADRC 0.524 %"``,
+        ``"phi: IADRC 12.2 % vs LPID 175 %"``, ``"IADRC stopped (tilt_limit
+        at 9.21 s)"``, ``"not run"``); numbers as ``measured`` prints them.
+    name : str
+        Short name of the claim (thresholds included) for a grid's row.
     """
 
     id: str
@@ -60,6 +74,8 @@ class Claim:
     preset: str
     measured: str
     held: bool | None
+    key: str = ""
+    name: str = ""
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe mapping of the fields."""
@@ -68,6 +84,59 @@ class Claim:
 
 def _fmt(v: float | None, unit: str = "") -> str:
     return "n/a" if v is None else f"{v:.3g}{unit}"
+
+
+#: Key text of a claim that was not checked.
+_NOT_RUN = "not run"
+
+
+class _Checked(NamedTuple):
+    """What a claim check returns: the verdict, the long text and the key figure."""
+
+    held: bool | None
+    measured: str
+    key: str = _NOT_RUN
+
+
+#: How far a figure is towards failing (>= 1: past its threshold), ties by the second term.
+_Severity = tuple[float, float]
+
+
+def _ratio(a: float | None, b: float | None) -> float:
+    """``a / b``, the severity of "a must stay below b" (inf when a figure is missing)."""
+    if a is None or b is None:
+        return math.inf
+    if b <= 0:
+        return math.inf if a > 0 else 1.0
+    return a / b
+
+
+def _worst(cands: Iterable[tuple[_Severity, str]]) -> str:
+    """The text of the most severe candidate (the first of equals)."""
+    return max(cands, key=lambda c: c[0])[1]
+
+
+def _versus(label: str, mine: float | None, others: Mapping[str, float | None],
+            unit: str = "") -> tuple[_Severity, str]:
+    """The IADRC's figure against the lowest of ``others`` (kind to figure), lower is better."""
+    if mine is None:
+        return (math.inf, 0.0), f"{label}IADRC n/a"
+    vals = {k: v for k, v in others.items() if v is not None}
+    missing = [k for k in others if k not in vals]
+    if missing:
+        return (math.inf, 0.0), f"{label}{missing[0].upper()} n/a"
+    best = min(vals, key=vals.__getitem__)
+    return ((_ratio(mine, vals[best]), 0.0),
+            f"{label}IADRC {_fmt(mine, unit)} vs {best.upper()} {_fmt(vals[best], unit)}")
+
+
+def _short_labels(labels: Iterable[str]) -> dict[str, str]:
+    """``"case/channel"`` labels as the channel alone when a single case is involved."""
+    labels = list(labels)
+    cases = {c.split("/", 1)[0] for c in labels}
+    if len(cases) == 1 and all("/" in c for c in labels):
+        return {c: c.split("/", 1)[1] for c in labels}
+    return {c: c for c in labels}
 
 
 class _Rows:
@@ -94,35 +163,58 @@ def _stopped(rows: Iterable[Mapping[str, Any]]) -> list[str]:
     return seen
 
 
-def _verdict(rows: list[Mapping[str, Any]], held: bool | None, measured: str
-             ) -> tuple[bool | None, str]:
-    """Apply "a stopped run fails the claims it enters"."""
+def _stop_key(rows: Iterable[Mapping[str, Any]]) -> str:
+    """``"IADRC stopped (tilt_limit at 9.21 s)"`` for the first run that stopped, ``+n`` more."""
+    runs = {(r["controller"], r["scenario"], r["case"]): r["status"] for r in rows
+            if r.get("status") not in (None, "ok")}
+    (kind, _, _), status = next(iter(runs.items()))
+    more = f" +{len(runs) - 1} more" if len(runs) > 1 else ""
+    return f"{kind.upper()} stopped ({status}){more}"
+
+
+def _verdict(rows: list[Mapping[str, Any]], held: bool | None, measured: str, key: str
+             ) -> _Checked:
+    """Apply "a stopped run fails the claims it enters" (the stop is then the key figure)."""
     stopped = _stopped(rows)
     if stopped:
-        return False, measured + "; stopped: " + ", ".join(stopped)
-    return held, measured
+        return _Checked(False, measured + "; stopped: " + ", ".join(stopped), _stop_key(rows))
+    return _Checked(held, measured, key)
 
 
-def _claim_tracking(ix: _Rows) -> tuple[bool | None, str]:
+def _step_severity(ch: str, ts: float | None, os_: float | None, settled: bool
+                   ) -> tuple[_Severity, str]:
+    """Key candidate of one tracked step: a step that never settled is the worst."""
+    lim_t, lim_o = CLAIM_LIMITS["tracking_settling_s"], CLAIM_LIMITS["tracking_overshoot_pct"]
+    r_o = _ratio(os_, lim_o)
+    if not settled or ts is None:
+        return (math.inf, r_o), f"{ch} not settled, overshoot {_fmt(os_, ' %')}"
+    r_t = _ratio(ts, lim_t)
+    if r_o > r_t:
+        return (r_o, 0.0), f"{ch} overshoot {_fmt(os_, ' %')}"
+    return (r_t, 0.0), f"{ch} settling {_fmt(ts, ' s')}"
+
+
+def _claim_tracking(ix: _Rows) -> _Checked:
     rows = [r for r in ix.of("tracking", controller="iadrc") if r.get("n_steps")]
     if not rows:
-        return None, "tracking scenario not run with the IADRC"
+        return _Checked(None, "tracking scenario not run with the IADRC")
     lim_t, lim_o = CLAIM_LIMITS["tracking_settling_s"], CLAIM_LIMITS["tracking_overshoot_pct"]
-    parts, held = [], True
+    parts, held, cands = [], True, []
     for r in rows:
         ts, os_ = r.get("settling_s"), r.get("overshoot_pct")
         good = bool(r.get("settled")) and ts is not None and ts <= lim_t \
             and os_ is not None and os_ <= lim_o
         held &= good
         parts.append(f"{r['channel']}: settling {_fmt(ts, ' s')}, overshoot {_fmt(os_, ' %')}")
-    return _verdict(rows, held, "worst step per channel: " + "; ".join(parts))
+        cands.append(_step_severity(r["channel"], ts, os_, bool(r.get("settled"))))
+    return _verdict(rows, held, "worst step per channel: " + "; ".join(parts), _worst(cands))
 
 
-def _claim_itae(ix: _Rows) -> tuple[bool | None, str]:
+def _claim_itae(ix: _Rows) -> _Checked:
     tracked = [r for r in ix.of("tracking", controller="iadrc") if r.get("n_steps")]
     if not tracked or not set(_PIDS) <= ix.kinds("tracking"):
-        return None, "tracking scenario not run with the IADRC and both PIDs"
-    parts, held, entered = [], True, []
+        return _Checked(None, "tracking scenario not run with the IADRC and both PIDs")
+    parts, held, entered, cands = [], True, [], []
     for r in tracked:
         vals = {}
         for k in ("iadrc", *_PIDS):
@@ -133,7 +225,8 @@ def _claim_itae(ix: _Rows) -> tuple[bool | None, str]:
         good = mine is not None and all(v is not None and mine < v for v in pids)
         held &= good
         parts.append(f"{r['channel']}: " + ", ".join(f"{k} {_fmt(v)}" for k, v in vals.items()))
-    return _verdict(entered, held, "ITAE (m s^2, rad s^2): " + "; ".join(parts))
+        cands.append(_versus(f"{r['channel']}: ", mine, {k: vals[k] for k in _PIDS}))
+    return _verdict(entered, held, "ITAE (m s^2, rad s^2): " + "; ".join(parts), _worst(cands))
 
 
 def _disturbance_peaks(ix: _Rows) -> tuple[dict[str, dict[str, float | None]], list]:
@@ -145,33 +238,43 @@ def _disturbance_peaks(ix: _Rows) -> tuple[dict[str, dict[str, float | None]], l
     return peaks, rows
 
 
-def _claim_disturbance_pid(ix: _Rows) -> tuple[bool | None, str]:
+def _claim_disturbance_pid(ix: _Rows) -> _Checked:
     peaks, rows = _disturbance_peaks(ix)
     pids = [k for k in _PIDS if k in peaks]
     if not pids:
-        return None, "disturbance scenario not run with a PID"
+        return _Checked(None, "disturbance scenario not run with a PID")
     lim = CLAIM_LIMITS["disturbance_pid_pct"]
     vals = [v for k in pids for v in peaks[k].values()]
     held = all(v is not None and v > lim for v in vals)
     measured = "; ".join(f"{k}: " + ", ".join(f"{c} {_fmt(v, ' %')}" for c, v in peaks[k].items())
                          for k in pids)
+    # "must exceed lim": the lowest peak decides
+    short = _short_labels(c for k in pids for c in peaks[k])
+    key = _worst(((_ratio(lim, v) if v is not None else math.inf, 0.0),
+                  f"{k.upper()} {short[c]} {_fmt(v, ' %')}")
+                 for k in pids for c, v in peaks[k].items())
     return _verdict([r for r in rows if r["controller"] in pids], held,
-                    "peak error after the first torque: " + measured)
+                    "peak error after the first torque: " + measured, key)
 
 
-def _claim_disturbance_iadrc(ix: _Rows) -> tuple[bool | None, str]:
+def _claim_disturbance_iadrc(ix: _Rows) -> _Checked:
     peaks, rows = _disturbance_peaks(ix)
     if "iadrc" not in peaks or not any(k in peaks for k in _PIDS):
-        return None, "disturbance scenario not run with the IADRC and a PID"
+        return _Checked(None, "disturbance scenario not run with the IADRC and a PID")
     lim = CLAIM_LIMITS["disturbance_iadrc_pct"]
-    held, parts = True, []
+    held, parts, cands = True, [], []
+    short = _short_labels(peaks["iadrc"])
     for c, v in peaks["iadrc"].items():
         others = [peaks[k].get(c) for k in _PIDS if k in peaks]
         good = v is not None and v < lim and all(o is not None and v < o for o in others)
         held &= good
         parts.append(f"{c} {_fmt(v, ' %')} (PIDs " + ", ".join(_fmt(o, ' %') for o in others)
                      + ")")
-    return _verdict(rows, held, "IADRC peak error after the first torque: " + "; ".join(parts))
+        (sev, _), text = _versus(f"{short[c]}: ", v, {k: peaks[k].get(c) for k in _PIDS
+                                                      if k in peaks}, " %")
+        cands.append(((max(sev, _ratio(v, lim)), 0.0), text))
+    return _verdict(rows, held, "IADRC peak error after the first torque: " + "; ".join(parts),
+                    _worst(cands))
 
 
 def _mass_peaks(ix: _Rows) -> tuple[dict[str, float | None], list]:
@@ -179,28 +282,30 @@ def _mass_peaks(ix: _Rows) -> tuple[dict[str, float | None], list]:
     return {r["controller"]: r.get("peak_error_pct") for r in rows}, rows
 
 
-def _claim_mass_error(ix: _Rows) -> tuple[bool | None, str]:
+def _claim_mass_error(ix: _Rows) -> _Checked:
     peaks, rows = _mass_peaks(ix)
     if "iadrc" not in peaks:
-        return None, "mass scenario not run with the IADRC"
+        return _Checked(None, "mass scenario not run with the IADRC")
     p = peaks["iadrc"]
     held = p is not None and p < CLAIM_LIMITS["mass_error_pct"]
     return _verdict([r for r in rows if r["controller"] == "iadrc"], held,
-                    f"IADRC altitude peak error after the mass change: {_fmt(p, ' %')}")
+                    f"IADRC altitude peak error after the mass change: {_fmt(p, ' %')}",
+                    f"IADRC {_fmt(p, ' %')}")
 
 
-def _claim_mass_pid(ix: _Rows) -> tuple[bool | None, str]:
+def _claim_mass_pid(ix: _Rows) -> _Checked:
     peaks, rows = _mass_peaks(ix)
     pids = [k for k in _PIDS if k in peaks]
     if "iadrc" not in peaks or not pids:
-        return None, "mass scenario not run with the IADRC and a PID"
+        return _Checked(None, "mass scenario not run with the IADRC and a PID")
     p = peaks["iadrc"]
     held = p is not None and all(q is not None and q > p for q in (peaks[k] for k in pids))
+    _, key = _versus("", p, {k: peaks[k] for k in pids}, " %")
     return _verdict(rows, held, "altitude peak error after the mass change: "
-                    + ", ".join(f"{k} {_fmt(v, ' %')}" for k, v in peaks.items()))
+                    + ", ".join(f"{k} {_fmt(v, ' %')}" for k, v in peaks.items()), key)
 
 
-def _claim_decoupling(ix: _Rows) -> tuple[bool | None, str]:
+def _claim_decoupling(ix: _Rows) -> _Checked:
     rows = [r for r in ix.of("decoupling") if r["channel"] in ANGLE_CHANNELS]
     worst: dict[str, float | None] = {}
     for k in ("iadrc", *_PIDS):
@@ -210,59 +315,80 @@ def _claim_decoupling(ix: _Rows) -> tuple[bool | None, str]:
             worst[k] = max(vals) if vals else None
     pids = [k for k in _PIDS if k in worst]
     if "iadrc" not in worst or not pids:
-        return None, "decoupling scenario not run with the IADRC and a PID"
+        return _Checked(None, "decoupling scenario not run with the IADRC and a PID")
     w = worst["iadrc"]
     held = w is not None and w < CLAIM_LIMITS["decoupling_deg"] and all(
         q is not None and q > w for q in (worst[k] for k in pids))
+    _, key = _versus("", w, {k: worst[k] for k in pids}, "°")
     return _verdict(rows, held, "largest coupling of a held attitude channel: "
-                    + ", ".join(f"{k} {_fmt(v, ' deg')}" for k, v in worst.items()))
+                    + ", ".join(f"{k} {_fmt(v, ' deg')}" for k, v in worst.items()), key)
 
 
-def _claim_opi(ix: _Rows) -> tuple[bool | None, str]:
+def _opi_note(others: Mapping[tuple[str, str], Mapping[str, float | None]]) -> str:
+    if not others:
+        return ""
+    return " (not one of the paper's cases, not checked: " + "; ".join(
+        f"{s}/{c}: " + ", ".join(f"{k} {_fmt(x)}" for k, x in v.items())
+        for (s, c), v in others.items()) + ")"
+
+
+def _claim_opi(ix: _Rows) -> _Checked:
     cases: dict[tuple[str, str], dict[str, float | None]] = {}
     for r in ix.rows:
         cases.setdefault((r["scenario"], r["case"]), {}).setdefault(r["controller"], r.get("opi"))
     compared = {c: v for c, v in cases.items() if "iadrc" in v and len(v) > 1
                 and any(x is not None for x in v.values())}
     checked = {c: v for c, v in compared.items() if c[0] in PAPER_SCENARIOS}
-    others = {c: v for c, v in compared.items() if c[0] not in PAPER_SCENARIOS}
-    note = ""
-    if others:
-        note = " (not one of the paper's cases, not checked: " + "; ".join(
-            f"{s}/{c}: " + ", ".join(f"{k} {_fmt(x)}" for k, x in v.items())
-            for (s, c), v in others.items()) + ")"
+    note = _opi_note({c: v for c, v in compared.items() if c[0] not in PAPER_SCENARIOS})
     if not checked:
-        return None, "no case of the paper's scenarios with the OPI of the IADRC and another " \
-            "controller" + note
-    held, parts = True, []
+        return _Checked(None, "no case of the paper's scenarios with the OPI of the IADRC and "
+                        "another controller" + note)
+    held, parts, cands = True, [], []
     for (s, c), v in checked.items():
         mine = v["iadrc"]
         good = mine is not None and all(x is not None and mine < x
                                         for k, x in v.items() if k != "iadrc")
         held &= good
         parts.append(f"{s}/{c}: " + ", ".join(f"{k} {_fmt(x)}" for k, x in v.items()))
+        cands.append(_versus(f"{s}/{c}: ", mine, {k: x for k, x in v.items() if k != "iadrc"}))
     entered = [r for r in ix.rows if (r["scenario"], r["case"]) in checked]
-    verdict, measured = _verdict(entered, held, "OPI (LPID-normalised): " + "; ".join(parts))
-    return verdict, measured + note
+    got = _verdict(entered, held, "OPI (LPID-normalised): " + "; ".join(parts), _worst(cands))
+    return got._replace(measured=got.measured + note)
 
 
-_CLAIMS: tuple[tuple[str, str, str, Callable[[_Rows], tuple[bool | None, str]]], ...] = (
-    ("tracking",
-     "IADRC tracks eq. 29 (2 % settling ≤ {tracking_settling_s:g} s, overshoot ≤ "
-     "{tracking_overshoot_pct:g} %)",
-     "Sec. 6.1, Figs. 4-7", _claim_tracking),
-    ("itae", "IADRC ITAE lower than both PIDs on each tracked channel",
-     "Sec. 6.1, Figs. 4-7", _claim_itae),
-    ("disturbance_pid", "PID peaks > {disturbance_pid_pct:g} % under the torques",
-     "Sec. 6.2, Figs. 8-10", _claim_disturbance_pid),
-    ("disturbance_iadrc", "IADRC peaks < {disturbance_iadrc_pct:g} % and below both PIDs",
-     "Sec. 6.2, Figs. 8-10", _claim_disturbance_iadrc),
-    ("mass_error", "Altitude error < {mass_error_pct:g} % after +100 % mass",
-     "Sec. 6.3, Fig. 11", _claim_mass_error),
-    ("mass_pid", "PIDs peak higher after the mass change", "Sec. 6.3, Fig. 11", _claim_mass_pid),
-    ("decoupling", "Decoupling: IADRC < {decoupling_deg:g}°, PIDs larger",
-     "Sec. 6.4, Fig. 12", _claim_decoupling),
-    ("opi", "IADRC lowest OPI in every case", "Sec. 6.1-6.4, eq. (28)", _claim_opi),
+class _Spec(NamedTuple):
+    id: str
+    name: str      # short, for a grid's row (CLAIM_LIMITS placeholders)
+    claim: str     # as checked (CLAIM_LIMITS placeholders)
+    source: str
+    check: Callable[[_Rows], _Checked]
+
+
+_CLAIMS: tuple[_Spec, ...] = (
+    _Spec("tracking", "Tracking: settling ≤ {tracking_settling_s:g} s, overshoot ≤ "
+          "{tracking_overshoot_pct:g} %",
+          "IADRC tracks eq. 29 (2 % settling ≤ {tracking_settling_s:g} s, overshoot ≤ "
+          "{tracking_overshoot_pct:g} %)",
+          "Sec. 6.1, Figs. 4-7", _claim_tracking),
+    _Spec("itae", "Tracking: ITAE below both PIDs",
+          "IADRC ITAE lower than both PIDs on each tracked channel",
+          "Sec. 6.1, Figs. 4-7", _claim_itae),
+    _Spec("disturbance_pid", "Torques: PIDs peak > {disturbance_pid_pct:g} %",
+          "PID peaks > {disturbance_pid_pct:g} % under the torques",
+          "Sec. 6.2, Figs. 8-10", _claim_disturbance_pid),
+    _Spec("disturbance_iadrc", "Torques: IADRC < {disturbance_iadrc_pct:g} %, below PIDs",
+          "IADRC peaks < {disturbance_iadrc_pct:g} % and below both PIDs",
+          "Sec. 6.2, Figs. 8-10", _claim_disturbance_iadrc),
+    _Spec("mass_error", "Mass ×2: altitude error < {mass_error_pct:g} %",
+          "Altitude error < {mass_error_pct:g} % after +100 % mass",
+          "Sec. 6.3, Fig. 11", _claim_mass_error),
+    _Spec("mass_pid", "Mass ×2: PIDs peak higher", "PIDs peak higher after the mass change",
+          "Sec. 6.3, Fig. 11", _claim_mass_pid),
+    _Spec("decoupling", "Decoupling: IADRC < {decoupling_deg:g}°, PIDs larger",
+          "Decoupling: IADRC < {decoupling_deg:g}°, PIDs larger",
+          "Sec. 6.4, Fig. 12", _claim_decoupling),
+    _Spec("opi", "Lowest OPI in every case", "IADRC lowest OPI in every case",
+          "Sec. 6.1-6.4, eq. (28)", _claim_opi),
 )
 
 
@@ -285,14 +411,16 @@ def evaluate_claims(rows: Sequence[Mapping[str, Any]], preset: str) -> list[Clai
     list of Claim
         In the paper's order. ``held`` is None when the scenario or the
         controllers a claim compares were not run, and False when a run it
-        enters stopped.
+        enters stopped; ``key`` is the figure that decides the verdict (the
+        run that stopped, if one did; ``"not run"`` when not checked).
     """
     ix = _Rows(rows, preset)
     out = []
-    for cid, text, source, check in _CLAIMS:
-        held, measured = check(ix)
-        out.append(Claim(id=cid, claim=text.format(**CLAIM_LIMITS), source=source,
-                         preset=preset, measured=measured,
-                         held=None if held is None else bool(held)))
+    for spec in _CLAIMS:
+        held, measured, key = spec.check(ix)
+        out.append(Claim(id=spec.id, claim=spec.claim.format(**CLAIM_LIMITS),
+                         source=spec.source, preset=preset, measured=measured,
+                         held=None if held is None else bool(held), key=key,
+                         name=spec.name.format(**CLAIM_LIMITS)))
     return out
 
