@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from ..report import DEFAULT_SCENARIOS, reproduce
+from ..report.grid import claim_grid, count_line
 from ..report.markdown import CLAIMS_TABLE_END, CLAIMS_TABLE_START, claims_markdown
 from ._common import add_budget_options, budget_limits, output_folder
 
@@ -71,8 +72,9 @@ def run(args: argparse.Namespace) -> int:
         )
     verdict = {True: "held", False: "did NOT hold", None: "not checked"}
     for c in rep.claims:
-        print(f"[{c.preset}] {verdict[c.held]}: {c.claim}")
+        print(f"[{c.preset}] {verdict[c.held]}: {c.claim} ({c.key})")
         print(f"    measured: {c.measured}")
+    print("claims: " + count_line(claim_grid(rep.claims)))
     bad = [f"{k[0]}/{k[1]}/{k[2]}: " + ", ".join(r.status_name(i) for i in range(r.n_runs))
            for k, r in rep.study.results.items() if not r.ok.all()]
     if bad:

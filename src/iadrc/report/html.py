@@ -12,6 +12,7 @@ from ..io import atomic_write
 from ..scenarios import Scenario
 from ..study import Claim
 from .figures import LABELS
+from .grid import GRID_CSS, claim_grid, details_html, grid_html
 
 __all__ = ["render_report", "write_report", "scenario_readings"]
 
@@ -21,7 +22,6 @@ max-width:1200px;color:#222;line-height:1.4}
 table{border-collapse:collapse;margin:0.6em 0;font-size:0.85em}
 th,td{border:1px solid #ccc;padding:0.25em 0.5em;text-align:left;vertical-align:top}
 th{background:#f3f3f3} td.num{text-align:right;font-variant-numeric:tabular-nums}
-.held{color:#176d17;font-weight:bold}.failed{color:#b00020;font-weight:bold}
 .na{color:#777}.bad{color:#b00020} img{max-width:100%} pre{background:#f7f7f7;
 padding:0.6em;font-size:0.8em;white-space:pre-wrap} h2{border-bottom:2px solid #ddd}
 nav a{margin-right:1em}
@@ -73,12 +73,6 @@ def scenario_readings(scenario: Scenario) -> str:
     return "\n".join(out).strip()
 
 
-def _held(h: bool | None) -> str:
-    if h is None:
-        return '<td class="na">not checked</td>'
-    return '<td class="held">held</td>' if h else '<td class="failed">did not hold</td>'
-
-
 def _anchor(*parts: str) -> str:
     return "-".join(p.replace(" ", "_") for p in parts)
 
@@ -107,6 +101,9 @@ def render_report(
     rows : sequence of dict
         Metric rows (:func:`iadrc.study.metric_rows`).
     claims : sequence of Claim
+        Shown as the verdict grid (:func:`iadrc.report.grid.grid_html`: one
+        column per ``preset`` label, in order), then the notes, then what was
+        measured (:func:`iadrc.report.grid.details_html`).
     figures : mapping
         ``(preset, scenario, case, "case" | "observer")`` to PNG bytes.
     notes : sequence of str
@@ -117,23 +114,24 @@ def render_report(
     str
     """
     out = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{_e(title)}"
-           f"</title><style>{_CSS}</style></head><body><h1>{_e(title)}</h1>"]
+           f"</title><style>{_CSS}{GRID_CSS}</style></head><body><h1>{_e(title)}</h1>"]
     nav = " ".join(f'<a href="#{_anchor(p)}">preset {_e(p)}</a>' for p in presets)
-    out.append(f"<nav><a href='#claims'>claims</a> <a href='#readings'>readings</a> {nav}</nav>")
+    out.append(f"<nav><a href='#claims'>claims</a> <a href='#provenance'>provenance</a> "
+               f"<a href='#readings'>readings</a> {nav}</nav>")
+    out.append("<h2 id='claims'>Claims of the paper against the measurements</h2>")
+    grid = claim_grid(claims)
+    out.append(grid_html(grid))
+    for n in notes:
+        out.append(f"<p>{_e(n)}</p>")
+    out.append("<h3 id='claims-details'>What was measured</h3>" + details_html(grid))
+
     prov_rows = [[f"<th>{_e(k)}</th>", f"<td>{_e(v)}</td>"] for k, v in provenance.items()
                  if not isinstance(v, dict | list)]
-    out.append("<h2>Provenance</h2>" + _table(["item", "value"], prov_rows))
+    out.append("<h2 id='provenance'>Provenance</h2>" + _table(["item", "value"], prov_rows))
     out.append(
         "<p>Controllers: " + ", ".join(_e(LABELS.get(k, k)) + f" (<code>{_e(k)}</code>)"
                                        for k in kinds)
         + ". Scenarios: " + ", ".join(f"<code>{_e(s)}</code>" for s in scenarios) + ".</p>")
-
-    out.append("<h2 id='claims'>Claims of the paper against the measurements</h2>")
-    body = [[f"<td>{_e(c.preset)}</td>", f"<td>{_e(c.claim)}</td>", f"<td>{_e(c.source)}</td>",
-             f"<td>{_e(c.measured)}</td>", _held(c.held)] for c in claims]
-    out.append(_table(["preset", "claim (as checked)", "paper", "measured", "verdict"], body))
-    for n in notes:
-        out.append(f"<p>{_e(n)}</p>")
 
     out.append("<h2 id='readings'>Scenarios and the readings adopted</h2>")
     for name, sc in scenarios.items():
