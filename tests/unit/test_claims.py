@@ -421,3 +421,86 @@ def test_a_status_of_none_counts_as_not_stopped():
     rows = [dict(r, status=None) for r in mass_rows({"iadrc": 1.0, "lpid": 14.0})]
     assert held(rows, "mass_error") is True
     assert held(rows, "mass_pid") is True
+
+
+# ---------------------------------------------------------------------------
+# the key figure of each claim (Claim.key) and its short name
+# ---------------------------------------------------------------------------
+def key(rows, cid):
+    return {c.id: c for c in evaluate_claims(rows, P)}[cid].key
+
+
+def test_tracking_key_is_the_closest_call_when_held_and_the_worst_step_when_not():
+    # held: psi's 2.4 s settling is 80 % of the 3 s limit, the largest ratio of all steps
+    assert key(tracking_rows(ts={"psi": 2.4}, os_={"z": 3.0}), "tracking") == "psi settling 2.4 s"
+    assert key(tracking_rows(ts={"psi": 1.2}, os_={"z": 4.5}), "tracking") == "z overshoot 4.5 %"
+    # failed: the overshoot three times its limit beats the settling time just over its own
+    rows = tracking_rows(ts={"z": 3.5}, os_={"theta": 15.0})
+    assert key(rows, "tracking") == "theta overshoot 15 %"
+    # a step that never settled is worse than any figure; among them the larger overshoot
+    rows = tracking_rows(ts={"phi": None, "psi": None}, settled={"phi": False, "psi": False},
+                         os_={"z": 40.0, "phi": 60.0, "psi": 80.0})
+    assert key(rows, "tracking") == "psi not settled, overshoot 80 %"
+
+
+def test_itae_key_names_the_worst_channel_and_the_best_pid():
+    itae = {"iadrc": {"theta": 2.9}, "lpid": 3.0, "nlpid": {"theta": 4.0}}
+    assert key(tracking_rows(itae=itae), "itae") == "theta: IADRC 2.9 vs LPID 3"
+    itae = {"iadrc": {"phi": 9.0}, "lpid": 2.0, "nlpid": {"phi": 1.5}}
+    assert key(tracking_rows(itae=itae), "itae") == "phi: IADRC 9 vs NLPID 1.5"
+    itae = {"iadrc": 1.0, "lpid": 2.0, "nlpid": {"psi": None}}
+    assert key(tracking_rows(itae=itae), "itae") == "psi: NLPID n/a"
+
+
+def test_disturbance_keys():
+    peaks = {"iadrc": {"theta": 20.0}, "lpid": {"psi": 180.0}, "nlpid": 250.0}
+    rows = disturbance_rows(peaks)
+    assert key(rows, "disturbance_pid") == "LPID psi 180 %"  # the lowest PID peak decides
+    # theta: 20 % is 80 % of the 25 % limit (far below the PIDs): the closest call, shown
+    # against the lower PID there (NLPID 250 %, LPID 300 %)
+    assert key(rows, "disturbance_iadrc") == "theta: IADRC 20 % vs NLPID 250 %"
+    rows = disturbance_rows({"iadrc": {"phi": 5.0}, "lpid": 300.0, "nlpid": {"phi": 6.0}})
+    assert key(rows, "disturbance_iadrc") == "phi: IADRC 5 % vs NLPID 6 %"
+
+
+def test_mass_and_decoupling_keys():
+    rows = mass_rows({"iadrc": 1.5, "lpid": 14.0, "nlpid": 6.0})
+    assert key(rows, "mass_error") == "IADRC 1.5 %"
+    assert key(rows, "mass_pid") == "IADRC 1.5 % vs NLPID 6 %"
+    rows = decoupling_rows({"iadrc": {("phi", "psi"): 0.7}, "lpid": 2.0, "nlpid": 3.0})
+    assert key(rows, "decoupling") == "IADRC 0.7° vs LPID 2°"
+
+
+def test_opi_key_is_the_case_where_the_iadrc_comes_closest():
+    o = good_opi()
+    o[("mass", "mass_x2")] = {"iadrc": 0.8, "lpid": 1.0, "nlpid": 0.85}
+    o[("trajectory", "helix")] = {"iadrc": 637.0, "lpid": 1.0}  # not checked: not the key
+    assert key(opi_rows(o), "opi") == "mass/mass_x2: IADRC 0.8 vs NLPID 0.85"
+
+
+def test_a_stopped_run_is_the_key_and_not_run_when_not_checked():
+    rows = decoupling_rows(GOOD_DEC, status={("iadrc", "theta"): "tilt_limit at 9.21 s",
+                                             ("lpid", "psi"): "tilt_limit at 4.00 s"})
+    assert key(rows, "decoupling") == "IADRC stopped (tilt_limit at 9.21 s) +1 more"
+    rows = mass_rows({"iadrc": 1.0, "lpid": 14.0}, status={"lpid": "altitude_bound at 26 s"})
+    assert key(rows, "mass_pid") == "LPID stopped (altitude_bound at 26 s)"
+    assert key(rows, "mass_error") == "IADRC 1 %"  # that run does not enter this claim
+    assert all(c.key == "not run" for c in evaluate_claims([], P))
+
+
+def test_every_key_quotes_numbers_of_its_measured_text_and_every_claim_has_a_short_name():
+    import re
+
+    num = r"\d+(?:\.\d+)?(?:e[-+]?\d+)?"
+    for rows in (everything(), tracking_rows(ts={"z": 3.5}, os_={"theta": 15.0}),
+                 disturbance_rows({"iadrc": {"theta": 20.0}, "lpid": 150.0, "nlpid": 250.0})):
+        for c in evaluate_claims(rows, P):
+            if c.held is None:
+                continue
+            assert c.key, c
+            assert c.key != "not run", c
+            assert set(re.findall(num, c.key)) <= set(re.findall(num, c.measured)), c
+    claims = evaluate_claims(everything(), P)
+    assert all(c.name and len(c.name) < len(c.claim) + 5 for c in claims)
+    assert "≤ 3 s" in claims[0].name
+    assert "< 2 %" in claims[4].name
