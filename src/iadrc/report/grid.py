@@ -61,17 +61,18 @@ table.grid thead th.g-claim{text-align:left;min-width:0}
 table.grid .g-preset{display:block;font-weight:bold}
 table.grid .g-cond{display:block;font-weight:normal;font-size:0.85em;color:#555}
 table.grid tbody th{background:#fafafa;font-weight:normal;text-align:left;min-width:14em;
-max-width:22em}
+max-width:28em}
 table.grid .g-name{display:block;font-weight:600}
 table.grid .g-src{display:block;font-size:0.8em;color:#666}
-table.grid td.g-cell{border:2px solid #fff;min-width:9em;max-width:22em;padding-left:1.9em;
-text-indent:-1.3em}
-td.g-missing{font-style:italic;font-size:0.85em;text-indent:0}
-.g-mark{display:inline-block;width:1.3em;font-weight:bold;font-size:1.1em;text-align:center}
+table.grid td.g-cell{border:2px solid #fff;min-width:9em;max-width:22em}
+.g-in{display:flex;gap:0.4em;align-items:baseline}
+td.g-missing{font-style:italic;font-size:0.85em}
+.g-mark{display:inline-block;min-width:0.8em;font-weight:bold;font-size:1.1em}
 .g-held{background:#d6e6f7;color:#0b3d6e}.g-held .g-mark{color:#0b57a4}
 .g-failed{background:#fbdcbc;color:#6b2f00}.g-failed .g-mark{color:#b34700}
 .g-na,.g-missing{background:#ececec;color:#555}
 .g-legend span.g-chip{padding:0.05em 0.5em;margin-right:0.3em;border-radius:3px}
+.g-chip .g-mark{margin-right:0.25em}
 .g-legend,.g-count{margin:0.3em 0;font-size:0.9em}.g-count{font-weight:600}
 table.details{font-size:0.85em;width:100%}
 table.details td,table.details th{vertical-align:top}
@@ -281,9 +282,9 @@ def _header_html(col: GridColumn, ideal: bool) -> str:
 def _cell_html(cell: GridCell | None) -> str:
     if cell is None:
         return '<td class="g-cell g-missing">no such claim</td>'
-    return (f'<td class="g-cell {cell.css}" title="{_e(cell.verdict)}">'
+    return (f'<td class="g-cell {cell.css}" title="{_e(cell.verdict)}"><div class="g-in">'
             f'<span class="g-mark" role="img" aria-label="{_e(cell.verdict)}">{cell.mark}</span>'
-            f" {_e(cell.key)}</td>")
+            f' <span class="g-key">{_e(cell.key)}</span></div></td>')
 
 
 def _legend_html() -> str:
