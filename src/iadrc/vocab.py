@@ -36,6 +36,14 @@ __all__ = [
     "OBSERVER_EULER",
     "DERIV_MEASUREMENT",
     "DERIV_ERROR",
+    "MIXER_NONE",
+    "MIXER_PRIORITY",
+    "OBSIN_COMMANDED",
+    "OBSIN_APPLIED",
+    "ITD_START_REFERENCE",
+    "ITD_START_OUTPUT",
+    "AW_NONE",
+    "AW_CLAMP",
     "Status",
     "STATUS_NAMES",
 ]
@@ -79,6 +87,12 @@ OPTION_CHOICES: Final = MappingProxyType({
     "law": ("standard", "literal"),           # eq. (6), docs/readings.md#control-law-eq-6
     "observer": ("current", "euler"),         # eq. (4), docs/readings.md#observer-discretisation
     "pid_derivative": ("measurement", "error"),  # derivative on -dy/dt or de/dt
+    # actuator and sensor options (iadrc.presets.schema): each default is the
+    # behaviour the paper's presets were tuned with
+    "mixer": ("none", "priority"),            # wrench desaturation, iadrc.control.mixer
+    "observer_input": ("commanded", "applied"),  # U fed to the LESO (IADRC)
+    "itd_start": ("reference", "output"),     # ITD initial r1 (IADRC)
+    "anti_windup": ("none", "clamp"),         # PID/NLPID integrator vs rotor saturation
 })
 
 
@@ -108,6 +122,14 @@ OBSERVER_CURRENT: Final = option_code("observer", "current")
 OBSERVER_EULER: Final = option_code("observer", "euler")
 DERIV_MEASUREMENT: Final = option_code("pid_derivative", "measurement")
 DERIV_ERROR: Final = option_code("pid_derivative", "error")
+MIXER_NONE: Final = option_code("mixer", "none")
+MIXER_PRIORITY: Final = option_code("mixer", "priority")
+OBSIN_COMMANDED: Final = option_code("observer_input", "commanded")
+OBSIN_APPLIED: Final = option_code("observer_input", "applied")
+ITD_START_REFERENCE: Final = option_code("itd_start", "reference")
+ITD_START_OUTPUT: Final = option_code("itd_start", "output")
+AW_NONE: Final = option_code("anti_windup", "none")
+AW_CLAMP: Final = option_code("anti_windup", "clamp")
 
 
 # --- run statuses ------------------------------------------------------------------

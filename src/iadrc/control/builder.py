@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -37,6 +38,7 @@ from .. import defaults, validate
 from ..errors import config_error
 from ..params import PARAM_INDEX, QuadrotorParams
 from ..presets import Preset, as_preset
+from ..presets.schema import OPTION_NUMBERS
 from ..sim.controller import CompiledController
 from ..vocab import KINDS, OPTION_CHOICES, UNIT_CHANNELS, option_code
 from . import layout as L
@@ -52,10 +54,14 @@ __all__ = [
     "preset_with",
     "init_state",
     "build_controller",
+    "controller_plant",
     "itd_work",
 ]
 
 PresetLike = Preset | str | Path
+
+if TYPE_CHECKING:
+    from ..conditions import Vehicle
 
 
 def _kind(kind: str) -> str:
@@ -89,7 +95,46 @@ def param_layout(kind: str) -> dict[str, int]:
         for j, f in enumerate(L.POSITION_FIELDS):
             out[f"{axis}.{f}"] = L.POS_OFF + a * L.UNIT_STRIDE + j
     out["position.tilt_max_rad"] = L.POS_TILT
+    for i, name in enumerate(L.OPTION_SLOT_NAMES):
+        out[name] = L.OPT_OFF + i
     return out
+
+
+def controller_plant(
+    plant: QuadrotorParams | None = None, vehicle: Vehicle | str | Path | None = None
+) -> QuadrotorParams:
+    """The controller's plant model from ``plant`` or ``vehicle`` (at most one).
+
+    Parameters
+    ----------
+    plant : QuadrotorParams, optional
+        Used as is.
+    vehicle : Vehicle, str or Path, optional
+        A :class:`iadrc.conditions.Vehicle`, a packaged vehicle name (``"paper"``)
+        or a vehicle file: its ``to_params(rotor_limits=True)``, so the
+        controller knows the rotor limits (``mixer = "priority"``,
+        ``observer_input = "applied"``, ``anti_windup = "clamp"`` use them).
+
+    Returns
+    -------
+    QuadrotorParams
+        Table A (no rotor limits) when both are None.
+
+    Raises
+    ------
+    ConfigError
+        Both given, a plant that is not a QuadrotorParams, or an unknown vehicle.
+    """
+    if vehicle is not None:
+        if plant is not None:
+            raise config_error("vehicle", vehicle, "either a vehicle or a plant, not both")
+        from ..conditions import load_vehicle  # late: conditions is a separate layer
+
+        return load_vehicle(vehicle).to_params(rotor_limits=True)
+    plant = plant or QuadrotorParams()
+    if not isinstance(plant, QuadrotorParams):
+        raise config_error("plant", plant, "a QuadrotorParams or None")
+    return plant
 
 
 def pack_params(
@@ -98,6 +143,7 @@ def pack_params(
     T: float = defaults.T,
     plant: QuadrotorParams | None = None,
     position_loop: bool = False,
+    vehicle: Vehicle | str | Path | None = None,
 ) -> np.ndarray:
     """The parameter row of ``quad_step`` for a controller kind and preset.
 
@@ -114,6 +160,9 @@ def pack_params(
         to turn the IADRC U into torques). Table A by default.
     position_loop : bool
         Run the x-y loop (the preset must have a ``[position]`` section).
+    vehicle : Vehicle, str or Path, optional
+        Instead of ``plant``: the vehicle whose parameters and rotor limits are
+        the controller's plant model (:func:`controller_plant`).
 
     Returns
     -------
@@ -131,9 +180,7 @@ def pack_params(
     units = pre.require(kind)
     if position_loop:
         pre.require("position")
-    plant = plant or QuadrotorParams()
-    if not isinstance(plant, QuadrotorParams):
-        raise config_error("plant", plant, "a QuadrotorParams or None")
+    plant = controller_plant(plant, vehicle)
     opts = pre.options
     row = np.zeros(L.N_PARAMS)
     row[L.H_KIND] = KINDS.index(kind)
@@ -145,6 +192,12 @@ def pack_params(
     row[L.H_HOVER] = 1.0 if opts.hover_feedforward else 0.0
     row[L.H_DMODE] = option_code("pid_derivative", opts.pid_derivative)
     row[L.PLANT_OFF:L.PLANT_OFF + len(PARAM_INDEX)] = plant.to_array()
+    row[L.O_MIXER] = option_code("mixer", opts.mixer)
+    row[L.O_OBSIN] = option_code("observer_input", opts.observer_input)
+    row[L.O_ITDSTART] = option_code("itd_start", opts.itd_start)
+    row[L.O_AW] = option_code("anti_windup", opts.anti_windup)
+    row[L.O_LPF] = opts.measurement_lowpass
+    row[L.O_MTAU] = opts.observer_motor_tau
     for c, ch in enumerate(UNIT_CHANNELS):
         unit = units[ch]
         if kind == "iadrc":
@@ -235,6 +288,8 @@ def unpack_params(
                                f"a code in 0..{len(choices) - 1} ({list(choices)})")
         vals[f"options.{opt}"] = choices[code]
     vals["options.hover_feedforward"] = bool(row[lay["options.hover_feedforward"]] != 0.0)
+    for opt in OPTION_NUMBERS:
+        vals[f"options.{opt}"] = float(row[lay[f"options.{opt}"]])
     for ch in UNIT_CHANNELS:
         for f in L.UNIT_FIELDS[kind]:
             vals[f"{ch}.{f}"] = float(row[lay[f"{ch}.{f}"]])
@@ -286,6 +341,7 @@ def build_controller(
     T: float = defaults.T,
     plant: QuadrotorParams | None = None,
     position_loop: bool = False,
+    vehicle: Vehicle | str | Path | None = None,
 ) -> CompiledController:
     """The compiled quadrotor controller for :func:`iadrc.sim.simulate`.
 
@@ -302,6 +358,10 @@ def build_controller(
         nominal when the simulated plant changes (the controller is not told).
     position_loop : bool
         Derive the phi, theta references from x-y setpoints (ref[0], ref[1]).
+    vehicle : Vehicle, str or Path, optional
+        Instead of ``plant``: a vehicle (or its name or file) whose
+        ``to_params(rotor_limits=True)`` is the controller's plant model, so the
+        controller knows the rotor limits (:func:`controller_plant`).
 
     Returns
     -------
@@ -311,7 +371,8 @@ def build_controller(
         signals :func:`iadrc.control.layout.signal_names`.
     """
     pre = as_preset(preset)
-    row = pack_params(kind, pre, T, plant, position_loop)
+    row = pack_params(kind, pre, T, plant, position_loop, vehicle)
+    meta = {"vehicle": load_vehicle_name(vehicle)} if vehicle is not None else {}
     return CompiledController(
         step=quad_step,
         params=row[None, :],
@@ -324,9 +385,17 @@ def build_controller(
             "preset_source": pre.source,
             "control_period": float(T),
             "position_loop": bool(position_loop),
+            **meta,
         },
         work_per_period=itd_work,
     )
+
+
+def load_vehicle_name(vehicle: Vehicle | str | Path) -> str:
+    """The name of a vehicle given as a Vehicle, name or path."""
+    from ..conditions import load_vehicle
+
+    return load_vehicle(vehicle).name
 
 
 def itd_work(params: np.ndarray) -> np.ndarray:

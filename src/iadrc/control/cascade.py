@@ -14,6 +14,32 @@ and dispatches on the kind code in ``cparams[0]`` (0 IADRC, 1 LPID, 2 NLPID;
    tau_z = d U_psi (U in rotor speeds squared, docs/readings.md#control-signal-units); for
    LPID/NLPID the unit outputs already are the torques in N m.
 
+With the actuator and sensor options of the preset (``[options]``,
+:mod:`iadrc.presets.schema`; codes in the tail of the row,
+:mod:`iadrc.control.layout`) the step becomes:
+
+2'. each measured output first passes the low-pass ``measurement_lowpass``
+    (state y_f in cstate; y_f = y at the first step); with ``itd_start =
+    "output"`` each IADRC unit's ITD starts at that first output (r1 = y,
+    r2 = 0); the PID/NLPID integrators with ``anti_windup = "clamp"`` hold
+    while the last step saturated their channel in the error's direction;
+4.  the wrench is desaturated (``mixer = "priority"``,
+    :func:`iadrc.control.mixer.desaturate_kernel`) or, to model what the
+    plant will apply, clipped per rotor (:func:`~iadrc.control.mixer.
+    clip_rotors_kernel`); the saturation direction of each channel is kept;
+5.  only then the IADRC observers and ITDs advance (:func:`iadrc.control.
+    iadrc.iadrc_advance`), each LESO with the unit's U (``observer_input =
+    "commanded"``) or the applied wrench mapped back to U (``"applied"``:
+    U_z = f_t, U_phi = tau_x/(b l), U_theta = tau_y/(b l), U_psi = tau_z/d,
+    clipped to the unit's u_min/u_max), then through the motor lag
+    ``observer_motor_tau`` (u_f += (1 - exp(-T/tau)) (u - u_f)). So the
+    prediction for instant k + 1 uses the input the plant received over
+    [kT, (k+1)T).
+
+With every option at its default this is exactly the arithmetic of
+:func:`iadrc.control.iadrc.iadrc_step` and :func:`iadrc.control.pid.pid_step`
+(bit-identical commands).
+
 Parameter rows that cannot run (an unknown kind code, or a forward-Euler
 observer with w_o T >= 2 written directly into a row) yield NaN commands, which
 the simulator reports as ``nonfinite_command``; :func:`iadrc.control.pack_params`
@@ -26,9 +52,24 @@ import math
 
 from numba import njit
 
-from ..vocab import KIND_IADRC, KIND_LPID, KIND_NLPID, OBSERVER_EULER
-from .iadrc import iadrc_step
+from ..vocab import (
+    AW_CLAMP,
+    ITD_START_OUTPUT,
+    KIND_IADRC,
+    KIND_LPID,
+    KIND_NLPID,
+    MIXER_PRIORITY,
+    OBSERVER_EULER,
+    OBSIN_APPLIED,
+)
+from .iadrc import iadrc_advance, iadrc_control
 from .layout import (
+    A_MIXFLAGS,
+    A_SAT,
+    A_STARTED,
+    A_UF,
+    A_WAPP,
+    A_YF,
     H_DMODE,
     H_HOVER,
     H_ITD,
@@ -37,11 +78,19 @@ from .layout import (
     H_OBS,
     H_POS,
     H_T,
+    I_UMAX,
+    I_UMIN,
     I_WO,
     KERNEL,
     N_SIG_BASE,
     N_SIG_POS,
     N_UNIT_SIG,
+    O_AW,
+    O_ITDSTART,
+    O_LPF,
+    O_MIXER,
+    O_MTAU,
+    O_OBSIN,
     PLANT_OFF,
     POS_OFF,
     POS_TILT,
@@ -50,7 +99,8 @@ from .layout import (
     UNIT_STRIDE,
 )
 from .leso import EULER_LIMIT
-from .pid import pid_step
+from .mixer import clip_rotors_kernel, desaturate_kernel
+from .pid import pid_step_aw
 from .position import position_step
 
 __all__ = ["quad_step"]
@@ -62,6 +112,93 @@ def _fail(cmd, sig):  # pragma: no cover - compiled
         cmd[i] = math.nan
     for i in range(sig.shape[0]):
         sig[i] = math.nan
+
+
+@njit(**KERNEL)
+def _row_ok(kind, obs, T, cparams):  # pragma: no cover - compiled
+    """False for a row that cannot run (unknown kind, unstable forward-Euler LESO)."""
+    if kind != KIND_IADRC and kind != KIND_LPID and kind != KIND_NLPID:
+        return False
+    if kind == KIND_IADRC and obs == OBSERVER_EULER:
+        for c in range(4):
+            if not cparams[UNIT_OFF + c * UNIT_STRIDE + I_WO] * T < EULER_LIMIT:
+                return False
+    return True
+
+
+@njit(**KERNEL)
+def _measure(c, x, cstate, T, w, started):  # pragma: no cover - compiled
+    """Output y of unit c (altitude -x[2], phi, theta, psi), low-passed when w > 0.
+
+    y_f(k) = y_f(k-1) + (1 - exp(-w T)) (y(k) - y_f(k-1)) (the exact ZOH pole
+    exp(-w T)), y_f = y at the first step; stored in cstate[A_YF + c].
+    """
+    y = -x[2] if c == 0 else x[5 + c]
+    if w > 0.0 and started:
+        yf = cstate[A_YF + c]
+        y = yf + (1.0 - math.exp(-w * T)) * (y - yf)
+    cstate[A_YF + c] = y
+    return y
+
+
+@njit(**KERNEL)
+def _unit(c, kind, r, y, uff, s, p, T, law, obs, dmode, hold, itd_init, sig):  # noqa: E501  # pragma: no cover
+    """Unit c's output U at instant k (IADRC: observer and ITD not yet advanced)."""
+    o = c * N_UNIT_SIG
+    if kind == KIND_IADRC:
+        if itd_init:
+            s[0] = y
+            s[1] = 0.0
+        r1, r2, z1, z2, z3, u0, u = iadrc_control(r, y, s, p, T, law, obs, uff)
+        sig[o] = r1
+        sig[o + 1] = r2
+        sig[o + 2] = z1
+        sig[o + 3] = z2
+        sig[o + 4] = z3
+    else:
+        u0, u = pid_step_aw(kind == KIND_NLPID, r, y, s, p, T, dmode, uff, hold)
+        sig[o] = r
+        sig[o + 1] = 0.0
+        sig[o + 2] = 0.0
+        sig[o + 3] = 0.0
+        sig[o + 4] = 0.0
+    sig[o + 5] = u0
+    sig[o + 6] = u
+    return u
+
+
+@njit(**KERNEL)
+def _actuate(cmd, cstate, cparams, mixer):  # pragma: no cover - compiled
+    """The applied wrench (priority mixer or per-rotor clipping) and saturation directions."""
+    wa = cstate[A_WAPP:A_WAPP + 4]
+    for i in range(4):
+        wa[i] = cmd[i]
+    if mixer == MIXER_PRIORITY:
+        cstate[A_MIXFLAGS] = desaturate_kernel(wa, cparams, PLANT_OFF)
+    else:
+        clip_rotors_kernel(wa, cparams, PLANT_OFF)
+    for i in range(4):
+        dlt = cmd[i] - wa[i]
+        cstate[A_SAT + i] = 1.0 if dlt > 0.0 else (-1.0 if dlt < 0.0 else 0.0)
+        if mixer == MIXER_PRIORITY:
+            cmd[i] = wa[i]
+
+
+@njit(**KERNEL)
+def _observer_input(c, u, uff, p, cstate, applied, scale, T, tau):  # pragma: no cover
+    """The input the LESO of unit c models over the period (module docstring, step 5)."""
+    if applied and cstate[A_SAT + c] != 0.0:
+        u = cstate[A_WAPP + c] / scale
+        if u > p[I_UMAX]:
+            u = p[I_UMAX]
+        elif u < p[I_UMIN]:
+            u = p[I_UMIN]
+    uo = u - uff
+    if tau > 0.0:
+        uf = cstate[A_UF + c]
+        uo = uf + (1.0 - math.exp(-T / tau)) * (uo - uf)
+        cstate[A_UF + c] = uo
+    return uo
 
 
 @njit(**KERNEL)
@@ -77,9 +214,9 @@ def quad_step(t, x, ref, cstate, cparams, cmd, sig):  # pragma: no cover - compi
     ref : float64[6]
         ``[x, y, altitude (up), phi, theta, psi]`` in m and rad; ref[3], ref[4]
         overwritten when the position loop runs.
-    cstate : float64[48]
+    cstate : float64[N_STATE]
         Controller state (:mod:`iadrc.control.layout`), updated in place.
-    cparams : float64[115]
+    cparams : float64[N_PARAMS]
         Parameter row (:mod:`iadrc.control.layout`).
     cmd : float64[4]
         Receives ``[f_t, tau_x, tau_y, tau_z]``, N and N m.
@@ -88,22 +225,19 @@ def quad_step(t, x, ref, cstate, cparams, cmd, sig):  # pragma: no cover - compi
     """
     kind = int(cparams[H_KIND])
     T = cparams[H_T]
-    itd_form = int(cparams[H_ITD])
-    law = int(cparams[H_LAW])
     obs = int(cparams[H_OBS])
-    dmode = int(cparams[H_DMODE])
+    if not _row_ok(kind, obs, T, cparams):
+        _fail(cmd, sig)
+        return
     m = cparams[PLANT_OFF + 0]
     g = cparams[PLANT_OFF + 1]
     bl = cparams[PLANT_OFF + 5] * cparams[PLANT_OFF + 7]
     dd = cparams[PLANT_OFF + 6]
-    if kind != KIND_IADRC and kind != KIND_LPID and kind != KIND_NLPID:
-        _fail(cmd, sig)
-        return
-    if kind == KIND_IADRC and obs == OBSERVER_EULER:
-        for c in range(4):
-            if not cparams[UNIT_OFF + c * UNIT_STRIDE + I_WO] * T < EULER_LIMIT:
-                _fail(cmd, sig)
-                return
+    mixer = int(cparams[O_MIXER])
+    applied = int(cparams[O_OBSIN]) == OBSIN_APPLIED
+    aw = int(cparams[O_AW]) == AW_CLAMP
+    started = cstate[A_STARTED] != 0.0
+    itd_init = int(cparams[O_ITDSTART]) == ITD_START_OUTPUT and not started
 
     if cparams[H_POS] != 0.0:
         s4 = 4 * STATE_STRIDE
@@ -120,37 +254,30 @@ def quad_step(t, x, ref, cstate, cparams, cmd, sig):  # pragma: no cover - compi
             sig[N_SIG_BASE + 2] = phd
             sig[N_SIG_BASE + 3] = thd
 
+    uff_z = m * g if cparams[H_HOVER] != 0.0 else 0.0
     for c in range(4):
-        if c == 0:
-            y = -x[2]
-            r = ref[2]
-            uff = m * g if cparams[H_HOVER] != 0.0 else 0.0
-        else:
-            y = x[5 + c]
-            r = ref[2 + c]
-            uff = 0.0
-        s = cstate[c * STATE_STRIDE:(c + 1) * STATE_STRIDE]
-        p = cparams[UNIT_OFF + c * UNIT_STRIDE:UNIT_OFF + (c + 1) * UNIT_STRIDE]
-        o = c * N_UNIT_SIG
-        if kind == KIND_IADRC:
-            r1, r2, z1, z2, z3, u0, u = iadrc_step(r, y, s, p, T, itd_form, law, obs, uff)
-            sig[o] = r1
-            sig[o + 1] = r2
-            sig[o + 2] = z1
-            sig[o + 3] = z2
-            sig[o + 4] = z3
-        else:
-            u0, u = pid_step(kind == KIND_NLPID, r, y, s, p, T, dmode, uff)
-            sig[o] = r
-            sig[o + 1] = 0.0
-            sig[o + 2] = 0.0
-            sig[o + 3] = 0.0
-            sig[o + 4] = 0.0
-        sig[o + 5] = u0
-        sig[o + 6] = u
-        if c == 0:
-            cmd[0] = u
-        elif kind == KIND_IADRC:
-            cmd[c] = (dd if c == 3 else bl) * u
-        else:
+        y = _measure(c, x, cstate, T, cparams[O_LPF], started)
+        u = _unit(c, kind, ref[2 + c], y, uff_z if c == 0 else 0.0,
+                  cstate[c * STATE_STRIDE:(c + 1) * STATE_STRIDE],
+                  cparams[UNIT_OFF + c * UNIT_STRIDE:UNIT_OFF + (c + 1) * UNIT_STRIDE],
+                  T, int(cparams[H_LAW]), obs, int(cparams[H_DMODE]),
+                  cstate[A_SAT + c] if aw else 0.0, itd_init, sig)
+        if c == 0 or kind != KIND_IADRC:
             cmd[c] = u
+        else:
+            cmd[c] = (dd if c == 3 else bl) * u
+
+    if mixer == MIXER_PRIORITY or applied or aw:
+        _actuate(cmd, cstate, cparams, mixer)
+
+    if kind == KIND_IADRC:
+        for c in range(4):
+            uo = _observer_input(c, sig[c * N_UNIT_SIG + 6], uff_z if c == 0 else 0.0,
+                                 cparams[UNIT_OFF + c * UNIT_STRIDE:UNIT_OFF + (c + 1) * UNIT_STRIDE],
+                                 cstate, applied, 1.0 if c == 0 else (dd if c == 3 else bl),
+                                 T, cparams[O_MTAU])
+            iadrc_advance(ref[2 + c], cstate[A_YF + c],
+                          cstate[c * STATE_STRIDE:(c + 1) * STATE_STRIDE],
+                          cparams[UNIT_OFF + c * UNIT_STRIDE:UNIT_OFF + (c + 1) * UNIT_STRIDE],
+                          T, int(cparams[H_ITD]), obs, uo)
+    cstate[A_STARTED] = 1.0

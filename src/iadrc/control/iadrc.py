@@ -64,7 +64,69 @@ from .layout import (
 from .leso import leso_advance, leso_estimate
 from .nlpd import nlpd
 
-__all__ = ["iadrc_step"]
+__all__ = ["iadrc_step", "iadrc_control", "iadrc_advance"]
+
+
+@njit(**KERNEL)
+def iadrc_control(r, y, s, p, T, law, obs_mode, u_ff):  # pragma: no cover - compiled
+    """First half of :func:`iadrc_step`: the estimate and the output U at instant k.
+
+    Writes the estimate ``(z1, z2, z3)`` into the observer slots of ``s`` (to
+    be advanced by :func:`iadrc_advance` once the applied input is known);
+    the ITD state is only read. Arguments as :func:`iadrc_step`.
+
+    Returns
+    -------
+    (float, float, float, float, float, float, float)
+        ``(r1, r2, z1, z2, z3, u0, U)``.
+    """
+    wo = p[I_WO]
+    b0 = p[I_B0]
+    r1 = s[S_R1]
+    r2 = s[S_R2]
+    zs = s[S_Z:S_Z + 3]
+    z1, z2, z3 = leso_estimate(zs, y, wo, T, obs_mode)
+    u0 = nlpd(r1 - z1, r2 - z2, p[I_K11], p[I_K12], p[I_K21], p[I_K22],
+              p[I_MU1], p[I_MU2], p[I_A1], p[I_A2])
+    if law == LAW_LITERAL:
+        ufb = u0 - z3 / b0
+    else:
+        ufb = (u0 - z3) / b0
+    u = ufb + u_ff
+    if u > p[I_UMAX]:
+        u = p[I_UMAX]
+    elif u < p[I_UMIN]:
+        u = p[I_UMIN]
+    zs[0] = z1
+    zs[1] = z2
+    zs[2] = z3
+    return r1, r2, z1, z2, z3, u0, u
+
+
+@njit(**KERNEL)
+def iadrc_advance(r, y, s, p, T, itd_form, obs_mode, u_obs):  # pragma: no cover - compiled
+    """Second half of :func:`iadrc_step`: advance the LESO and the ITD to instant k + 1.
+
+    Parameters
+    ----------
+    r, y : float
+        Reference and measured output of instant k (m or rad).
+    s : float64[8]
+        State block holding the estimate of :func:`iadrc_control`; overwritten
+        with the stored state for k + 1.
+    p : float64[16]
+        Parameter block.
+    T : float
+        Period, s.
+    itd_form, obs_mode : int
+        Option codes.
+    u_obs : float
+        The input the LESO models as b0 u over [kT, (k+1)T): U(k) - U_ff (or
+        the applied and lagged input, :mod:`iadrc.control.cascade`).
+    """
+    zs = s[S_Z:S_Z + 3]
+    leso_advance(zs, zs[0], zs[1], zs[2], y, u_obs, p[I_WO], T, p[I_B0], obs_mode)
+    itd_step(s[S_R1:S_R2 + 1], r, T, p[I_R], p[I_ALPHA], p[I_BETA], p[I_GAMMA], itd_form)
 
 
 @njit(**KERNEL)
@@ -95,23 +157,6 @@ def iadrc_step(r, y, s, p, T, itd_form, law, obs_mode, u_ff):  # pragma: no cove
         ``(r1, r2, z1, z2, z3, u0, U)``: ITD outputs, LESO estimates, u_NLPD and
         the unit's output U after limits.
     """
-    wo = p[I_WO]
-    b0 = p[I_B0]
-    r1 = s[S_R1]
-    r2 = s[S_R2]
-    zs = s[S_Z:S_Z + 3]
-    z1, z2, z3 = leso_estimate(zs, y, wo, T, obs_mode)
-    u0 = nlpd(r1 - z1, r2 - z2, p[I_K11], p[I_K12], p[I_K21], p[I_K22],
-              p[I_MU1], p[I_MU2], p[I_A1], p[I_A2])
-    if law == LAW_LITERAL:
-        ufb = u0 - z3 / b0
-    else:
-        ufb = (u0 - z3) / b0
-    u = ufb + u_ff
-    if u > p[I_UMAX]:
-        u = p[I_UMAX]
-    elif u < p[I_UMIN]:
-        u = p[I_UMIN]
-    leso_advance(zs, z1, z2, z3, y, u - u_ff, wo, T, b0, obs_mode)
-    itd_step(s[S_R1:S_R2 + 1], r, T, p[I_R], p[I_ALPHA], p[I_BETA], p[I_GAMMA], itd_form)
+    r1, r2, z1, z2, z3, u0, u = iadrc_control(r, y, s, p, T, law, obs_mode, u_ff)
+    iadrc_advance(r, y, s, p, T, itd_form, obs_mode, u - u_ff)
     return r1, r2, z1, z2, z3, u0, u

@@ -15,6 +15,9 @@ kind, so a tuner can write many candidate rows into one array::
     [82:98]   position x NLPID block (NLPIDUnit order)
     [98:114]  position y NLPID block
     [114]     tilt limit of the position loop, rad
+    [115:121] actuator and sensor options (codes: iadrc.vocab; numbers in SI):
+              mixer, observer_input, itd_start, anti_windup,
+              measurement_lowpass (rad/s), observer_motor_tau (s)
 
 :func:`iadrc.control.param_layout` turns this into names such as
 ``"phi.k11"`` (unit gains), ``"x.k11"`` (position loop), ``"T"`` and
@@ -24,7 +27,22 @@ Controller state (``cstate``, float64[:data:`N_STATE`]): six blocks of 8
 (z, phi, theta, psi, x, y), each ``[r1, r2, zs1, zs2, zs3, y_prev, integral,
 e_prev]``: ITD state, stored LESO state, previous measurement, integral of the
 error and previous error (the PID/NLPID slots). The position blocks use only
-the last three.
+the last three. Then one block of :data:`AUX_STRIDE` (at :data:`AUX_OFF` = 48)
+for the actuator and sensor options, slots relative to it:
+
+    [0]       started: 0 before the first step, 1 after (first-step handling:
+              low-pass and ``itd_start = "output"`` initialisation)
+    [1:5]     y_f: the output each unit saw at the last step (z, phi, theta,
+              psi; the low-pass state when ``measurement_lowpass`` > 0)
+    [5:9]     u_f: the motor-lag state of the U fed to each LESO (minus the
+              hover feed-forward), ``observer_motor_tau`` > 0
+    [9:13]    applied wrench of the last step ``[f_t, tau_x, tau_y, tau_z]``
+              (after the priority mixer, or the per-rotor clipping of the
+              controller's plant model); written when an option needs it
+    [13:17]   saturation direction of each channel at the last step: +1 the
+              wrench channel was reduced from above, -1 raised from below, 0 not
+    [17]      mixer flags of the last step: 1 roll/pitch, 2 collective, 4 yaw
+              reduced (bit sum; ``mixer = "priority"``)
 
 The slot constants below are module-level integers that numba freezes into the
 compiled kernels (the package's cache stamp, :mod:`iadrc._jitcache`, recompiles
@@ -72,7 +90,19 @@ UNIT_OFF = PLANT_OFF + N_PLANT
 UNIT_STRIDE = 16
 POS_OFF = UNIT_OFF + 4 * UNIT_STRIDE
 POS_TILT = POS_OFF + 2 * UNIT_STRIDE
-N_PARAMS = POS_TILT + 1
+OPT_OFF = POS_TILT + 1
+O_MIXER = OPT_OFF
+O_OBSIN = OPT_OFF + 1
+O_ITDSTART = OPT_OFF + 2
+O_AW = OPT_OFF + 3
+O_LPF = OPT_OFF + 4
+O_MTAU = OPT_OFF + 5
+N_PARAMS = OPT_OFF + 6
+
+#: Names of the option slots O_MIXER .. O_MTAU (param_layout: "options.<name>").
+OPTION_SLOT_NAMES = ("options.mixer", "options.observer_input", "options.itd_start",
+                     "options.anti_windup", "options.measurement_lowpass",
+                     "options.observer_motor_tau")
 
 HEADER_NAMES = ("kind", "T", "position_loop", "options.itd_form", "options.law",
                 "options.observer", "options.hover_feedforward", "options.pid_derivative")
@@ -121,7 +151,15 @@ _check_slots()
 S_R1, S_R2, S_Z, S_YPREV, S_INT, S_EPREV = 0, 1, 2, 5, 6, 7
 STATE_STRIDE = 8
 N_BLOCKS = 6
-N_STATE = N_BLOCKS * STATE_STRIDE
+AUX_OFF = N_BLOCKS * STATE_STRIDE
+A_STARTED = AUX_OFF
+A_YF = AUX_OFF + 1
+A_UF = AUX_OFF + 5
+A_WAPP = AUX_OFF + 9
+A_SAT = AUX_OFF + 13
+A_MIXFLAGS = AUX_OFF + 17
+AUX_STRIDE = 18
+N_STATE = AUX_OFF + AUX_STRIDE
 #: Channels with a state block, in order (x, y: the position loop).
 STATE_BLOCKS = UNIT_CHANNELS + POSITION_CHANNELS
 

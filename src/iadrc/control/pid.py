@@ -16,6 +16,12 @@ e_i(k) = e_i(k-1) + T e(k), clamped to +-``int_limit``. Anti-windup by
 conditional integration: when the output (plus any feed-forward) exceeds
 ``u_max`` with e > 0, or ``u_min`` with e < 0, the integral keeps its previous
 value. The output is then clipped to [u_min, u_max].
+
+With ``anti_windup = "clamp"`` (:func:`pid_step_aw`) the integral also keeps
+its value while the output is saturated downstream in the direction of the
+error: ``hold > 0`` (the mixer or the rotor clipping reduced this channel from
+above at the last step) with e > 0, or ``hold < 0`` with e < 0 -- the
+saturation flags of the previous period, as PX4's rate controller uses them.
 """
 
 from __future__ import annotations
@@ -52,7 +58,7 @@ from .layout import (
 )
 from .nlpd import nl_gain
 
-__all__ = ["pid_law", "pid_step"]
+__all__ = ["pid_law", "pid_step", "pid_step_aw"]
 
 
 @njit(**KERNEL)
@@ -104,6 +110,27 @@ def pid_step(nonlinear, r, y, s, p, T, dmode, u_ff):  # pragma: no cover - compi
         ``(u0, U)``: the PID output before feed-forward and limits, and the
         output after both.
     """
+    return pid_step_aw(nonlinear, r, y, s, p, T, dmode, u_ff, 0.0)
+
+
+@njit(**KERNEL)
+def pid_step_aw(nonlinear, r, y, s, p, T, dmode, u_ff, hold):  # pragma: no cover - compiled
+    """:func:`pid_step` with a downstream saturation direction ``hold``.
+
+    Parameters
+    ----------
+    nonlinear, r, y, s, p, T, dmode, u_ff
+        As :func:`pid_step`.
+    hold : float
+        +1: the channel was reduced from above downstream (mixer or rotor
+        clipping) at the last step; -1: raised from below; 0: not saturated.
+        The integral keeps its value when ``hold * e > 0``.
+
+    Returns
+    -------
+    (float, float)
+        ``(u0, U)`` as :func:`pid_step`.
+    """
     if nonlinear:
         ilim = p[N_ILIM]
         lo = p[N_UMIN]
@@ -124,7 +151,7 @@ def pid_step(nonlinear, r, y, s, p, T, dmode, u_ff):  # pragma: no cover - compi
         ie = -ilim
     u0 = pid_law(nonlinear, p, e, ed, ie)
     u = u0 + u_ff
-    if (u > hi and e > 0.0) or (u < lo and e < 0.0):
+    if (u > hi and e > 0.0) or (u < lo and e < 0.0) or hold * e > 0.0:
         ie = s[S_INT]
         u0 = pid_law(nonlinear, p, e, ed, ie)
         u = u0 + u_ff

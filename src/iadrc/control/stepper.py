@@ -11,6 +11,7 @@ Example::
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -23,6 +24,9 @@ from . import layout as L
 from .builder import build_controller
 from .cascade import quad_step
 from .itd import itd_substeps_float
+
+if TYPE_CHECKING:
+    from ..conditions import Vehicle
 
 __all__ = ["StepController", "make_controller"]
 
@@ -62,11 +66,12 @@ class StepController:
 
     def __init__(self, kind: str, preset: Preset | str | Path = "paper", T: float = defaults.T,
                  plant: QuadrotorParams | None = None, position_loop: bool = False,
-                 on_nonfinite: str = "raise") -> None:
+                 on_nonfinite: str = "raise", vehicle: Vehicle | str | Path | None = None
+                 ) -> None:
         if on_nonfinite not in _ON_NONFINITE:
             raise config_error("on_nonfinite", on_nonfinite, f"one of {list(_ON_NONFINITE)}")
         self.on_nonfinite = on_nonfinite
-        self.compiled = build_controller(kind, preset, T, plant, position_loop)
+        self.compiled = build_controller(kind, preset, T, plant, position_loop, vehicle)
         _check_step_work(self.compiled.params[0])
         self.T = float(T)
         self.params = self.compiled.params[0].copy()
@@ -182,9 +187,15 @@ def make_controller(
     plant: QuadrotorParams | None = None,
     position_loop: bool = False,
     on_nonfinite: str = "raise",
+    vehicle: Vehicle | str | Path | None = None,
 ) -> StepController:
     """A :class:`StepController` (arguments as :func:`iadrc.control.build_controller`).
 
     ``on_nonfinite`` is ``"raise"`` (default) or ``"hold"``, see :class:`StepController`.
+    ``vehicle`` (a :class:`iadrc.conditions.Vehicle`, a packaged name such as
+    ``"paper"`` or a file) makes the vehicle's parameters with its rotor limits
+    (``vehicle.to_params(rotor_limits=True)``) the controller's plant model, in
+    place of ``plant``: the priority mixer, the applied observer input and the
+    clamp anti-windup then use those limits.
     """
-    return StepController(kind, preset, T, plant, position_loop, on_nonfinite)
+    return StepController(kind, preset, T, plant, position_loop, on_nonfinite, vehicle)

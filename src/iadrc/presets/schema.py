@@ -19,6 +19,31 @@ any other file is loaded by path. Schema::
     hover_feedforward = true     # add m g to the z unit's thrust
     pid_derivative = "measurement"   # PID/NLPID derivative: "measurement" (-dy/dt)
                                      # or "error" (de/dt)
+    # actuator and sensor options; each default is the behaviour above, with which
+    # paper.toml and tuned.toml give bit-identical commands
+    mixer = "none"               # "none": the wrench as computed; "priority": desaturated
+                                 # against the rotor limits (omega_min, omega_max) of the
+                                 # controller's plant model before it is returned: roll/
+                                 # pitch scaled together first, then the collective thrust
+                                 # clipped, then the yaw torque (iadrc.control.mixer)
+    observer_input = "commanded" # IADRC: U fed to each LESO: "commanded" (the unit's own
+                                 # output after its u_min/u_max) or "applied" (the wrench
+                                 # the plant receives, after the mixer -- or, with mixer =
+                                 # "none" and finite rotor limits, after per-rotor clipping
+                                 # -- mapped back to U: U_z = f_t, U_phi = tau_x/(b l),
+                                 # U_theta = tau_y/(b l), U_psi = tau_z/d; ADRC anti-windup)
+    itd_start = "reference"      # IADRC: ITD at the first step: "reference" (r1 = r(0))
+                                 # or "output" (r1 = y, r2 = 0: a step at t = 0 is smoothed)
+    anti_windup = "none"         # LPID/NLPID integrator: "none" (conditional integration
+                                 # on the unit's own u_min/u_max only) or "clamp" (also no
+                                 # integration in the direction in which the last step's
+                                 # mixer / rotor clipping reduced that channel)
+    measurement_lowpass = 0.0    # rad/s, >= 0, 0 = off: first-order low-pass on the four
+                                 # measured outputs (altitude, phi, theta, psi), exact ZOH
+                                 # pole: y_f(k) = y_f(k-1) + (1 - exp(-w T)) (y(k) - y_f(k-1)),
+                                 # y_f = y at the first step
+    observer_motor_tau = 0.0     # s, >= 0, 0 = off: IADRC: the U fed to each LESO passes
+                                 # through u_f += (1 - exp(-T/tau)) (U - u_f) (motor lag)
 
     [iadrc.z]                    # and [iadrc.phi], [iadrc.theta], [iadrc.psi]
     omega_o = 300.0              # LESO bandwidth, rad/s (Table 1)
@@ -79,6 +104,7 @@ from ..io import packaged_files, read_toml, resolve_named_file
 from ..vocab import OPTION_CHOICES, UNIT_CHANNELS
 
 __all__ = [
+    "OPTION_NUMBERS",
     "Options",
     "IADRCUnit",
     "LPIDUnit",
@@ -398,6 +424,9 @@ class PositionLoop:
         return {"tilt_max_deg": self.tilt_max_deg, "x": self.x.to_dict(), "y": self.y.to_dict()}
 
 
+#: The numeric options (rad/s or s, each >= 0, 0 = off) and their units.
+OPTION_NUMBERS = {"measurement_lowpass": "rad/s", "observer_motor_tau": "s"}
+
 @dataclass(frozen=True)
 class Options:
     """Structural choices (see the module docstring and ``docs/readings.md``).
@@ -418,6 +447,29 @@ class Options:
     pid_derivative : {"measurement", "error"}
         Derivative term of the PID/NLPID and position loops: on -dy/dt (no
         derivative kick on reference steps; default) or on de/dt.
+    mixer : {"none", "priority"}
+        ``"none"`` (default): the wrench is returned as computed.
+        ``"priority"``: it is first desaturated against the rotor limits of the
+        controller's plant model (:func:`iadrc.control.mixer.desaturate`:
+        roll/pitch, then collective, then yaw), so it is exactly achievable.
+    observer_input : {"commanded", "applied"}
+        U fed to each IADRC LESO: the unit's own (limited) output (default) or
+        the input the plant receives, the wrench after the mixer (or, with
+        ``mixer = "none"``, after the per-rotor clipping of the plant model)
+        mapped back to U (anti-windup of the observer).
+    itd_start : {"reference", "output"}
+        Initial ITD state of each IADRC unit: r1 = the reference (default) or,
+        at the first step, r1 = the measured output and r2 = 0.
+    anti_windup : {"none", "clamp"}
+        PID/NLPID integrators: only the conditional integration on the unit's
+        own u_min/u_max (default), or in addition no integration in a direction
+        in which the last step's mixer (or rotor clipping) reduced that channel.
+    measurement_lowpass : float
+        Bandwidth w, rad/s, of a first-order low-pass on the four measured
+        outputs (0, the default, is off): y_f += (1 - exp(-w T)) (y - y_f).
+    observer_motor_tau : float
+        Time constant, s, of a first-order lag on the U fed to each IADRC LESO
+        (0, the default, is off): u_f += (1 - exp(-T/tau)) (u - u_f).
     """
 
     itd_form: str = OPTION_CHOICES["itd_form"][0]
@@ -425,6 +477,12 @@ class Options:
     observer: str = OPTION_CHOICES["observer"][0]
     hover_feedforward: bool = True
     pid_derivative: str = OPTION_CHOICES["pid_derivative"][0]
+    mixer: str = OPTION_CHOICES["mixer"][0]
+    observer_input: str = OPTION_CHOICES["observer_input"][0]
+    itd_start: str = OPTION_CHOICES["itd_start"][0]
+    anti_windup: str = OPTION_CHOICES["anti_windup"][0]
+    measurement_lowpass: float = 0.0
+    observer_motor_tau: float = 0.0
 
     def __post_init__(self) -> None:
         for name, allowed in OPTION_CHOICES.items():
@@ -433,6 +491,9 @@ class Options:
                 raise config_error(name, v, f"one of {list(allowed)}")
         if not isinstance(self.hover_feedforward, bool):
             raise config_error("hover_feedforward", self.hover_feedforward, "true or false")
+        for name, unit in OPTION_NUMBERS.items():
+            v = _check_number(name, getattr(self, name), "nonneg", unit)
+            object.__setattr__(self, name, v)
 
     @classmethod
     def from_dict(cls, data: Any, where: str = "options") -> Options:
