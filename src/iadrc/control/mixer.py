@@ -22,13 +22,22 @@ order, as PX4's sequential desaturation does:
 1. roll/pitch: if max(|X|, |Y|) > hi - lo (no collective can hold that
    difference), X and Y are scaled by one common factor so that
    max(|X|, |Y|) = hi - lo: the torque direction is kept;
-2. collective: with Z = 0, pair (1, 3) is feasible for a/4 in
-   [lo + |X|/2, hi - |X|/2] and pair (2, 4) for a/4 in [lo + |Y|/2,
-   hi - |Y|/2]; a/4 is clipped into the intersection [lo + M/2, hi - M/2],
-   M = max(|X|, |Y|);
+2. collective: pair (1, 3) is feasible for (a - Z)/4 in [lo + |X|/2,
+   hi - |X|/2] and pair (2, 4) for (a + Z)/4 in [lo + |Y|/2, hi - |Y|/2].
+   With Z = 0 (no yaw requested) a/4 is clipped into the intersection
+   [lo + M/2, hi - M/2], M = max(|X|, |Y|). With a yaw request Z_r the yaw
+   may be anything between 0 and Z_r, and a is clipped into the range that
+   some such Z makes feasible: ``a <= max over Z of min(4 hi - 2|X| + Z,
+   4 hi - 2|Y| - Z)``, reached at Z = clip(|X| - |Y|, [0, Z_r]), and ``a >=
+   min over Z of max(4 lo + 2|X| + Z, 4 lo + 2|Y| - Z)``, reached at
+   Z = clip(|Y| - |X|, [0, Z_r]) (for Z_r = 0 this is the interval above).
+   So a wrench that is feasible only thanks to its yaw keeps its thrust
+   (taking Z = 0 here, as a literal PX4 reading would, cut the thrust of such
+   an achievable wrench);
 3. yaw: with that a, Z is clipped into the interval where both pairs stay
    feasible, ``[max(a - 4 hi + 2|X|, 4 lo + 2|Y| - a), min(a - 4 lo - 2|X|,
-   4 hi - 2|Y| - a)]``, which contains 0 after step 2.
+   4 hi - 2|Y| - a)]``; after step 2 it meets [0, Z_r] (contains 0 when
+   Z_r = 0), so the yaw returned lies between 0 and the one requested.
 
 A channel that no step changes is returned bit for bit (an achievable wrench
 passes unchanged). NaN entries pass through (the simulator reports them).
@@ -95,9 +104,9 @@ def desaturate_kernel(w, p, o):  # pragma: no cover - compiled
     zz = w[3] / d
     ax = abs(xx)
     ay = abs(yy)
-    big = max(ax, ay)
     span = hi - lo
     flags = 0
+    big = max(ax, ay)
     if big > span:
         k = span / big
         if ax >= ay:
@@ -108,19 +117,21 @@ def desaturate_kernel(w, p, o):  # pragma: no cover - compiled
             xx = xx * k
         ax = abs(xx)
         ay = abs(yy)
-        big = span
         w[1] = bl * xx
         w[2] = bl * yy
         flags += 1
-    q = 0.25 * a
-    qlo = lo + 0.5 * big
-    qhi = hi - 0.5 * big
-    if q < qlo:
-        a = 4.0 * qlo
+    z0 = min(zz, 0.0)
+    z1 = max(zz, 0.0)
+    zc = min(max(ax - ay, z0), z1)
+    ahi = min(4.0 * hi - 2.0 * ax + zc, 4.0 * hi - 2.0 * ay - zc)
+    zc = min(max(ay - ax, z0), z1)
+    alo = max(4.0 * lo + 2.0 * ax + zc, 4.0 * lo + 2.0 * ay - zc)
+    if a < alo:
+        a = alo
         w[0] = b * a
         flags += 2
-    elif q > qhi:
-        a = 4.0 * qhi
+    elif a > ahi:
+        a = ahi
         w[0] = b * a
         flags += 2
     zlo = max(a - 4.0 * hi + 2.0 * ax, 4.0 * lo + 2.0 * ay - a)
