@@ -37,7 +37,8 @@ def test_defaults_are_the_old_behaviour_and_pack_to_zero():
     opts = Options()
     assert (opts.mixer, opts.observer_input, opts.itd_start, opts.anti_windup) == (
         "none", "commanded", "reference", "none")
-    assert opts.measurement_lowpass == 0.0 and opts.observer_motor_tau == 0.0
+    assert opts.measurement_lowpass == 0.0
+    assert opts.observer_motor_tau == 0.0
     for name in ("paper", "tuned", "tuned-provisional"):
         row = pack_params("iadrc", name)
         assert row.shape == (N_PARAMS,)
@@ -55,7 +56,8 @@ def test_a_wrong_choice_names_the_key_the_value_and_the_choices(key):
     with pytest.raises(ConfigError) as exc:
         Options.from_dict({key: "sideways"})
     msg = str(exc.value)
-    assert f"options.{key}" in msg and "sideways" in msg
+    assert f"options.{key}" in msg
+    assert "sideways" in msg
     for choice in OPTION_CHOICES[key]:
         assert choice in msg
 
@@ -70,7 +72,8 @@ def test_a_wrong_number_names_the_key_and_the_value(key, bad):
 
 def test_numbers_accept_ints_and_round_trip_through_a_row():
     opts = Options.from_dict({"measurement_lowpass": 30, "observer_motor_tau": 0.02})
-    assert opts.measurement_lowpass == 30.0 and isinstance(opts.measurement_lowpass, float)
+    assert opts.measurement_lowpass == 30.0
+    assert isinstance(opts.measurement_lowpass, float)
     pre = preset_with("tuned", "iadrc", {"options.mixer": "priority",
                                          "options.observer_input": "applied",
                                          "options.itd_start": "output",
@@ -79,7 +82,8 @@ def test_numbers_accept_ints_and_round_trip_through_a_row():
                                          "options.observer_motor_tau": 0.02})
     row = pack_params("iadrc", pre)
     lay = param_layout("iadrc")
-    assert row[lay["options.mixer"]] == 1 and row[lay["options.anti_windup"]] == 1
+    assert row[lay["options.mixer"]] == 1
+    assert row[lay["options.anti_windup"]] == 1
     assert row[lay["options.measurement_lowpass"]] == 30.0
     assert row[lay["options.observer_motor_tau"]] == 0.02
     back = unpack_params("iadrc", row, base="tuned")

@@ -136,7 +136,8 @@ def test_random_wrenches_become_achievable_on_the_paper_vehicle():
                          rng.uniform(-3, 3, n), rng.uniform(-0.3, 0.3, n)])
     out, flags = desaturate(w, veh)
     omega, sat = wrench_to_rotor_speeds(out, veh)
-    assert np.all(omega >= veh.omega_min) and np.all(omega <= veh.omega_max)
+    assert np.all(omega >= veh.omega_min)
+    assert np.all(omega <= veh.omega_max)
     # clipping the achievable wrench changes it only by rounding
     back = rotor_speeds_to_wrench(omega, veh)
     np.testing.assert_allclose(back, out, rtol=0, atol=1e-9)
