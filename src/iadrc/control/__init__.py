@@ -8,6 +8,7 @@ One file per block, each a small compiled kernel:
 * :mod:`~iadrc.control.iadrc` -- one IADRC unit with the control law, eq. (6)
 * :mod:`~iadrc.control.pid` -- linear PID (Table 4) and nonlinear PID
 * :mod:`~iadrc.control.position` -- x-y outer loop and tilt inversion
+* :mod:`~iadrc.control.mixer` -- wrench desaturation against the rotor limits
 * :mod:`~iadrc.control.cascade` -- ``quad_step``, the one compiled step
 * :mod:`~iadrc.control.layout` -- parameter/state/signal layouts
 * :mod:`~iadrc.control.builder` -- presets to compiled controllers and rows

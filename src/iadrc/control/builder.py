@@ -22,7 +22,10 @@ controller's plant model and the header entries ``"kind"``, ``"T"``,
 Initial controller state (:func:`init_state`): ITD r1 = the initial reference
 and r2 = 0; LESO z1 = the initial output, z2 = z3 = 0 (with the hover
 feed-forward, z3 = 0 is the hover equilibrium); PID previous measurement = the
-initial output, previous error = initial error, integral 0.
+initial output, previous error = initial error, integral 0. The block of the
+actuator and sensor options (:mod:`iadrc.control.layout`, ``AUX_OFF``) starts at
+zero with ``started = 0``: the first step then initialises the measurement
+low-pass (and, with ``itd_start = "output"``, the ITD) from its own measurement.
 """
 
 from __future__ import annotations

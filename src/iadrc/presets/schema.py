@@ -2,7 +2,9 @@
 
 A preset is a TOML file. The packaged ones live next to this module
 (``paper.toml`` holds the paper's Tables 1-4 verbatim, ``tuned.toml`` the
-GA-tuned set, ``tuned-provisional.toml`` the hand-made start of that GA run);
+GA-tuned set, ``tuned-provisional.toml`` the hand-made start of that GA run,
+``robust-provisional.toml`` a hand-made start for tuning under realistic
+actuators and sensors);
 any other file is loaded by path. Schema::
 
     [meta]                       # optional
