@@ -272,8 +272,8 @@ def quad_step(t, x, ref, cstate, cparams, cmd, sig):  # pragma: no cover - compi
 
     if kind == KIND_IADRC:
         for c in range(4):
-            uo = _observer_input(c, sig[c * N_UNIT_SIG + 6], uff_z if c == 0 else 0.0,
-                                 cparams[UNIT_OFF + c * UNIT_STRIDE:UNIT_OFF + (c + 1) * UNIT_STRIDE],
+            up = cparams[UNIT_OFF + c * UNIT_STRIDE:UNIT_OFF + (c + 1) * UNIT_STRIDE]
+            uo = _observer_input(c, sig[c * N_UNIT_SIG + 6], uff_z if c == 0 else 0.0, up,
                                  cstate, applied, 1.0 if c == 0 else (dd if c == 3 else bl),
                                  T, cparams[O_MTAU])
             iadrc_advance(ref[2 + c], cstate[A_YF + c],
