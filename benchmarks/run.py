@@ -13,7 +13,7 @@ sim_50s_single_ms
 sim_50s_batch1000_s
     1000 such runs in one batched call (all cores), s.
 sim_50s_realistic_ms
-    The same run on the paper's vehicle under the ``realistic`` conditions
+    The same run, started 1 km up, on the paper's vehicle under the ``realistic`` conditions
     (rotor limits, 20 ms motors, onboard sensors with noise, bias walk,
     quantisation and one period of delay, Dryden turbulence, ground), ms.
 sim_50s_realistic_batch1000_s
@@ -96,18 +96,22 @@ def main() -> None:
         simulate(ctrl, duration=DURATION, T=T, h=H, x0=np.tile(x0, (1000, 1)), record=False)
 
     real = {"vehicle": "paper", "conditions": "realistic"}
+    # 1 km up: the feed-forward-only controller sinks (255 m in 50 s) as it tilts; a run on
+    # the ground would time the ground contact, not the flight
+    x0_high = x0.copy()
+    x0_high[2] = -1000.0
 
     def single_real():
-        simulate(ctrl, duration=DURATION, T=T, h=H, x0=x0, **real)
+        simulate(ctrl, duration=DURATION, T=T, h=H, x0=x0_high, **real)
 
     def batch_real():
-        simulate(ctrl, duration=DURATION, T=T, h=H, x0=np.tile(x0, (1000, 1)), record=False,
-                 **real)
+        simulate(ctrl, duration=DURATION, T=T, h=H, x0=np.tile(x0_high, (1000, 1)),
+                 record=False, **real)
 
     hb = hover_controller(load_vehicle("hummingbird").to_params())
 
     def single_drag():
-        simulate(hb, duration=DURATION, T=T, h=H, x0=x0, vehicle="hummingbird",
+        simulate(hb, duration=DURATION, T=T, h=H, x0=x0_high, vehicle="hummingbird",
                  conditions="realistic")
 
     for f in (single, single_real, single_drag):   # compile / load cache

@@ -83,3 +83,28 @@ def test_ideal_default_applies_a_wrench_that_needs_negative_rotor_speed_squared(
         assert sc.plant.omega_min == 0.0, sc.name
         assert sc.plant.omega_max is None, sc.name
     assert load_scenario("tracking").plant == p
+
+
+def test_the_paper_disturbance_is_beyond_the_paper_vehicles_rotors():
+    """docs/readings.md#realistic-world: no controller can hold 0.5 N m on all three axes."""
+    from iadrc.conditions import load_vehicle
+    from iadrc.control.mixer import desaturate
+
+    veh = load_vehicle("paper")
+    f, tau = veh.m * veh.g, 0.5
+    # independent closed form: the rotor that must hold both opposing torques
+    x = tau / (veh.b * veh.l)             # s3 - s1 (and s4 - s2)
+    z = tau / veh.d                       # (s2 + s4) - (s1 + s3)
+    total = f / veh.b                     # s1 + s2 + s3 + s4 at hover thrust
+    s1 = (total - z) / 4.0 - x / 2.0
+    assert s1 < 0.0                       # infeasible at hover thrust with Omega^2 >= 0
+    needed = veh.b * (z + 2.0 * x)        # thrust at which s1 = 0 becomes possible
+    assert needed == pytest.approx(11.35, abs=0.01)
+    assert needed > f * 1.19
+    # the priority mixer keeps roll and pitch and gives up yaw
+    got, flags = desaturate(np.array([f, -tau, -tau, -tau]), veh.to_params(rotor_limits=True))
+    assert list(flags) == [False, False, True]
+    np.testing.assert_allclose(got[:3], [f, -tau, -tau], rtol=1e-12)
+    assert abs(got[3]) < tau
+    # the yaw torque it keeps: s1 = 0 with the others as the closed form gives
+    assert abs(got[3]) == pytest.approx(veh.d * (total - 2.0 * x), rel=1e-9)

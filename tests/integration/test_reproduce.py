@@ -205,7 +205,8 @@ def mini_report(tmp_path_factory):
     (d / "mini_steps.toml").write_text(MINI_STEPS)
     (d / "mini_helix.toml").write_text(MINI_HELIX)
     out = d / "out"
-    rep = reproduce(out, presets=[PRESET], scenarios=[d / "mini_steps.toml", d / "mini_helix.toml"])
+    rep = reproduce(out, presets=[PRESET], scenarios=[d / "mini_steps.toml", d / "mini_helix.toml"],
+                    conditions=["ideal"])
     return rep, out
 
 
@@ -281,7 +282,8 @@ def test_cli_reproduce_markdown_prints_the_claims_table_of_the_results(tmp_path,
     (tmp_path / "mini_steps.toml").write_text(MINI_STEPS)
     out = tmp_path / "res"
     rc = main(["reproduce", "--preset", PRESET, "--scenario", str(tmp_path / "mini_steps.toml"),
-               "--out", str(out), "--no-data", "--no-figures", "--markdown"])
+               "--out", str(out), "--no-data", "--no-figures", "--markdown",
+               "--conditions", "ideal"])
     assert rc == 0
     printed = capsys.readouterr().out
     meta = json.loads((out / "metrics.json").read_text())

@@ -287,3 +287,15 @@ def test_a_realistic_run_is_the_same_alone_and_in_a_batch():
 def replace_rows(ctrl: CompiledController, n: int) -> CompiledController:
     from dataclasses import replace
     return replace(ctrl, params=np.repeat(ctrl.params, n, axis=0))
+
+
+def test_the_ground_plane_can_sit_below_the_origin():
+    cond = world(ground=Ground(enabled=True, max_impact_speed=1.0, altitude=-2.0))
+    res = simulate(constant_wrench([0, 0, 0, 0]), duration=2.0, x0=_high(0.0),
+                   vehicle=PAPER, conditions=cond)
+    # from altitude 0 it falls 2 m onto the plane at sqrt(2 g 2) = 6.3 m/s: a crash at z = 2
+    assert res.status_name(0).startswith("ground_impact")
+    assert res.final_state[0, 2] == 2.0
+    assert np.nanmax(res.states[0, :, 2]) <= 2.0
+    t_fall = math.sqrt(2 * 2.0 / PAPER.g)
+    assert t_fall <= res.stop_time[0] <= t_fall + 0.011

@@ -12,6 +12,7 @@ from iadrc.scenarios import Scenario, load_scenario, scenario_names
 PAPER_CASES = {
     "tracking": ["z", "phi", "theta", "psi"],
     "disturbance": ["torques"],
+    "disturbance-roll-pitch": ["torques"],
     "mass": ["mass_x2"],
     "decoupling": ["phi", "theta", "psi"],
     "trajectory": ["helix"],

@@ -12,7 +12,8 @@ from ..defaults import MAX_MEMORY_GIB, MAX_SUBSTEPS
 from ..errors import config_error
 from ..outdir import OutputFolder
 
-__all__ = ["add_budget_options", "budget_limits", "output_folder", "positive_float"]
+__all__ = ["add_budget_options", "add_world_options", "budget_limits", "output_folder",
+           "positive_float"]
 
 
 def positive_float(text: str) -> float:
@@ -34,6 +35,26 @@ def add_budget_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-memory", type=positive_float, default=None, metavar="GIB",
                    help="refuse a simulation whose arrays are estimated above GIB GiB "
                    f"(default {MAX_MEMORY_GIB:g})")
+
+
+def add_world_options(p: argparse.ArgumentParser, conditions: str = "ideal",
+                      many: bool = False) -> None:
+    """Add ``--vehicle`` and ``--conditions`` (names of packaged files, or .toml paths).
+
+    ``many``: ``--conditions`` takes several (repeatable), each a column of a comparison.
+    """
+    p.add_argument("--vehicle", default="paper", metavar="NAME",
+                   help="vehicle name or .toml path, flown outside the ideal world "
+                   "(default paper; packaged: crazyflie, hummingbird, paper)")
+    if many:
+        p.add_argument("--conditions", action="extend", nargs="+", default=None, metavar="NAME",
+                       help="conditions names or .toml paths, each a column (repeatable; "
+                       f"default {conditions}; packaged: ideal, realistic)")
+    else:
+        p.add_argument("--conditions", default=conditions, metavar="NAME",
+                       help=f"conditions name or .toml path (default {conditions}: "
+                       + ("the paper's world" if conditions == "ideal" else conditions)
+                       + "; packaged: ideal, realistic)")
 
 
 @contextlib.contextmanager

@@ -8,7 +8,7 @@ import sys
 from ..report import DEFAULT_SCENARIOS, reproduce
 from ..report.grid import claim_grid, count_line
 from ..report.markdown import CLAIMS_TABLE_END, CLAIMS_TABLE_START, claims_markdown
-from ._common import add_budget_options, budget_limits, output_folder
+from ._common import add_budget_options, add_world_options, budget_limits, output_folder
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -17,8 +17,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "reproduce",
         help="run the paper's study cases with every controller and write the report",
         description="Run every study case (default: " + ", ".join(DEFAULT_SCENARIOS)
-        + ") with the IADRC, LPID and NLPID for each preset (default: paper, and tuned when "
-        "that preset exists), and write DIR/report.html (self-contained), metrics.json, "
+        + ") with the IADRC, LPID and NLPID for each preset (default: paper, tuned and robust "
+        "when those presets exist) under each conditions (default: ideal, the paper's world, "
+        "and realistic, the paper's vehicle with motors, sensors, wind and ground), and "
+        "write DIR/report.html (self-contained), metrics.json, "
         "metrics.csv, figures/*.png and data/*.csv. Every file is written to a temporary "
         "name and renamed. Exit 0 when everything ran, even if some of the paper's claims "
         "did not hold (the report says which); 2 for bad input.",
@@ -35,6 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="also print the claims table in Markdown (one column per preset), "
                    "between the README's markers " + CLAIMS_TABLE_START + " and "
                    + CLAIMS_TABLE_END + ", to paste into the README")
+    add_world_options(p, conditions="ideal realistic", many=True)
     add_budget_options(p)
     p.set_defaults(func=run)
 
@@ -50,6 +53,10 @@ def _command(args: argparse.Namespace) -> str:
         parts += ["--preset", *args.preset]
     if args.scenario:
         parts += ["--scenario", *args.scenario]
+    if args.conditions:
+        parts += ["--conditions", *args.conditions]
+    if args.vehicle != "paper":
+        parts += ["--vehicle", args.vehicle]
     parts += ["--out", str(args.out)]
     parts += ["--no-data"] if args.no_data else []
     parts += ["--no-figures"] if args.no_figures else []
@@ -69,6 +76,8 @@ def run(args: argparse.Namespace) -> int:
             data=not args.no_data,
             progress=_progress,
             command=_command(args),
+            conditions=args.conditions,
+            vehicle=args.vehicle,
         )
     verdict = {True: "held", False: "did NOT hold", None: "not checked"}
     for c in rep.claims:

@@ -19,15 +19,20 @@ from typing import Any
 import numpy as np
 
 from .. import defaults
-from ..control import build_controller
 from ..errors import config_error
 from ..outdir import OutputFolder, safe_name
 from ..params import QuadrotorParams
 from ..presets import as_preset
 from ..scenarios import load_scenario
 from ..sim import hover_controller, open_loop_rotor_controller, simulate
-from ..study import KINDS, Study, metric_rows
-from ._common import add_budget_options, budget_limits, output_folder, provenance
+from ..study import KINDS, metric_rows, run_study
+from ._common import (
+    add_budget_options,
+    add_world_options,
+    budget_limits,
+    output_folder,
+    provenance,
+)
 
 DEMOS = {
     "hover": "thrust feed-forward f_t = m g, no feedback: the vehicle stays put",
@@ -74,12 +79,23 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--record-every", type=int, default=1, metavar="N",
                    help="keep every N-th control sample in the result files (default 1: all); "
                    "for long runs, so the record fits in memory")
+    add_world_options(p)
     add_budget_options(p)
     p.set_defaults(func=run)
 
 
+def _world(args: argparse.Namespace) -> tuple[Any, Any]:
+    """The vehicle and conditions of ``--vehicle`` / ``--conditions`` (validated)."""
+    from ..conditions import load_conditions, load_vehicle
+
+    return load_vehicle(args.vehicle), load_conditions(args.conditions)
+
+
 def _demo(args: argparse.Namespace, folder: OutputFolder) -> int:
-    plant = QuadrotorParams()
+    veh, cond = _world(args)
+    plant = QuadrotorParams() if cond.is_ideal else veh.to_params()
+    world: dict[str, Any] = {"params": plant} if cond.is_ideal else {
+        "vehicle": veh, "conditions": cond}
     if args.case == "hover":
         ctrl = hover_controller(plant)
     else:
@@ -91,7 +107,7 @@ def _demo(args: argparse.Namespace, folder: OutputFolder) -> int:
     res = simulate(ctrl, duration=5.0 if args.duration is None else args.duration,
                    T=defaults.T if args.T is None else args.T,
                    h=defaults.H if args.h is None else args.h,
-                   params=plant, record_every=args.record_every, meta={"case": args.case})
+                   record_every=args.record_every, meta={"case": args.case}, **world)
     csv_path = res.save_csv(folder.path("result.csv"))
     npz_path = res.save_npz(folder.path("result.npz"))
     folder.commit(provenance("simulate"))
@@ -136,15 +152,10 @@ def _scenario(args: argparse.Namespace, folder: OutputFolder) -> int:
 
     sc = load_scenario(args.case)
     pre = as_preset(args.preset)
-    ctrl = build_controller(args.controller, pre, T=sc.T, plant=sc.plant,
-                            position_loop=sc.position_loop)
-    ctrl.params = np.repeat(ctrl.params, sc.n_cases, axis=0)
-    res = simulate(ctrl, duration=sc.duration, T=sc.T, h=sc.h, x0=sc.initial_states(),
-                   params=sc.plant, schedule=sc.schedules(), references=sc.references(),
-                   bounds=sc.bounds, record_every=args.record_every,
-                   meta={"scenario": sc.name, "cases": ",".join(sc.case_names)})
-    study = Study({sc.name: sc}, {pre.name: pre}, (args.controller,),
-                  {(pre.name, sc.name, args.controller): res})
+    veh, cond = _world(args)
+    study = run_study([sc], [pre], (args.controller,), conditions=[cond], vehicle=veh,
+                      record_every=args.record_every)
+    res = next(iter(study.results.values()))
     rows = metric_rows(study)
     written = [res.save_csv(folder.path("result.csv")), res.save_npz(folder.path("result.npz")),
                write_json(folder.path("metrics.json"), {"meta": {k: v for k, v in res.meta.items()
@@ -163,7 +174,8 @@ def _scenario(args: argparse.Namespace, folder: OutputFolder) -> int:
                 written.append(save_png(figure_png(fig),
                                         folder.path(f"{safe_name(c.name)}_observer.png")))
     folder.commit(provenance("simulate"))
-    print(f"scenario {sc.name}, controller {args.controller}, preset {pre.name}: "
+    where = "" if cond.is_ideal else f", vehicle {veh.name} under {cond.name}"
+    print(f"scenario {sc.name}, controller {args.controller}, preset {pre.name}{where}: "
           + "; ".join(f"{c.name} {res.status_name(i)}" for i, c in enumerate(sc.cases)))
     print(format_table(rows))
     print("units: ITAE m s^2 / rad s^2; USQR, UABS of f_t - m g (N) and torques (N m); "

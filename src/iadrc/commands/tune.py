@@ -10,7 +10,7 @@ from pathlib import Path
 from ..control import KINDS
 from ..errors import config_error
 from ..outdir import check_output_file
-from ._common import add_budget_options, budget_limits
+from ._common import add_budget_options, add_world_options, budget_limits
 
 __all__ = ["register", "run"]
 
@@ -59,6 +59,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="NSGA-II on (ITAE, USQR); writes the front as CSV and PNG")
     p.add_argument("--name", default=None, help="name of the output preset (default tuned)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_world_options(p)
     add_budget_options(p)
     p.set_defaults(func=run)
 
@@ -100,6 +101,8 @@ def run(args: argparse.Namespace) -> int:
         normalise=_normalise(args.normalise, args.preset),
         pareto=args.pareto,
         name=args.name,
+        conditions=args.conditions,
+        vehicle=args.vehicle,
     )
     with budget_limits(args):
         res = tune(config, out=out, checkpoint=ckpt, resume=args.resume,

@@ -49,6 +49,7 @@ by path. Schema (SI units; positions and winds in the NED earth frame)::
     [ground]
     enabled = false              # default false: no ground (the paper's world)
     max_impact_speed = 1.0       # m/s > 0 (default 1.0)
+    altitude = 0.0               # m, up positive: the plane's altitude (default 0)
 
 Meaning, for the simulator and the other kernels:
 
@@ -79,7 +80,7 @@ Meaning, for the simulator and the other kernels:
   thrust and drag torque (its b and d) by ``remaining``; a stuck rotor holds
   that rotor's speed at ``speed`` (or at its speed when the fault occurs),
   whatever is commanded.
-* ``ground``: a plane at altitude 0 (z = 0); the vehicle cannot go below it. A
+* ``ground``: a plane at ``altitude`` (z = -altitude); the vehicle cannot go below it. A
   touch-down with a vertical speed above ``max_impact_speed`` ends the run
   (a crash); a slower one leaves it resting on the ground.
 * ``seed``: the seed of every random stream of a run (sensors, turbulence,
@@ -683,7 +684,7 @@ def _fault(data: Any, where: str) -> Fault:
 # ---------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Ground:
-    """A ground plane at altitude 0.
+    """A horizontal ground plane.
 
     Parameters
     ----------
@@ -692,26 +693,34 @@ class Ground:
     max_impact_speed : float
         Largest vertical speed at touch-down that is not a crash, m/s (> 0;
         default 1.0, above PX4's default landing speed MPC_LAND_SPEED = 0.7 m/s).
+    altitude : float
+        Altitude of the plane in the earth frame, m (up positive, default 0:
+        the plane through the origin; -2: two metres below it, so that a
+        scenario flown at altitude 0 hovers 2 m above the ground).
     """
 
     enabled: bool = False
     max_impact_speed: float = 1.0
+    altitude: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.enabled, bool):
             raise config_error("enabled", self.enabled, "true or false")
         object.__setattr__(self, "max_impact_speed", validate.positive(
             "max_impact_speed", self.max_impact_speed, "a positive speed in m/s"))
+        object.__setattr__(self, "altitude", validate.real(
+            "altitude", self.altitude, "a finite altitude in m (up positive)"))
 
     @classmethod
     def from_dict(cls, data: Any, where: str = "ground") -> Ground:
-        """Build from the ``[ground]`` table (enabled, max_impact_speed)."""
-        d = validate.table(where, data, ("enabled", "max_impact_speed"))
+        """Build from the ``[ground]`` table (enabled, max_impact_speed, altitude)."""
+        d = validate.table(where, data, ("enabled", "max_impact_speed", "altitude"))
         return _prefixed(where, cls, **d)
 
     def to_dict(self) -> dict[str, Any]:
         """The ``[ground]`` table."""
-        return {"enabled": self.enabled, "max_impact_speed": self.max_impact_speed}
+        return {"enabled": self.enabled, "max_impact_speed": self.max_impact_speed,
+                "altitude": self.altitude}
 
 
 # ---------------------------------------------------------------------------

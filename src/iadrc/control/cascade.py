@@ -114,7 +114,7 @@ def _fail(cmd, sig):  # pragma: no cover - compiled
         sig[i] = math.nan
 
 
-@njit(**KERNEL)
+@njit(**KERNEL, inline="always")
 def _row_ok(kind, obs, T, cparams):  # pragma: no cover - compiled
     """False for a row that cannot run (unknown kind, unstable forward-Euler LESO)."""
     if kind != KIND_IADRC and kind != KIND_LPID and kind != KIND_NLPID:
@@ -126,7 +126,7 @@ def _row_ok(kind, obs, T, cparams):  # pragma: no cover - compiled
     return True
 
 
-@njit(**KERNEL)
+@njit(**KERNEL, inline="always")
 def _measure(c, x, cstate, T, w, started):  # pragma: no cover - compiled
     """Output y of unit c (altitude -x[2], phi, theta, psi), low-passed when w > 0.
 
@@ -141,7 +141,7 @@ def _measure(c, x, cstate, T, w, started):  # pragma: no cover - compiled
     return y
 
 
-@njit(**KERNEL)
+@njit(**KERNEL, inline="always")
 def _unit(c, kind, r, y, uff, s, p, T, law, obs, dmode, hold, itd_init, sig):  # noqa: E501  # pragma: no cover
     """Unit c's output U at instant k (IADRC: observer and ITD not yet advanced)."""
     o = c * N_UNIT_SIG
@@ -184,7 +184,7 @@ def _actuate(cmd, cstate, cparams, mixer):  # pragma: no cover - compiled
             cmd[i] = wa[i]
 
 
-@njit(**KERNEL)
+@njit(**KERNEL, inline="always")
 def _observer_input(c, u, uff, p, cstate, applied, scale, T, tau):  # pragma: no cover
     """The input the LESO of unit c models over the period (module docstring, step 5)."""
     if applied and cstate[A_SAT + c] != 0.0:

@@ -67,7 +67,7 @@ from .nlpd import nlpd
 __all__ = ["iadrc_step", "iadrc_control", "iadrc_advance"]
 
 
-@njit(**KERNEL)
+@njit(**KERNEL, inline="always")
 def iadrc_control(r, y, s, p, T, law, obs_mode, u_ff):  # pragma: no cover - compiled
     """First half of :func:`iadrc_step`: the estimate and the output U at instant k.
 
@@ -103,7 +103,7 @@ def iadrc_control(r, y, s, p, T, law, obs_mode, u_ff):  # pragma: no cover - com
     return r1, r2, z1, z2, z3, u0, u
 
 
-@njit(**KERNEL)
+@njit(**KERNEL, inline="always")
 def iadrc_advance(r, y, s, p, T, itd_form, obs_mode, u_obs):  # pragma: no cover - compiled
     """Second half of :func:`iadrc_step`: advance the LESO and the ITD to instant k + 1.
 

@@ -113,7 +113,7 @@ def pid_step(nonlinear, r, y, s, p, T, dmode, u_ff):  # pragma: no cover - compi
     return pid_step_aw(nonlinear, r, y, s, p, T, dmode, u_ff, 0.0)
 
 
-@njit(**KERNEL)
+@njit(**KERNEL, inline="always")
 def pid_step_aw(nonlinear, r, y, s, p, T, dmode, u_ff, hold):  # pragma: no cover - compiled
     """:func:`pid_step` with a downstream saturation direction ``hold``.
 

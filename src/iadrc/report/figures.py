@@ -12,8 +12,10 @@ note in the legend. Colours are fixed per controller (:data:`COLORS`).
 from __future__ import annotations
 
 import io
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -94,6 +96,7 @@ def case_figure(
     case_index: int,
     results: Mapping[str, SimResult],
     title: str = "",
+    rotor_limits: tuple[float, float] | None = None,
 ) -> Figure:
     """Outputs and control effort of one study case, all controllers overlaid.
 
@@ -106,6 +109,10 @@ def case_figure(
         One result per controller (runs = the scenario's cases).
     title : str
         Figure title (e.g. the preset and the paper's figure number).
+    rotor_limits : tuple of float, optional
+        ``(omega_min, omega_max)``, rad/s: with results that hold rotor
+        speeds (a realistic world), a last row shows them against these limits
+        and the commanded thrust against the applied one.
 
     Returns
     -------
@@ -117,7 +124,10 @@ def case_figure(
         axes (its stop is marked).
     """
     chans = scenario.channels
-    fig, axes = plt.subplots(len(chans), 2, figsize=(11.0, 1.9 * len(chans) + 0.8),
+    rotors = rotor_limits is not None and any(r.rotor_speeds is not None
+                                              for r in results.values())
+    n_rows = len(chans) + (1 if rotors else 0)
+    fig, axes = plt.subplots(n_rows, 2, figsize=(11.0, 1.9 * n_rows + 0.8),
                              sharex=True, squeeze=False)
     hover = scenario.plant.hover_thrust
     run = case_index
@@ -166,6 +176,8 @@ def case_figure(
         ax_u.set_ylabel(_EFFORT_LABEL[ch])
         for ax in (ax_y, ax_u):
             ax.grid(True, alpha=0.3)
+    if rotors and rotor_limits is not None:
+        _rotor_row(axes[-1], results, run, rotor_limits)
     for ax in axes[-1]:
         ax.set_xlabel("time (s)")
         ax.set_xlim(0.0, scenario.duration)
@@ -179,6 +191,33 @@ def case_figure(
     fig.legend(handles, labels, loc="upper center", ncol=len(labels), fontsize=8,
                bbox_to_anchor=(0.5, 1.0 - 0.28 / height), frameon=False)
     return fig
+
+
+def _rotor_row(axes: Any, results: Mapping[str, SimResult], run: int,
+               limits: tuple[float, float]) -> None:
+    """Rotor speeds (lowest and highest of the four) against the limits; thrust asked and got."""
+    ax_w, ax_f = axes
+    for kind, res in results.items():
+        if res.rotor_speeds is None:
+            continue
+        sl = res.valid(run)
+        t = res.t[sl]
+        om = res.rotor_speeds[run, sl]
+        col = COLORS.get(kind, "k")
+        ax_w.plot(t, om.max(axis=1), color=col, lw=0.8)
+        ax_w.plot(t, om.min(axis=1), color=col, lw=0.8, alpha=0.6)
+        if res.commanded is not None:
+            ax_f.plot(t, res.commanded[run, sl, 0], color=col, lw=0.7, ls=":")
+        ax_f.plot(t, res.commands[run, sl, 0], color=col, lw=0.9)
+    for v in limits:
+        if math.isfinite(v):
+            ax_w.axhline(v, color="k", ls="--", lw=0.8)
+    ax_w.set_ylabel("rotor speed\n(rad/s)")
+    ax_f.set_ylabel("thrust (N)")
+    ax_f.set_title("thrust: dotted asked by the controller, solid applied", fontsize=8)
+    ax_w.set_title("highest and lowest rotor speed; dashed: the limits", fontsize=8)
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
 
 
 def observer_figure(

@@ -28,6 +28,8 @@ import numba
 import numpy as np
 
 from .. import __version__
+from ..conditions import Conditions, Vehicle, load_conditions, load_vehicle
+from ..errors import config_error
 from ..metrics import OPIWeights
 from ..outdir import OutputFolder, safe_name
 from ..presets import Preset, as_preset, list_presets
@@ -45,20 +47,26 @@ from .data import write_json, write_metrics_csv, write_series_csv
 from .figures import case_figure, figure_png, observer_figure, save_png
 from .html import render_report, write_report
 
-__all__ = ["DEFAULT_SCENARIOS", "Reproduction", "default_presets", "reproduce", "provenance"]
+__all__ = ["DEFAULT_SCENARIOS", "DEFAULT_CONDITIONS", "Reproduction", "default_presets",
+           "reproduce", "provenance"]
 
-#: The paper's study cases, in the paper's order, plus the trajectory case.
-DEFAULT_SCENARIOS: tuple[str, ...] = ("tracking", "disturbance", "mass", "decoupling",
-                                      "trajectory")
+#: The worlds every preset is flown in: the paper's, and the realistic vehicle's.
+DEFAULT_CONDITIONS: tuple[str, ...] = ("ideal", "realistic")
+
+#: The paper's study cases, in the paper's order, plus the trajectory case and the
+#: disturbance case without its yaw torque (what a real vehicle can hold,
+#: docs/readings.md#realistic-world).
+DEFAULT_SCENARIOS: tuple[str, ...] = ("tracking", "disturbance", "disturbance-roll-pitch",
+                                      "mass", "decoupling", "trajectory")
 
 _PAPER_FIG = {"tracking": {"z": "Fig. 4", "phi": "Fig. 5", "theta": "Fig. 6", "psi": "Fig. 7"},
               "disturbance": "Figs. 8-10", "mass": "Fig. 11", "decoupling": "Fig. 12"}
 
 
 def default_presets() -> list[str]:
-    """``["paper"]``, plus ``"tuned"`` when a packaged preset of that name exists."""
+    """``["paper"]``, plus ``"tuned"`` and ``"robust"`` when packaged presets so named exist."""
     names = [n for n, _ in list_presets()]
-    return ["paper"] + (["tuned"] if "tuned" in names else [])
+    return ["paper"] + [n for n in ("tuned", "robust") if n in names]
 
 
 def _sha256(path: str) -> str | None:
@@ -132,6 +140,14 @@ class Reproduction:
         return self.out / "report.html"
 
 
+def _rotor_limits(study: Study, label: str) -> tuple[float, float] | None:
+    """The vehicle's rotor-speed range (rad/s) when the column's actuators have rotors."""
+    cond = study.conditions.get(label)
+    if study.vehicle is None or cond is None or not cond.actuators.uses_rotors:
+        return None
+    return (study.vehicle.omega_min, study.vehicle.omega_max)
+
+
 def _title(sc: Scenario, case: str, preset: str) -> str:
     fig = _PAPER_FIG.get(sc.name)
     if isinstance(fig, dict):
@@ -150,6 +166,8 @@ def reproduce(
     data: bool = True,
     progress: Callable[[str], None] | None = None,
     command: str | None = None,
+    conditions: Sequence[str | Path | Conditions] | None = None,
+    vehicle: str | Path | Vehicle = "paper",
 ) -> Reproduction:
     """Run the study cases with every controller and preset, and write the report.
 
@@ -174,6 +192,11 @@ def reproduce(
         Receives one line of text per phase and scenario.
     command : str, optional
         Command line recorded in the provenance.
+    conditions : sequence, optional
+        The worlds each preset flies in, one column each (default
+        :data:`DEFAULT_CONDITIONS`: the paper's ideal world and ``realistic``).
+    vehicle : str, Path or Vehicle
+        The vehicle outside the ideal world (default ``"paper"``).
 
     Returns
     -------
@@ -189,61 +212,68 @@ def reproduce(
     out = folder.root
     pres = [as_preset(p) for p in (presets or default_presets())]
     scs = [load_scenario(s) for s in (scenarios or DEFAULT_SCENARIOS)]
+    conds = [load_conditions(c) for c in (conditions or DEFAULT_CONDITIONS)]
+    veh = load_vehicle(vehicle)
     if len({p.name for p in pres}) != len(pres):
-        from ..errors import config_error
-
         raise config_error("preset", [p.name for p in pres], "presets with distinct names")
     wall: dict[str, float] = {}
     t0 = time.perf_counter()
     say(f"running {len(scs)} scenarios ({sum(s.n_cases for s in scs)} cases) x "
-        f"{len(kinds)} controllers x {len(pres)} presets ({', '.join(p.name for p in pres)})")
-    study = run_study(scs, pres, kinds, progress=say)
+        f"{len(kinds)} controllers x {len(pres)} presets ({', '.join(p.name for p in pres)}) "
+        f"x {len(conds)} conditions ({', '.join(c.name for c in conds)})")
+    study = run_study(scs, pres, kinds, progress=say, conditions=conds, vehicle=veh)
     wall["simulate"] = time.perf_counter() - t0
 
     t1 = time.perf_counter()
     rows = metric_rows(study)
-    claims = [c for p in pres for c in evaluate_claims(rows, p.name)]
+    labels = list(study.presets)
+    claims = [c for label in labels for c in evaluate_claims(rows, label)]
     wall["metrics"] = time.perf_counter() - t1
     prov = provenance(pres, scs, command)
+    prov["conditions_run"] = ", ".join(c.name for c in conds)
+    prov["vehicle"] = veh.name
     files: list[Path] = []
 
     figs: dict[tuple[str, str, str, str], bytes] = {}
     if figures:
         t2 = time.perf_counter()
-        for p in pres:
+        for label, p in study.presets.items():
             for sc in scs:
                 t_s = time.perf_counter()
-                results = {k: study.result(p.name, sc.name, k) for k in kinds}
+                results = {k: study.result(label, sc.name, k) for k in kinds}
+                limits = _rotor_limits(study, label)
                 for i, c in enumerate(sc.cases):
-                    title = _title(sc, c.name, p.name)
-                    stem = f"{safe_name(p.name)}__{safe_name(sc.name)}__{safe_name(c.name)}"
-                    png = figure_png(case_figure(sc, i, results, title))
-                    figs[(p.name, sc.name, c.name, "case")] = png
+                    title = _title(sc, c.name, label)
+                    stem = f"{safe_name(label)}__{safe_name(sc.name)}__{safe_name(c.name)}"
+                    png = figure_png(case_figure(sc, i, results, title, rotor_limits=limits))
+                    figs[(label, sc.name, c.name, "case")] = png
                     files.append(save_png(png, folder.path("figures", f"{stem}.png")))
                     if "iadrc" in results:
                         fig = observer_figure(sc, i, results["iadrc"], p, title)
                         if fig is not None:
                             png = figure_png(fig)
-                            figs[(p.name, sc.name, c.name, "observer")] = png
+                            figs[(label, sc.name, c.name, "observer")] = png
                             files.append(save_png(png, folder.path("figures",
                                                                           f"{stem}_observer.png")))
-                say(f"figures: preset {p.name}, {sc.name} ({sc.n_cases} cases) in "
+                say(f"figures: {label}, {sc.name} ({sc.n_cases} cases) in "
                     f"{time.perf_counter() - t_s:.1f} s")
         wall["figures"] = time.perf_counter() - t2
 
     if data:
         t3 = time.perf_counter()
-        for p in pres:
+        for label in labels:
             for sc in scs:
                 for k in kinds:
-                    res = study.result(p.name, sc.name, k)
-                    meta = {"preset": p.name, "scenario": sc.name, "controller": k,
+                    res = study.result(label, sc.name, k)
+                    meta = {"preset": study.presets[label].name,
+                            "conditions": study.conditions[label].name,
+                            "scenario": sc.name, "controller": k,
                             "iadrc_version": __version__, "date_utc": prov["date_utc"],
                             "T": sc.T, "h": sc.h, "duration": sc.duration}
-                    name = f"{safe_name(p.name)}__{safe_name(sc.name)}__{safe_name(k)}.csv"
+                    name = f"{safe_name(label)}__{safe_name(sc.name)}__{safe_name(k)}.csv"
                     path = folder.path("data", name)
                     files.append(write_series_csv(path, sc, res, meta))
-        say(f"data: {len(pres) * len(scs) * len(kinds)} time-series files in "
+        say(f"data: {len(labels) * len(scs) * len(kinds)} time-series files in "
             f"{time.perf_counter() - t3:.1f} s")
         wall["data"] = time.perf_counter() - t3
 
@@ -261,7 +291,7 @@ def reproduce(
         title="IADRC for a 6-DoF quadrotor — reproduction of Ibraheem's study cases",
         provenance={k: v for k, v in prov_out.items() if not isinstance(v, dict)},
         scenarios={s.name: s for s in scs},
-        presets=[p.name for p in pres],
+        presets=labels,
         kinds=list(kinds),
         rows=rows,
         claims=claims,

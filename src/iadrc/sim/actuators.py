@@ -26,8 +26,8 @@ first control instant at or after their time. Padding rows have time = inf.
 
 Ground
 ------
-A plane at altitude 0 (z = 0, NED). After every RK4 sub-step below it
-(z > 0): with a downward speed above the impact limit the run ends with
+A plane at z = z_ground (NED; the conditions give its altitude). After every
+RK4 sub-step below it (z > z_ground): with a downward speed above the impact limit the run ends with
 ``ground_impact`` (the state is put back on the plane, so no trajectory is
 recorded underground); slower, the vehicle rests: z = 0 and the body
 velocities and rates are zeroed (no bounce, no sliding).
@@ -117,8 +117,8 @@ def apply_faults(ftab, t, omega, omega_cmd, eff, stuck):  # pragma: no cover - c
 
 
 @njit(cache=True)
-def ground_contact(x, max_impact_speed):  # pragma: no cover - compiled
-    """Keep the state on or above the ground plane z = 0 (NED); the status of the contact.
+def ground_contact(x, max_impact_speed, z_ground):  # pragma: no cover - compiled
+    """Keep the state on or above the ground plane ``z = z_ground`` (NED); the contact's status.
 
     Parameters
     ----------
@@ -126,18 +126,20 @@ def ground_contact(x, max_impact_speed):  # pragma: no cover - compiled
         State after a sub-step; put back on the plane (and at rest) when below it.
     max_impact_speed : float
         Largest downward speed at touch-down that is not a crash, m/s.
+    z_ground : float
+        The plane's z, m (NED, down positive: minus its altitude).
 
     Returns
     -------
     int
         0 (ok: above the plane, or resting on it) or ``Status.GROUND_IMPACT``.
     """
-    if not x[2] > 0.0:
+    if not x[2] > z_ground:
         return _OK
     sph, cph = math.sin(x[6]), math.cos(x[6])
     sth, cth = math.sin(x[7]), math.cos(x[7])
     z_rate = -sth * x[3] + cth * sph * x[4] + cph * cth * x[5]   # eq. (2.c), down positive
-    x[2] = 0.0
+    x[2] = z_ground
     if z_rate > max_impact_speed:
         return _GROUND_IMPACT
     for c in range(3, 6):

@@ -12,9 +12,11 @@ the control grid never drift.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 from numba import njit, prange, types
+from numba.core.errors import NumbaExperimentalFeatureWarning
 
 from ..defaults import TIME_TOL
 from ..events import disturbance_at_kernel, params_at_kernel
@@ -42,6 +44,7 @@ from .world import (
     W_CQUAD,
     W_DRAG,
     W_GROUND,
+    W_GROUND_Z,
     W_IMPACT,
     W_MODEL,
     W_MOTOR_NOISE,
@@ -62,6 +65,12 @@ __all__ = [
 ]
 
 
+
+# The loops take the controller step as a first-class function (one cached compilation
+# serves every controller); numba warns that the feature is experimental whenever it
+# compiles them. It is what the project relies on, tested: not news to a user.
+warnings.filterwarnings("ignore", message="First-class function type feature is experimental",
+                        category=NumbaExperimentalFeatureWarning)
 
 _V = types.float64[::1]
 _M = types.float64[:, ::1]
@@ -589,6 +598,7 @@ def _make_rk4_world(motor: bool, drag: bool):
             k1, k2, k3, k4, xt, dd, wr):  # pragma: no cover - compiled
         ground = wrow[W_GROUND] != 0.0
         impact = wrow[W_IMPACT]
+        z_ground = wrow[W_GROUND_Z]
         hh = 0.5 * h
         h6 = h / 6.0
         for j in range(nsub):
@@ -612,8 +622,8 @@ def _make_rk4_world(motor: bool, drag: bool):
             if motor:
                 for c in range(12, 16):
                     x[c] += h6 * (k1[c] + 2.0 * (k2[c] + k3[c]) + k4[c])
-            if ground and x[2] > 0.0:
-                code = ground_contact(x, impact)
+            if ground and x[2] > z_ground:
+                code = ground_contact(x, impact, z_ground)
                 if code != _OK:
                     return code
         return _OK
@@ -627,7 +637,7 @@ _rk4_held_drag = _make_rk4_world(False, True)
 _rk4_motor_drag = _make_rk4_world(True, True)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def rk4_world(x, omc, eff, held, wrow, wned, base_p, ptab, dtab, i0, nsub, h, p, d, tn,
               k1, k2, k3, k4, xt, dd, wr):  # pragma: no cover - compiled
     """Advance the realistic plant by ``nsub`` RK4 steps of ``h`` s; the status of the ground.
@@ -693,6 +703,13 @@ def _dryden_unpack(drow, Ad, Bd, Cd, Dd, axes, S0):  # pragma: no cover - compil
             axes[i, c] = drow[D_AXES + 3 * i + c]
 
 
+# eq. (1) and its clipped inverse, the same functions as iadrc.model's, compiled to be
+# inlined into the once-per-period actuator stage (a call costs numba's reference
+# counting of the array arguments, measured at about 0.1 us each time)
+_unmix_inline = njit(cache=True, inline="always")(unmix_kernel.py_func)
+_mix_effective_inline = njit(cache=True, inline="always")(mix_effective_kernel.py_func)
+
+
 @njit(cache=True, inline="always")
 def _actuate(cmd, prec, wrow, k, seed, run, ftab, t_sub, om, omc, eff, stuck, started, sat,
              applied):  # pragma: no cover - compiled
@@ -703,7 +720,7 @@ def _actuate(cmd, prec, wrow, k, seed, run, ftab, t_sub, om, omc, eff, stuck, st
     int
         Number of rotors the inverse mixer clipped (before noise and faults).
     """
-    n = unmix_kernel(cmd, prec, omc, sat)
+    n = _unmix_inline(cmd, prec, omc, sat)
     std = wrow[W_MOTOR_NOISE]
     if std > 0.0:
         lo = prec[8]
@@ -717,7 +734,7 @@ def _actuate(cmd, prec, wrow, k, seed, run, ftab, t_sub, om, omc, eff, stuck, st
         for i in range(4):
             om[i] = omc[i]        # limited: at once; motor: in steady state at the start
     apply_faults(ftab, t_sub, om, omc, eff, stuck)
-    mix_effective_kernel(om, eff, prec, applied)
+    _mix_effective_inline(om, eff, prec, applied)
     return n
 
 
@@ -808,9 +825,11 @@ def _pack_world_state(ws, om, stuck, dstate, sstate, started):  # pragma: no cov
 
 # (at most 30 arguments: CPython 3.11 passes more as *args, which numba cannot inline)
 @njit(cache=True, inline="always")
-def _world_inputs(uses_rotors, limit_rotors, cmd, prec, wrow, k, seed, run, ftab, t_sub, x, om,
-                  omc, eff, stuck, started, sat, applied):  # pragma: no cover - compiled
+def _world_inputs(uses_rotors, limit_rotors, cmd, base_p, ptab, prec, wrow, k, seed, run, ftab,
+                  t_sub, x, om, omc, eff, stuck, started, sat, applied):  # pragma: no cover
     """The applied wrench and rotor speeds (``x[12:16]``) of the next period; 1: a rotor clipped."""
+    if uses_rotors or limit_rotors:
+        params_at_kernel(base_p, ptab, t_sub, prec)   # the rotor constants in force
     for i in range(4):
         om[i] = x[12 + i]
     n = _apply_world(uses_rotors, limit_rotors, cmd, prec, wrow, k, seed, run, ftab, t_sub,
@@ -934,9 +953,8 @@ def _run_one_world(step, r, k_end, every, plant, refs, dtabs, ptabs, cparams, ns
             active[r] = False
             break
         t_sub = k * nsub * h
-        params_at_kernel(base_p, ptab, t_sub, prec)
-        nsat += _world_inputs(uses_rotors, limit_rotors, cmd, prec, wrow, k, seed, run, ftab,
-                              t_sub, x, om, omc, eff, stuck, started, sat, applied)
+        nsat += _world_inputs(uses_rotors, limit_rotors, cmd, base_p, ptab, prec, wrow, k, seed,
+                              run, ftab, t_sub, x, om, omc, eff, stuck, started, sat, applied)
         _wind(turbulent, drag, started, k, t_sub, seed, run, wrow, Ad, Bd, Cd, Dd, S0, axes,
               gtab, dstate, white, white6, turb, wned)
         started = True

@@ -14,6 +14,7 @@ World row (float64[:data:`N_WORLD`])::
     [5] largest touch-down speed, m/s                  [6:9] c_lin, N s/m (body x, y, z)
     [9:12] c_quad, N s^2/m^2                           [12:15] steady wind, NED m/s
     [15] 1.0 when Dryden turbulence is on              [16] 1.0 when the vehicle has drag
+    [17] the ground plane's z (NED, m: minus its altitude)
 
 Dryden row (float64[:data:`N_DRYDEN`]): Ad (3, 2, 2), Bd (3, 2), Cd (3, 2), Dd (3),
 the turbulence axes (3, 3) and S0 (3, 2, 2), flattened in that order
@@ -44,7 +45,7 @@ from .sensors import N_SENSOR_PARAMS, max_delay, pack_sensor_params, sensor_stat
 
 __all__ = [
     "N_WORLD", "N_DRYDEN", "W_MODEL", "W_TAU_UP", "W_TAU_DOWN", "W_MOTOR_NOISE", "W_GROUND",
-    "W_IMPACT", "W_CLIN", "W_CQUAD", "W_STEADY", "W_TURB", "W_DRAG", "ACTUATOR_CODES",
+    "W_IMPACT", "W_CLIN", "W_CQUAD", "W_STEADY", "W_TURB", "W_DRAG", "W_GROUND_Z", "ACTUATOR_CODES",
     "WS_OMEGA", "WS_STUCK", "WS_DRYDEN", "WS_STARTED", "WS_SENSOR",
     "World", "pack_world", "world_state_size", "new_world_state",
 ]
@@ -60,7 +61,8 @@ W_CQUAD: Final = 9
 W_STEADY: Final = 12
 W_TURB: Final = 15
 W_DRAG: Final = 16
-N_WORLD: Final = 17
+W_GROUND_Z: Final = 17
+N_WORLD: Final = 18
 
 #: Actuator model codes of the world row (``conditions.actuators.model``).
 ACTUATOR_CODES: Final = {"ideal": 0, "limited": 1, "motor": 2}
@@ -173,6 +175,7 @@ def _world_row(vehicle: Vehicle, cond: Conditions, turbulent: bool) -> np.ndarra
     row[W_MOTOR_NOISE] = vehicle.motor_noise_std if model == ACTUATOR_CODES["motor"] else 0.0
     row[W_GROUND] = 1.0 if cond.ground.enabled else 0.0
     row[W_IMPACT] = cond.ground.max_impact_speed
+    row[W_GROUND_Z] = -cond.ground.altitude + 0.0     # + 0.0: no -0.0
     row[W_CLIN:W_CLIN + 3] = vehicle.c_lin
     row[W_CQUAD:W_CQUAD + 3] = vehicle.c_quad
     row[W_STEADY:W_STEADY + 3] = cond.wind.steady

@@ -2,7 +2,9 @@
 
 Pipeline
 --------
-1. :func:`run_study` simulates every (preset, scenario, controller kind) job.
+1. :func:`run_study` simulates every (preset, conditions, scenario, controller
+   kind) job; a preset under a conditions file is a column (``tuned`` in the
+   ideal world, ``tuned/realistic`` on the realistic vehicle).
    Jobs that share the compiled step (with or without the x-y position loop),
    the duration, ``T``, ``h`` and the bounds run in ONE batched
    :func:`iadrc.sim.simulate` call (the controller kind and its gains are in
@@ -30,7 +32,7 @@ from .rows import (
     metric_rows,
     opi_normalisers,
 )
-from .run import Study, run_study
+from .run import IDEAL, Study, column_label, run_study
 
 __all__ = [
     "KINDS",
@@ -43,6 +45,8 @@ __all__ = [
     "Claim",
     "Study",
     "run_study",
+    "column_label",
+    "IDEAL",
     "metric_rows",
     "case_rows",
     "case_terms",

@@ -18,14 +18,24 @@ from pathlib import Path
 
 import numpy as np
 
+from ..conditions import Conditions, Vehicle, load_conditions, load_vehicle
 from ..control import build_controller, pack_params
 from ..errors import config_error
 from ..presets import Preset, as_preset
 from ..scenarios import Scenario, load_scenario
 from ..sim import SimResult, simulate
+from ..sim.rng import derive_seed
 from ..vocab import KINDS
 
-__all__ = ["Study", "run_study"]
+__all__ = ["Study", "run_study", "column_label", "IDEAL"]
+
+#: Name of the paper's world: its columns are labelled by the preset alone.
+IDEAL = "ideal"
+
+
+def column_label(preset: str, conditions: str) -> str:
+    """The label of a (preset, conditions) column: ``"tuned"`` (ideal) or ``"tuned/realistic"``."""
+    return preset if conditions == IDEAL else f"{preset}/{conditions}"
 
 
 @dataclass
@@ -37,14 +47,19 @@ class Study:
     scenarios : dict of str to Scenario
         By name, in run order.
     presets : dict of str to Preset
-        By name, in run order.
+        By column label (:func:`column_label`: the preset's name under the
+        ideal conditions, ``preset/conditions`` otherwise), in run order.
     kinds : tuple of str
         Controller kinds.
     results : dict
-        ``(preset name, scenario name, kind)`` to a :class:`~iadrc.sim.SimResult`
+        ``(column label, scenario name, kind)`` to a :class:`~iadrc.sim.SimResult`
         with one run per case of the scenario (run i = case i).
     wall_s : dict of str to float
         Wall time per simulate batch, s.
+    conditions : dict of str to Conditions
+        The conditions of each column label.
+    vehicle : Vehicle or None
+        The vehicle flown outside the ideal world (None: only ideal columns).
     """
 
     scenarios: dict[str, Scenario]
@@ -52,6 +67,8 @@ class Study:
     kinds: tuple[str, ...]
     results: dict[tuple[str, str, str], SimResult]
     wall_s: dict[str, float] = field(default_factory=dict)
+    conditions: dict[str, Conditions] = field(default_factory=dict)
+    vehicle: Vehicle | None = None
 
     def result(self, preset: str, scenario: str, kind: str) -> SimResult:
         """The result of one job (one run per case of the scenario).
@@ -86,6 +103,9 @@ def run_study(
     presets: Iterable[str | Path | Preset],
     kinds: Sequence[str] = KINDS,
     progress: Callable[[str], None] | None = None,
+    conditions: Sequence[str | Path | Conditions] = (IDEAL,),
+    vehicle: str | Path | Vehicle = "paper",
+    record_every: int = 1,
 ) -> Study:
     """Simulate every scenario with every controller kind and preset.
 
@@ -99,6 +119,16 @@ def run_study(
         Controller kinds among :data:`KINDS`.
     progress : callable, optional
         Receives one line of text per simulate batch.
+    conditions : sequence, optional
+        Conditions names, paths or objects (default: the paper's ideal world
+        only). Every preset runs under each of them, as one column each
+        (:func:`column_label`).
+    vehicle : str, Path or Vehicle
+        The airframe outside the ideal world (default ``"paper"``); its rotor
+        limits are also the controllers' (:func:`iadrc.control.pack_params`).
+        The ideal world flies each scenario's own plant, as the paper does.
+    record_every : int
+        Keep every n-th control sample of the series (default 1: all).
 
     Returns
     -------
@@ -115,70 +145,96 @@ def run_study(
     say = progress or (lambda s: None)
     scs = [load_scenario(s) for s in scenarios]
     pres = [as_preset(p) for p in presets]
+    conds = [load_conditions(c) for c in conditions]
+    veh = load_vehicle(vehicle)
     kinds = tuple(kinds)
     for k in kinds:
         if k not in KINDS:
             raise config_error("controller", k, f"a controller kind among {list(KINDS)}")
     _distinct("scenario", [s.name for s in scs])
     _distinct("preset", [p.name for p in pres])
+    _distinct("conditions", [c.name for c in conds])
     _distinct("controller", list(kinds))
+    columns = [(column_label(p.name, c.name), p, c) for c in conds for p in pres]
 
     # group the jobs that can share one simulate call
-    groups: dict[tuple, list[tuple[Preset, Scenario, str]]] = {}
-    for sc in scs:
-        key = (sc.position_loop, sc.duration, sc.T, sc.h, sc.bounds)
-        for p in pres:
-            for k in kinds:
-                groups.setdefault(key, []).append((p, sc, k))
+    groups: dict[tuple, list[tuple[str, Preset, Conditions, Scenario, str]]] = {}
+    for c in conds:
+        for sc in scs:
+            key = (sc.position_loop, sc.duration, sc.T, sc.h, sc.bounds, c.name)
+            for label, p, cc in columns:
+                if cc is c:
+                    for k in kinds:
+                        groups.setdefault(key, []).append((label, p, c, sc, k))
 
     results: dict[tuple[str, str, str], SimResult] = {}
     wall: dict[str, float] = {}
-    for gi, ((pos, duration, T, h, bounds), jobs) in enumerate(groups.items()):
+    for gi, (key, jobs) in enumerate(groups.items()):
         t0 = time.perf_counter()
-        rows, x0, plants, scheds, refs, spans = [], [], [], [], [], []
-        start = 0
-        for p, sc, k in jobs:
-            row = pack_params(k, p, T=sc.T, plant=sc.plant, position_loop=sc.position_loop)
-            rows.append(np.repeat(row[None, :], sc.n_cases, axis=0))
-            x0.append(sc.initial_states())
-            refs.append(sc.references())
-            plants += [sc.plant] * sc.n_cases
-            scheds += sc.schedules()
-            spans.append((start, start + sc.n_cases))
-            start += sc.n_cases
-        p0, _, k0 = jobs[0]
-        ctrl = build_controller(k0, p0, T=T, plant=jobs[0][1].plant, position_loop=pos)
-        names = sorted({sc.name for _, sc, _ in jobs})
-        batch = simulate(
-            replace(ctrl, params=np.concatenate(rows)),
-            duration=duration, T=T, h=h,
-            x0=np.concatenate(x0),
-            params=plants,
-            schedule=scheds,
-            references=np.concatenate(refs),
-            bounds=bounds,
-            record=True,
-            meta={"purpose": "study", "batch": gi},
-        )
-        for (p, sc, k), (a, b) in zip(jobs, spans, strict=True):
-            results[(p.name, sc.name, k)] = batch.take(slice(a, b), meta={
+        batch, spans = _run_group(gi, key, jobs, veh, record_every)
+        for (label, p, c, sc, k), (a, b) in zip(jobs, spans, strict=True):
+            results[(label, sc.name, k)] = batch.take(slice(a, b), meta={
                 "scenario": sc.name,
                 "cases": ",".join(sc.case_names),
                 "preset": p.name,
                 "preset_source": p.source,
+                "conditions": c.name,
+                "vehicle": veh.name if not c.is_ideal else "scenario plant",
                 "controller_kind": k,
                 "controller": f"{k}:{p.name}",
                 "position_loop": bool(sc.position_loop),
             })
         dt = time.perf_counter() - t0
-        label = "position loop" if pos else "attitude and altitude"
         wall[f"batch{gi}"] = dt
         stopped = int((~batch.ok).sum())
-        say(f"simulate: {batch.n_runs} runs ({label}: {', '.join(names)}; "
+        names = sorted({sc.name for _, _, _, sc, _ in jobs})
+        label = "position loop" if key[0] else "attitude and altitude"
+        say(f"simulate [{key[-1]}]: {batch.n_runs} runs ({label}: {', '.join(names)}; "
             f"{len(pres)} presets x {len(kinds)} controllers) in one batch, {dt:.1f} s"
             + (f"; {stopped} stopped early" if stopped else ""))
-    # report order: presets, scenarios, kinds as given
-    ordered = {(p.name, sc.name, k): results[(p.name, sc.name, k)]
-               for p in pres for sc in scs for k in kinds}
-    return Study({s.name: s for s in scs}, {p.name: p for p in pres}, kinds, ordered, wall)
+    # report order: columns, scenarios, kinds as given
+    ordered = {(label, sc.name, k): results[(label, sc.name, k)]
+               for label, _, _ in columns for sc in scs for k in kinds}
+    return Study({s.name: s for s in scs}, {label: p for label, p, _ in columns}, kinds, ordered,
+                 wall, {label: c for label, _, c in columns},
+                 veh if any(not c.is_ideal for c in conds) else None)
 
+
+def _run_group(gi: int, key: tuple, jobs: list, veh: Vehicle, every: int
+               ) -> tuple[SimResult, list]:
+    """One simulate call for the jobs sharing a step, duration, T, h, bounds and conditions."""
+    pos, duration, T, h, bounds, _ = key
+    cond: Conditions = jobs[0][2]
+    ideal = cond.is_ideal
+    rows, x0, plants, scheds, refs, spans, ids = [], [], [], [], [], [], []
+    start = 0
+    for _, p, _, sc, k in jobs:
+        where = {"plant": sc.plant} if ideal else {"vehicle": veh}
+        row = pack_params(k, p, T=sc.T, position_loop=sc.position_loop, **where)
+        rows.append(np.repeat(row[None, :], sc.n_cases, axis=0))
+        x0.append(sc.initial_states())
+        refs.append(sc.references())
+        plants += [sc.plant] * sc.n_cases
+        scheds += sc.schedules()
+        # the same noise for every controller on the same case (common random numbers)
+        ids += [derive_seed(sc.name, c) for c in sc.case_names]
+        spans.append((start, start + sc.n_cases))
+        start += sc.n_cases
+    _, p0, _, sc0, k0 = jobs[0]
+    where0 = {"plant": sc0.plant} if ideal else {"vehicle": veh}
+    ctrl = build_controller(k0, p0, T=T, position_loop=pos, **where0)
+    world = {"params": plants} if ideal else {"vehicle": veh, "conditions": cond,
+                                              "run_ids": np.array(ids, dtype=np.int64)}
+    batch = simulate(
+        replace(ctrl, params=np.concatenate(rows)),
+        duration=duration, T=T, h=h,
+        x0=np.concatenate(x0),
+        schedule=scheds,
+        references=np.concatenate(refs),
+        bounds=bounds,
+        record=True,
+        record_every=every,
+        meta={"purpose": "study", "batch": gi},
+        **world,
+    )
+    return batch, spans

@@ -59,16 +59,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
 from ..analysis import check_unit, plant_gain
+from ..conditions import Conditions, Vehicle, load_conditions, load_vehicle
 from ..control import build_controller, pack_params, param_layout
 from ..errors import config_error
 from ..metrics import OPI_TERMS, OPIWeights, opi, opi_terms
 from ..presets import Preset
 from ..scenarios import Scenario
 from ..sim import STATUS_NAMES, SimBounds, simulate
+from ..sim.rng import derive_seed
 from ..sim.signals import effort, output, reference
 from ..vocab import UNIT_CHANNELS
 from .space import SearchSpace
@@ -178,7 +181,9 @@ class Objective:
         Limits that stop a diverging run early.
     reference : tuple of (str, Preset), optional
         Controller kind and preset whose terms normalise the OPI (default
-        ``(kind, start)``). This differs from the study's normalisation
+        ``(kind, start)``), always measured in the paper's ideal world (a
+        fixed scale, which exists even when no controller survives
+        ``conditions``). This differs from the study's normalisation
         (:func:`iadrc.study.opi_normalisers`: the LPID of the same preset per
         case, with a fallback for zero terms) on purpose: a tuner's normaliser
         must not depend on the candidates, so it is one fixed reference run and
@@ -187,6 +192,13 @@ class Objective:
         Fitness is ``(ITAE, USQR)`` (each the normalised, unit-weighted sum
         of eq. 28's ITAE or USQR terms, averaged over the scenarios) instead
         of the OPI.
+    conditions : Conditions, optional
+        The world of every run (default the ideal one). Outside it the
+        candidates fly ``vehicle`` and case ``j`` of every candidate has the
+        run id ``derive_seed(case label)``: the same noise for all of them.
+    vehicle : Vehicle, optional
+        The vehicle outside the ideal world (default ``"paper"``), also the
+        controllers' plant model there.
 
     Attributes
     ----------
@@ -213,9 +225,13 @@ class Objective:
         sim_bounds: SimBounds,
         reference: tuple[str, Preset] | None = None,
         pareto: bool = False,
+        conditions: Conditions | None = None,
+        vehicle: Vehicle | None = None,
     ) -> None:
         scs = (scenarios,) if isinstance(scenarios, Scenario) else tuple(scenarios)
         _check_batchable(scs)
+        self.conditions = conditions if conditions is not None else load_conditions("ideal")
+        self.vehicle = vehicle if vehicle is not None else load_vehicle("paper")
         self.kind = kind
         self.start = start
         self.scenarios = scs
@@ -230,6 +246,8 @@ class Objective:
         self.position_loop = first.position_loop
         self.cases = tuple((i, c) for i, sc in enumerate(scs) for c in select_cases(sc, self.units))
         self.case_labels = tuple(f"{scs[i].name}/{scs[i].case_names[c]}" for i, c in self.cases)
+        self._case_ids = np.array([derive_seed(scs[i].name, scs[i].case_names[c])
+                                   for i, c in self.cases], dtype=np.int64)
         self._scen_of_case = np.array([i for i, _ in self.cases])
         self.controller = build_controller(kind, start, **self._build_args)
         self.base_row = pack_params(kind, start, **self._build_args)
@@ -261,16 +279,22 @@ class Objective:
     @property
     def _build_args(self) -> dict:
         """Arguments of ``pack_params``/``build_controller`` shared by every controller here."""
-        return {"T": self.T, "plant": self.plant, "position_loop": self.position_loop}
+        if self.conditions.is_ideal:
+            return {"T": self.T, "plant": self.plant, "position_loop": self.position_loop}
+        return {"T": self.T, "vehicle": self.vehicle, "position_loop": self.position_loop}
 
     def _single_term(self, term: str) -> OPIWeights:
         one = {k: (1.0 if k == term else 0.0) for k in OPI_TERMS}
         return OPIWeights(unit=dict(self.weights.unit), terms={u: dict(one) for u in self.units})
 
     def _normalisers(self, kind: str, preset: Preset) -> dict[str, dict[str, dict[str, float]]]:
-        row = pack_params(kind, preset, **self._build_args)
-        ctrl = build_controller(kind, preset, **self._build_args)
-        terms, status, stop = self._simulate(ctrl, row[None, :])
+        # in the paper's world, whatever the candidates fly in: a fixed scale that exists even
+        # when no reference survives the realistic world
+        args: dict[str, Any] = {"T": self.T, "plant": self.plant,
+                                "position_loop": self.position_loop}
+        row = pack_params(kind, preset, **args)
+        ctrl = build_controller(kind, preset, **args)
+        terms, status, stop = self._simulate(ctrl, row[None, :], ideal=True)
         label = f"{kind}:{preset.name}"
         bad = np.flatnonzero(status[0] != 0)
         if bad.size:
@@ -302,23 +326,31 @@ class Objective:
         return out
 
     # -- evaluation -------------------------------------------------------------
-    def _simulate(self, ctrl, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _simulate(self, ctrl, rows: np.ndarray, ideal: bool = False
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Run ``rows`` (n, N_PARAMS) on every selected case in ONE simulate call.
+
+        ``ideal``: in the paper's world whatever :attr:`conditions` are (the
+        normalisers).
 
         Returns terms (n, n_scenarios, n_units, 3), each summed over the
         scenario's cases, status (n, n_cases) and stop times (n, n_cases), s.
         """
         n, nc = rows.shape[0], len(self.cases)
+        world: dict[str, Any] = {"params": self.plant}
+        if not (ideal or self.conditions.is_ideal):
+            world = {"vehicle": self.vehicle, "conditions": self.conditions,
+                     "run_ids": np.tile(self._case_ids, n)}
         res = simulate(
             replace(ctrl, params=np.repeat(rows, nc, axis=0)),
             duration=self.duration, T=self.T, h=self.h,
             x0=self._x0,  # cyclic: run (candidate i, case j) = row i * nc + j
-            params=self.plant,
             schedule=self._scheds,
             references=self._refs,
             bounds=self.sim_bounds,
             record=("states", "refs", "commands"),  # all the OPI reads
             meta={"scenario": ",".join(self.scenario_names), "purpose": "tune"},
+            **world,
         )
         terms = np.zeros((n, len(self.scenarios), len(self.units), len(OPI_TERMS)))
         for j, u in enumerate(self.units):

@@ -46,6 +46,7 @@ from pymoo.problems.static import StaticProblem
 
 from .. import __version__, budget, validate
 from ..analysis import check_preset
+from ..conditions import Conditions, Vehicle, load_conditions, load_vehicle
 from ..control import KINDS, preset_with
 from ..control.builder import itd_work
 from ..errors import config_error
@@ -107,6 +108,15 @@ class TuneConfig:
         NSGA-II on (ITAE, USQR) instead of the GA on the OPI.
     name : str, optional
         Name of the output preset (default ``"tuned"``).
+    conditions : str, Path or Conditions
+        The world the candidates are flown in (default ``"ideal"``, the
+        paper's); under any other conditions every candidate meets the same
+        sensor noise, turbulence and motor noise on the same case (common
+        random numbers, run ids from the case names), so the GA compares like
+        with like, and sees the noise it will meet.
+    vehicle : str, Path or Vehicle
+        The vehicle outside the ideal world (default ``"paper"``); the
+        controllers get its rotor limits (their mixer and observers use them).
     """
 
     controller: str
@@ -121,6 +131,8 @@ class TuneConfig:
     normalise: tuple[str, Preset | str | Path] | None = None
     pareto: bool = False
     name: str | None = None
+    conditions: str | Path | Conditions = "ideal"
+    vehicle: str | Path | Vehicle = "paper"
 
 
 @dataclass(frozen=True)
@@ -307,7 +319,9 @@ def prepare(config: TuneConfig) -> _Setup:
                  memory_bytes=16.0 * float(config.population) ** 2,
                  memory_hint="use a smaller --population")
     objective = Objective(config.controller, start, scenarios, space, weights, sim_bounds,
-                          reference=reference, pareto=config.pareto)
+                          reference=reference, pareto=config.pareto,
+                          conditions=load_conditions(config.conditions),
+                          vehicle=load_vehicle(config.vehicle))
     ref_kind, ref_preset = objective.reference
     n_steps = round(objective.duration / objective.T)
     nsub = round(objective.T / objective.h)
@@ -331,6 +345,9 @@ def prepare(config: TuneConfig) -> _Setup:
         "normalise_digest": _digest(ref_preset.to_dict()),
         "pareto": bool(config.pareto),
     }
+    if not objective.conditions.is_ideal:   # fingerprints of ideal runs stay as they were
+        fingerprint["conditions_digest"] = _digest(objective.conditions.to_dict())
+        fingerprint["vehicle_digest"] = _digest(objective.vehicle.to_dict())
     return _Setup(config, scenarios, start, weights, bounds, space, objective, fingerprint)
 
 
@@ -596,6 +613,9 @@ def _provenance(setup: _Setup, res: TuneResult, reason: str) -> dict[str, Any]:
         "controller": c.controller,
         "algorithm": f"{algo} (SBX, polynomial mutation, tournament; defaults of pymoo)",
         "scenario": "+".join(setup.objective.scenario_names),
+        "conditions": setup.objective.conditions.name,
+        "vehicle": (setup.objective.vehicle.name if not setup.objective.conditions.is_ideal
+                    else "scenario plant"),
         "cases": list(setup.objective.case_labels),
         "units": list(c.units),
         "seed": c.seed,
