@@ -61,23 +61,25 @@ _GROUND_IMPACT = int(Status.GROUND_IMPACT)
 
 
 @njit(cache=True, inline="always")
-def motor_rate(omega, omega_cmd, tau_up, tau_down):  # pragma: no cover - compiled
+def motor_rate(omega, omega_cmd, rate_up, rate_down):  # pragma: no cover - compiled
     """First-order motor lag: ``d omega / dt`` of one rotor, rad/s^2.
 
     Parameters
     ----------
     omega, omega_cmd : float
         Rotor speed and its command, rad/s.
-    tau_up, tau_down : float
-        Time constants when speeding up and slowing down, s (> 0).
+    rate_up, rate_down : float
+        Inverse time constants ``1 / tau_up``, ``1 / tau_down`` when speeding
+        up and slowing down, 1/s (> 0; inverses, so the RK4 stages multiply:
+        a division per rotor and stage was a measurable share of the loop).
 
     Returns
     -------
     float
         ``(omega_cmd - omega) / tau`` with the time constant of the direction.
     """
-    tau = tau_up if omega_cmd > omega else tau_down
-    return (omega_cmd - omega) / tau
+    rate = rate_up if omega_cmd > omega else rate_down
+    return (omega_cmd - omega) * rate
 
 
 @njit(cache=True, inline="always")

@@ -48,9 +48,9 @@ from .world import (
     W_IMPACT,
     W_MODEL,
     W_MOTOR_NOISE,
+    W_RATE_DOWN,
+    W_RATE_UP,
     W_STEADY,
-    W_TAU_DOWN,
-    W_TAU_UP,
     W_TURB,
     WS_DRYDEN,
     WS_OMEGA,
@@ -545,14 +545,13 @@ def _make_world_derivatives(motor: bool, drag: bool):
         if motor:
             _mix_squares(eff[0] * (xt[12] * xt[12]), eff[1] * (xt[13] * xt[13]),
                          eff[2] * (xt[14] * xt[14]), eff[3] * (xt[15] * xt[15]), p, wr)
-            tu = wrow[W_TAU_UP]
-            td = wrow[W_TAU_DOWN]
+            ru = wrow[W_RATE_UP]        # 1 / tau_up
+            rd = wrow[W_RATE_DOWN]
             for i in range(4):
-                out[12 + i] = motor_rate(xt[12 + i], omc[i], tu, td)
+                out[12 + i] = motor_rate(xt[12 + i], omc[i], ru, rd)
         else:
             for i in range(4):
                 wr[i] = held[i]
-                out[12 + i] = 0.0
         for c in range(6):
             dd[c] = d[c]
         if drag:
@@ -582,11 +581,12 @@ def _make_rk4_world(motor: bool, drag: bool):
     specialised, the realistic loop costs 1.2-1.4x the paper's.
     """
     derivatives = _make_world_derivatives(motor, drag)
+    n_states = 16 if motor else 12          # held rotor speeds are not integrated
 
     @njit(cache=True, error_model="numpy", inline="always")
     def stage(x, s0, c0, s1, c1, s2, c2, dt, kprev, xt, held, omc, eff, wrow, wned, p, d, dd,
               wr, out):  # pragma: no cover - compiled
-        for c in range(16):
+        for c in range(n_states):
             xt[c] = x[c] + dt * kprev[c]
         a0, b0 = shifted_sincos(s0, c0, x[6], dt * kprev[6])
         a1, b1 = shifted_sincos(s1, c1, x[7], dt * kprev[7])

@@ -9,7 +9,7 @@ seeds. :func:`iadrc.sim.engine.run_batch_world` runs them.
 
 World row (float64[:data:`N_WORLD`])::
 
-    [0] actuator model: 0 ideal, 1 limited, 2 motor   [1] tau_up (s)  [2] tau_down (s)
+    [0] actuator model: 0 ideal, 1 limited, 2 motor   [1] 1/tau_up (1/s)  [2] 1/tau_down (1/s)
     [3] motor noise std, rad/s per control period     [4] ground: 1.0 on, 0.0 off
     [5] largest touch-down speed, m/s                  [6:9] c_lin, N s/m (body x, y, z)
     [9:12] c_quad, N s^2/m^2                           [12:15] steady wind, NED m/s
@@ -44,15 +44,15 @@ from .rng import derive_seed
 from .sensors import N_SENSOR_PARAMS, max_delay, pack_sensor_params, sensor_state_size
 
 __all__ = [
-    "N_WORLD", "N_DRYDEN", "W_MODEL", "W_TAU_UP", "W_TAU_DOWN", "W_MOTOR_NOISE", "W_GROUND",
+    "N_WORLD", "N_DRYDEN", "W_MODEL", "W_RATE_UP", "W_RATE_DOWN", "W_MOTOR_NOISE", "W_GROUND",
     "W_IMPACT", "W_CLIN", "W_CQUAD", "W_STEADY", "W_TURB", "W_DRAG", "W_GROUND_Z", "ACTUATOR_CODES",
     "WS_OMEGA", "WS_STUCK", "WS_DRYDEN", "WS_STARTED", "WS_SENSOR",
     "World", "pack_world", "world_state_size", "new_world_state",
 ]
 
 W_MODEL: Final = 0
-W_TAU_UP: Final = 1
-W_TAU_DOWN: Final = 2
+W_RATE_UP: Final = 1
+W_RATE_DOWN: Final = 2
 W_MOTOR_NOISE: Final = 3
 W_GROUND: Final = 4
 W_IMPACT: Final = 5
@@ -169,9 +169,10 @@ def _world_row(vehicle: Vehicle, cond: Conditions, turbulent: bool) -> np.ndarra
     if model == ACTUATOR_CODES["motor"] and tau_up == 0.0 and tau_down == 0.0:
         model = ACTUATOR_CODES["limited"]     # no lag: the rotor follows its command at once
     row[W_MODEL] = model
-    # a zero constant in one direction only: fast, not a division by zero (1 us << h)
-    row[W_TAU_UP] = max(tau_up, 1e-6)
-    row[W_TAU_DOWN] = max(tau_down, 1e-6)
+    # inverse constants (the RK4 multiplies); a zero constant in one direction only:
+    # fast, not a division by zero (1 us << h)
+    row[W_RATE_UP] = 1.0 / max(tau_up, 1e-6)
+    row[W_RATE_DOWN] = 1.0 / max(tau_down, 1e-6)
     row[W_MOTOR_NOISE] = vehicle.motor_noise_std if model == ACTUATOR_CODES["motor"] else 0.0
     row[W_GROUND] = 1.0 if cond.ground.enabled else 0.0
     row[W_IMPACT] = cond.ground.max_impact_speed
