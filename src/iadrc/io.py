@@ -17,7 +17,8 @@ from typing import IO, Any
 
 from .errors import config_error
 
-__all__ = ["atomic_write", "atomic_path", "packaged_files", "resolve_named_file", "read_toml"]
+__all__ = ["atomic_write", "atomic_path", "packaged_files", "resolve_named_file", "read_toml",
+           "file_stamp"]
 
 
 @contextlib.contextmanager
@@ -85,6 +86,18 @@ def resolve_named_file(value: str | Path, what: str, package: str) -> tuple[Any,
             what, s, f"a packaged {what} among {sorted(packaged)} or a path to a .toml file"
         )
     return packaged[s], s
+
+
+def file_stamp(path: Any) -> tuple[int, int]:
+    """``(mtime_ns, size)`` of a file, the key under which a parsed input file may be reused.
+
+    ``(-1, -1)`` when it cannot be read (the reader then reports why).
+    """
+    try:
+        st = Path(str(path)).stat()
+    except OSError:
+        return -1, -1
+    return st.st_mtime_ns, st.st_size
 
 
 def read_toml(path: Any, what: str) -> dict[str, Any]:

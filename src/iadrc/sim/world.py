@@ -28,6 +28,7 @@ World state per run (float64[:func:`world_state_size`], carried between windows)
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -142,19 +143,27 @@ def _fault_rows(cond: Conditions) -> np.ndarray:
     return np.array(rows, dtype=np.float64).reshape(-1, 4)
 
 def _dryden_row(cond: Conditions, T: float) -> tuple[np.ndarray, bool]:
-    row = np.zeros(N_DRYDEN)
     dr = cond.wind.dryden
     if dr is None:
-        return row, False
-    speed = cond.wind.turbulence_speed
-    f = dryden_filters(dr.w20, dr.altitude, float(speed or 0.0), T, where="wind.dryden")
+        return np.zeros(N_DRYDEN), False
+    speed = float(cond.wind.turbulence_speed or 0.0)
+    return _dryden_row_of(dr.w20, dr.altitude, speed, T, tuple(cond.wind.steady)).copy(), True
+
+
+@functools.lru_cache(maxsize=256)
+def _dryden_row_of(w20: float, altitude: float, speed: float, T: float,
+                   steady: tuple[float, ...]) -> np.ndarray:
+    """The Dryden row of these numbers (a pure function; cached: it costs a Lyapunov solve)."""
+    row = np.zeros(N_DRYDEN)
+    f = dryden_filters(w20, altitude, speed, T, where="wind.dryden")
     row[D_AD:D_BD] = f.Ad.ravel()
     row[D_BD:D_CD] = f.Bd.ravel()
     row[D_CD:D_DD] = f.Cd.ravel()
     row[D_DD:D_AXES] = f.Dd
-    row[D_AXES:D_S0] = turbulence_axes(cond.wind.steady).ravel()
+    row[D_AXES:D_S0] = turbulence_axes(steady).ravel()
     row[D_S0:N_DRYDEN] = f.S0.ravel()
-    return row, True
+    row.setflags(write=False)
+    return row
 
 def _sensor_row(cond: Conditions) -> np.ndarray:
     a = cond.sensors.arrays()
