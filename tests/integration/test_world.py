@@ -299,3 +299,20 @@ def test_the_ground_plane_can_sit_below_the_origin():
     assert np.nanmax(res.states[0, :, 2]) <= 2.0
     t_fall = math.sqrt(2 * 2.0 / PAPER.g)
     assert t_fall <= res.stop_time[0] <= t_fall + 0.011
+
+
+def test_a_realistic_batch_is_the_same_on_one_thread_and_on_all():
+    import numba
+
+    veh = load_vehicle("hummingbird").with_changes(motor_noise_std=5.0)
+    ctrl = replace_rows(constant_wrench([veh.hover_thrust, 0.001, 0, 0]), 5)
+    kw = dict(duration=1.0, x0=_high(), vehicle=veh, conditions=load_conditions("realistic"))
+    many = simulate(ctrl, **kw)
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        one = simulate(ctrl, **kw)
+    finally:
+        numba.set_num_threads(before)
+    np.testing.assert_array_equal(many.states, one.states)
+    np.testing.assert_array_equal(many.measurements, one.measurements)

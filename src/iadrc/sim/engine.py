@@ -774,7 +774,7 @@ def _apply_world(uses_rotors, limit_rotors, cmd, prec, wrow, k, seed, run, ftab,
     return 1 if n > 0 else 0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _record_world(record, r, kr, x, dtab, t_sub, drag, wned, wrow, cmd, om, y, drec, vb, fd,
                   commanded, omegas, meas):  # pragma: no cover - compiled
     """Disturbance (scheduled + drag) into ``drec``; the world's own series of step ``kr``."""
@@ -794,6 +794,24 @@ def _record_world(record, r, kr, x, dtab, t_sub, drag, wned, wrow, cmd, om, y, d
     if record[7]:
         for c in range(12):
             meas[r, kr, c] = y[c]
+
+
+@njit(cache=True, inline="always")
+def _load_rigid_body(xs, r, x, om):  # pragma: no cover - compiled
+    """The realistic state ``x`` (16,) from run ``r``'s rigid body and the rotor speeds ``om``."""
+    for c in range(12):
+        x[c] = xs[r, c]
+    for i in range(4):
+        x[12 + i] = om[i]
+
+
+@njit(cache=True, inline="always")
+def _store_rigid_body(xs, r, x, om):  # pragma: no cover - compiled
+    """Write ``x``'s rigid body back into run ``r``'s row and its rotor speeds into ``om``."""
+    for c in range(12):
+        xs[r, c] = x[c]
+    for i in range(4):
+        om[i] = x[12 + i]
 
 
 @njit(cache=True, inline="always")
@@ -839,7 +857,10 @@ def _world_inputs(uses_rotors, limit_rotors, cmd, base_p, ptab, prec, wrow, k, s
     return n
 
 
-@njit(cache=True, inline="always")
+# _wind and _record_world are called, not inlined, and only when they have work: inlined,
+# their code made every control step of the realistic loop about 0.4 us slower even in a
+# world where neither had anything to do (measured)
+@njit(cache=True)
 def _wind(turbulent, drag, started, k, t_sub, seed, run, wrow, Ad, Bd, Cd, Dd, S0, axes, gtab,
           dstate, white, white6, turb, wned):  # pragma: no cover - compiled
     """The wind ``wned`` (NED, m/s) over the next period: steady, gusts, Dryden turbulence."""
@@ -875,8 +896,6 @@ def _run_one_world(step, r, k_end, every, plant, refs, dtabs, ptabs, cparams, ns
     if not active[r]:
         return
     x = np.empty(16)           # the rigid body (12) and the rotor speeds (4), one RK4 state
-    for c in range(12):
-        x[c] = xs[r, c]
     cs = cstates[r].copy()
     p = pv[r].copy()
     d = dv[r].copy()
@@ -898,6 +917,7 @@ def _run_one_world(step, r, k_end, every, plant, refs, dtabs, ptabs, cparams, ns
     limit_rotors = _has_rotor_limits(base_p)
     turbulent = wrow[W_TURB] != 0.0
     drag = wrow[W_DRAG] != 0.0
+    record_world = record[3] or record[5] or record[6] or record[7]
     Ad = np.empty((3, 2, 2))
     Bd = np.empty((3, 2))
     Cd = np.empty((3, 2))
@@ -910,8 +930,7 @@ def _run_one_world(step, r, k_end, every, plant, refs, dtabs, ptabs, cparams, ns
     om = np.empty(4)
     stuck = np.empty(4)
     _unpack_world_state(ws, om, stuck, dstate, sstate)
-    for i in range(4):
-        x[12 + i] = om[i]
+    _load_rigid_body(xs, r, x, om)
     started = ws[WS_STARTED] != 0.0
     # work arrays
     prec = np.empty(base_p.shape[0])
@@ -955,13 +974,15 @@ def _run_one_world(step, r, k_end, every, plant, refs, dtabs, ptabs, cparams, ns
         t_sub = k * nsub * h
         nsat += _world_inputs(uses_rotors, limit_rotors, cmd, base_p, ptab, prec, wrow, k, seed,
                               run, ftab, t_sub, x, om, omc, eff, stuck, started, sat, applied)
-        _wind(turbulent, drag, started, k, t_sub, seed, run, wrow, Ad, Bd, Cd, Dd, S0, axes,
-              gtab, dstate, white, white6, turb, wned)
+        if turbulent or drag:
+            _wind(turbulent, drag, started, k, t_sub, seed, run, wrow, Ad, Bd, Cd, Dd, S0, axes,
+                  gtab, dstate, white, white6, turb, wned)
         started = True
         if k % every == 0:
             kr = k // every
-            _record_world(record, r, kr, x, dtab, t_sub, drag, wned, wrow, cmd, om, y, drec, vb,
-                          fd, commanded, omegas, meas)
+            if record_world:
+                _record_world(record, r, kr, x, dtab, t_sub, drag, wned, wrow, cmd, om, y, drec,
+                              vb, fd, commanded, omegas, meas)
             _record_plant(record, r, kr, x, applied, drec, states, cmds, dists)
             _record_controller(record, r, kr, ref, sig, refs_out, sigs)
         if k == n_steps:
@@ -975,10 +996,7 @@ def _run_one_world(step, r, k_end, every, plant, refs, dtabs, ptabs, cparams, ns
             status[r] = code
             active[r] = False
             break
-    for c in range(12):
-        xs[r, c] = x[c]
-    for i in range(4):
-        om[i] = x[12 + i]
+    _store_rigid_body(xs, r, x, om)
     _copy(cstates[r], cs)
     _copy(pv[r], p)
     _copy(dv[r], d)
