@@ -115,3 +115,40 @@ def test_reproduce_flies_every_preset_ideal_and_realistic_by_default(tmp_path, c
     assert "robust_realistic__short__theta.png" in figures
     doc = (out / "report.html").read_text()
     assert "realistic" in doc
+
+
+def test_vehicles_and_conditions_list_and_show(capsys):
+    assert main(["vehicles"]) == 0
+    listing = capsys.readouterr().out
+    names = {line.split()[0] for line in listing.splitlines()}
+    assert {"paper", "crazyflie", "hummingbird"} <= names
+    assert "thrust-to-weight 2.50" in listing
+    assert main(["vehicles", "paper"]) == 0
+    shown = capsys.readouterr().out
+    # sqrt(2.5) x the hover speed sqrt(m g / 4 b), written out
+    assert "omega in [0, 277.779] rad/s" in shown
+    assert "max_yaw_torque_at_hover: 0.6951 N m" in shown   # d f / b = 5.63e-6 x 9.457 / 7.66e-5
+    assert main(["conditions"]) == 0
+    names = {line.split()[0] for line in capsys.readouterr().out.splitlines()}
+    assert {"ideal", "realistic"} <= names
+    assert main(["conditions", "realistic"]) == 0
+    shown = capsys.readouterr().out
+    assert "actuators: motor" in shown
+    assert "ground: at altitude -2 m" in shown
+    assert "delay 1 period" in shown
+
+
+@pytest.mark.parametrize("command", ["vehicles", "conditions"])
+def test_showing_a_bad_world_file_exits_2_naming_the_key(tmp_path, capsys, command):
+    from importlib import resources
+
+    bad = tmp_path / "bad.toml"
+    if command == "conditions":
+        bad.write_text("[ground]\nenabled = 3\n")
+    else:
+        paper = resources.files("iadrc.conditions.vehicles").joinpath("paper.toml")
+        bad.write_text(paper.read_text(encoding="utf-8").replace("m = 0.964", "m = -1.0"))
+    assert main([command, str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "bad.toml" in err
+    assert ("ground.enabled = 3" if command == "conditions" else "body.m = -1") in err

@@ -316,3 +316,19 @@ def test_a_realistic_batch_is_the_same_on_one_thread_and_on_all():
         numba.set_num_threads(before)
     np.testing.assert_array_equal(many.states, one.states)
     np.testing.assert_array_equal(many.measurements, one.measurements)
+
+
+def test_a_random_walk_bias_grows_with_its_intensity_per_second():
+    # a conditions file gives walk intensities in unit/sqrt(s): after t seconds the
+    # walk's standard deviation is walk_std sqrt(t), whatever the control period
+    walk = np.zeros(12)
+    walk[8] = 0.01                                   # psi, rad/sqrt(s)
+    cond = world(sensors=Sensors(profile="custom", walk_std=tuple(walk)))
+    n = 400
+    x0 = np.tile(_high(), (n, 1))
+    res = simulate(replace_rows(constant_wrench([PAPER.hover_thrust, 0, 0, 0]), n),
+                   duration=4.0, x0=x0, vehicle=PAPER, conditions=cond)
+    drift = res.measurements[:, -1, 8] - res.states[:, -1, 8]
+    expected = 0.01 * math.sqrt(4.0 - 0.01)          # 399 increments of sqrt(T) each
+    assert drift.std() == pytest.approx(expected, rel=4 / math.sqrt(2 * n))
+    assert abs(drift.mean()) < 4 * expected / math.sqrt(n)

@@ -42,7 +42,13 @@ from ..wind import Gust as WindGust
 from ..wind import dryden_filters, gust_table, turbulence_axes
 from .actuators import FAULT_LOE, FAULT_STUCK
 from .rng import derive_seed
-from .sensors import N_SENSOR_PARAMS, max_delay, pack_sensor_params, sensor_state_size
+from .sensors import (
+    N_SENSOR_PARAMS,
+    max_delay,
+    pack_sensor_params,
+    sensor_state_size,
+    walk_std_from_density,
+)
 
 __all__ = [
     "N_WORLD", "N_DRYDEN", "W_MODEL", "W_RATE_UP", "W_RATE_DOWN", "W_MOTOR_NOISE", "W_GROUND",
@@ -165,9 +171,15 @@ def _dryden_row_of(w20: float, altitude: float, speed: float, T: float,
     row.setflags(write=False)
     return row
 
-def _sensor_row(cond: Conditions) -> np.ndarray:
+def _sensor_row(cond: Conditions, T: float) -> np.ndarray:
+    """The sensor row at period ``T``.
+
+    The file's walk intensities (unit/sqrt(s)) become the std of one period's
+    increment, ``walk_std sqrt(T)`` (:func:`walk_std_from_density`).
+    """
     a = cond.sensors.arrays()
-    return pack_sensor_params(noise_std=a["noise_std"], bias=a["bias"], walk_std=a["walk_std"],
+    return pack_sensor_params(noise_std=a["noise_std"], bias=a["bias"],
+                              walk_std=walk_std_from_density(a["walk_std"], T),
                               quant=a["quant"], delay=a["delay"])
 
 def _world_row(vehicle: Vehicle, cond: Conditions, turbulent: bool) -> np.ndarray:
@@ -239,7 +251,7 @@ def pack_world(vehicles: Vehicle | Sequence[Vehicle], conditions: Conditions | S
         faults.append(_fault_rows(c))
         gusts.append(gust_table([WindGust(g.start, g.length, g.amplitude) for g in c.wind.gusts]))
         dry.append(drow)
-        sens.append(_sensor_row(c))
+        sens.append(_sensor_row(c, T))
         seeds.append(derive_seed(c.seed))
     sensors = np.array(sens).reshape(m, N_SENSOR_PARAMS)
     return World(
