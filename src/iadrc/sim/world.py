@@ -13,7 +13,8 @@ World row (float64[:data:`N_WORLD`])::
     [3] motor noise std, rad/s per control period     [4] ground: 1.0 on, 0.0 off
     [5] largest touch-down speed, m/s                  [6:9] c_lin, N s/m (body x, y, z)
     [9:12] c_quad, N s^2/m^2                           [12:15] steady wind, NED m/s
-    [15] 1.0 when Dryden turbulence is on              [16] 1.0 when the vehicle has drag
+    [15] 1.0 when Dryden turbulence is on (and acts: the vehicle has drag)
+    [16] 1.0 when the vehicle has drag
     [17] the ground plane's z (NED, m: minus its altitude)
 
 Dryden row (float64[:data:`N_DRYDEN`]): Ad (3, 2, 2), Bd (3, 2), Cd (3, 2), Dd (3),
@@ -201,7 +202,9 @@ def _world_row(vehicle: Vehicle, cond: Conditions, turbulent: bool) -> np.ndarra
     row[W_CLIN:W_CLIN + 3] = vehicle.c_lin
     row[W_CQUAD:W_CQUAD + 3] = vehicle.c_quad
     row[W_STEADY:W_STEADY + 3] = cond.wind.steady
-    row[W_TURB] = 1.0 if turbulent else 0.0
+    # the wind acts through the drag only: without drag the turbulence would be computed for
+    # nothing (its random stream is its own, so skipping it changes no other number)
+    row[W_TURB] = 1.0 if turbulent and vehicle.has_drag else 0.0
     row[W_DRAG] = 1.0 if vehicle.has_drag else 0.0
     return row
 
