@@ -302,6 +302,12 @@ def reproduce(
             "claims it enters. The 'paper' preset holds Tables 1-4 verbatim; its attitude "
             "gains are badly under-damped (docs/readings.md#paper-gains), so its IADRC is expected "
             "to fail several claims: that is a finding, not a crash.",
+            "A column named preset/conditions flies the vehicle "
+            f"'{veh.name}' under those conditions (rotor limits, motor lag, sensors, wind, "
+            "ground; iadrc conditions NAME shows them); the others are the paper's ideal world. "
+            "On the paper's vehicle the disturbance case's yaw torque is beyond the rotors, so "
+            "no controller can hold psi there (docs/readings.md#realistic-world); "
+            "disturbance-roll-pitch is the part the rotors can hold.",
         ],
     )
     files.append(write_report(folder.path("report.html"), doc))
