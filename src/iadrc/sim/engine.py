@@ -703,10 +703,12 @@ def _dryden_unpack(drow, Ad, Bd, Cd, Dd, axes, S0):  # pragma: no cover - compil
             axes[i, c] = drow[D_AXES + 3 * i + c]
 
 
-# eq. (1) and its clipped inverse, the same functions as iadrc.model's, compiled to be
-# inlined into the once-per-period actuator stage (a call costs numba's reference
-# counting of the array arguments, measured at about 0.1 us each time)
+# eq. (1) and its clipped inverse (the same functions as iadrc.model's) and the sensor
+# model (iadrc.sim.sensors'), compiled to be inlined into the once-per-period stages: a
+# call costs numba's reference counting of the array arguments (the sensors inlined:
+# about 0.4 ms less per realistic 50 s run, measured)
 _unmix_inline = njit(cache=True, inline="always")(unmix_kernel.py_func)
+_sensor_measure_inline = njit(cache=True, inline="always")(sensor_measure.py_func)
 _mix_effective_inline = njit(cache=True, inline="always")(mix_effective_kernel.py_func)
 
 
@@ -874,7 +876,7 @@ def _wind(turbulent, drag, started, k, t_sub, seed, run, wrow, Ad, Bd, Cd, Dd, S
 def _measure(sensing, x, k, seed, run, sp, sstate, y, ref, rtab):  # pragma: no cover - compiled
     """The measurement ``y`` of the true state ``x`` and the references of step ``k``."""
     if sensing:
-        sensor_measure(x, k, seed, run, sp, sstate, y)
+        _sensor_measure_inline(x, k, seed, run, sp, sstate, y)
     else:
         _copy(y, x)
     _copy_row(ref, rtab, k)
