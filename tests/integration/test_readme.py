@@ -27,6 +27,19 @@ def test_readme_python_example_runs():
     assert ns["omega"].shape == (4,)
 
 
+def test_readme_realistic_example_runs():
+    text = README.read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert len(blocks) >= 2, "the README has a realistic-world example"
+    ns: dict = {}
+    exec(compile(blocks[1], "README.md", "exec"), ns)  # noqa: S102 - our own README
+    res = ns["res"]
+    assert res.status_name(0) == "ok"
+    assert abs(np.degrees(res.states[0, -1, 6]) - 10.0) < 2.0      # "about 10 deg"
+    assert res.rotor_speeds[0].max() <= 277.7785102978447 + 1e-9   # the paper vehicle's limit
+    assert 0.002 < np.std(ns["noise"]) < 0.009                      # onboard: 0.3 deg = 0.0052 rad
+
+
 def test_readme_states_exactly_two_setup_commands():
     text = README.read_text()
     section = text.split("## Set-up: two commands", 1)[1].split("\n## ", 1)[0]
