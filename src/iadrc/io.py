@@ -7,10 +7,11 @@ one, never a half-written file.
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import tempfile
 import tomllib
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from importlib import resources
 from pathlib import Path
 from typing import IO, Any
@@ -18,7 +19,7 @@ from typing import IO, Any
 from .errors import config_error
 
 __all__ = ["atomic_write", "atomic_path", "packaged_files", "resolve_named_file", "read_toml",
-           "file_stamp"]
+           "file_stamp", "load_named_file"]
 
 
 @contextlib.contextmanager
@@ -86,6 +87,43 @@ def resolve_named_file(value: str | Path, what: str, package: str) -> tuple[Any,
             what, s, f"a packaged {what} among {sorted(packaged)} or a path to a .toml file"
         )
     return packaged[s], s
+
+
+def load_named_file(value: str | Path, what: str, package: str,
+                    build: Callable[[dict[str, Any], str, str], Any]) -> Any:
+    """Load a packaged data file by name, or any file by path, parsed once per content.
+
+    Parameters
+    ----------
+    value : str or Path
+        A packaged name or a path (:func:`resolve_named_file`).
+    what : str
+        What the file is (``"vehicle"``, ``"conditions"``), for error messages.
+    package : str
+        Package holding the packaged files.
+    build : callable
+        ``build(data, name, path)``: validates the parsed TOML into an
+        immutable object (a frozen dataclass), so that one object can be shared.
+
+    Returns
+    -------
+    object
+        What ``build`` returns; the same object again while the file's
+        modification time and size are unchanged.
+
+    Raises
+    ------
+    ConfigError
+        As :func:`resolve_named_file`, :func:`read_toml` and ``build``.
+    """
+    res, name = resolve_named_file(value, what, package)
+    return _parsed_file(res, name, what, build, *file_stamp(res))
+
+
+@functools.lru_cache(maxsize=128)
+def _parsed_file(path: Any, name: str, what: str, build: Callable[..., Any], mtime_ns: int,
+                 size: int) -> Any:
+    return build(read_toml(path, what), name, str(path))
 
 
 def file_stamp(path: Any) -> tuple[int, int]:

@@ -93,7 +93,6 @@ what is allowed, e.g. ``bad.toml: fault[0].rotor = 5 is invalid: an integer in
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -103,7 +102,7 @@ import tomli_w
 
 from .. import validate
 from ..errors import ConfigError, config_error, in_file
-from ..io import file_stamp, packaged_files, read_toml, resolve_named_file
+from ..io import load_named_file, packaged_files, read_toml
 from ..params import QuadrotorParams
 from ..vocab import STATE_NAMES
 from .vehicle import Vehicle
@@ -914,14 +913,11 @@ def load_conditions(name_or_path: str | Path | Conditions) -> Conditions:
     """
     if isinstance(name_or_path, Conditions):
         return name_or_path
-    res, name = resolve_named_file(name_or_path, "conditions", __package__)
-    return _conditions_file(res, name, *file_stamp(res))
+    return load_named_file(name_or_path, "conditions", __package__, _build_conditions)
 
 
-@functools.lru_cache(maxsize=64)
-def _conditions_file(path: Any, name: str, mtime_ns: int, size: int) -> Conditions:
-    """A conditions file, parsed once per content stamp (Conditions is frozen)."""
-    return Conditions.from_dict(read_toml(path, "conditions"), name=name, path=str(path))
+def _build_conditions(data: Any, name: str, path: str) -> Conditions:
+    return Conditions.from_dict(data, name=name, path=path)
 
 
 def list_conditions() -> list[Conditions]:

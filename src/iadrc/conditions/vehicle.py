@@ -68,7 +68,6 @@ number in kg``.
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -78,7 +77,7 @@ import tomli_w
 
 from .. import validate
 from ..errors import config_error, in_file
-from ..io import file_stamp, packaged_files, read_toml, resolve_named_file
+from ..io import load_named_file, packaged_files, read_toml
 from ..params import QuadrotorParams
 
 __all__ = ["Vehicle", "FRAMES", "load_vehicle", "list_vehicles", "vehicle_names"]
@@ -529,14 +528,11 @@ def load_vehicle(name_or_path: str | Path | Vehicle) -> Vehicle:
     """
     if isinstance(name_or_path, Vehicle):
         return name_or_path
-    res, name = resolve_named_file(name_or_path, "vehicle", VEHICLES_PACKAGE)
-    return _vehicle_file(res, name, *file_stamp(res))
+    return load_named_file(name_or_path, "vehicle", VEHICLES_PACKAGE, _build_vehicle)
 
 
-@functools.lru_cache(maxsize=64)
-def _vehicle_file(path: Any, name: str, mtime_ns: int, size: int) -> Vehicle:
-    """A vehicle file, parsed once per content stamp (Vehicle is frozen, so it can be shared)."""
-    return Vehicle.from_dict(read_toml(path, "vehicle"), name=name, path=str(path))
+def _build_vehicle(data: Any, name: str, path: str) -> Vehicle:
+    return Vehicle.from_dict(data, name=name, path=path)
 
 
 def list_vehicles() -> list[Vehicle]:
