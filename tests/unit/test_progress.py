@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from iadrc.tune.progress import ProgressBar
+from iadrc.progress import ProgressBar
 
 
 class Terminal(io.StringIO):

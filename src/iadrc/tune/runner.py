@@ -56,7 +56,7 @@ from ..scenarios import Scenario, load_scenario
 from ..vocab import UNIT_CHANNELS
 from .checkpoint import TUNING_ENTRIES, load_checkpoint, save_checkpoint
 from .objective import Objective
-from .progress import ProgressBar
+from ..progress import ProgressBar
 from .space import Bounds, SearchSpace, load_bounds
 
 __all__ = [

@@ -1,4 +1,4 @@
-"""The tuner's progress on stderr: generation, best OPI so far, evaluations per second, time left.
+"""Progress on stderr: a counter (tuner generations, campaign chunks), figures, time left.
 
 On a terminal, :mod:`tqdm` redraws one line in place. Anywhere else (a log
 file, CI) tqdm would still write a carriage-return-separated update at every
@@ -21,7 +21,7 @@ from tqdm import tqdm
 __all__ = ["ProgressBar"]
 
 #: One line: label, bar, generation counter, best OPI and eval/s, time left.
-_FORMAT = "{desc} |{bar}| gen {n_fmt}/{total_fmt} | {stats} | left {remaining}"
+_FORMAT = "{desc} |{bar}| {unit} {n_fmt}/{total_fmt} | {stats} | left {remaining}"
 #: The same with a fixed-width ASCII bar, for plain lines in logs.
 _PLAIN_FORMAT = _FORMAT.replace("{bar}", "{bar:24}")
 #: Characters of the plain bar: empty, then full (no fractional digits).
@@ -78,11 +78,13 @@ class ProgressBar:
     clock : callable, optional
         Seconds, monotonic (default :func:`time.perf_counter`); for the plain
         lines' rates and time left.
+    unit : str
+        The counted unit, shown before the counter (default ``"gen"``).
     """
 
     def __init__(self, total: int, start: int = 0, label: str = "tune",
                  stream: TextIO | None = None, enabled: bool = True,
-                 clock: Callable[[], float] = time.perf_counter) -> None:
+                 clock: Callable[[], float] = time.perf_counter, unit: str = "gen") -> None:
         self.total = max(int(total), 1)
         self.start = int(start)
         self.label = label
@@ -90,6 +92,7 @@ class ProgressBar:
         self.enabled = enabled
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self._clock = clock
+        self.unit = unit
         self._t0 = clock()
         self._evals = 0
         self._last_decile = -1
@@ -97,7 +100,7 @@ class ProgressBar:
         if enabled and self.tty:
             self._bar = _Bar(total=self.total, initial=self.start, desc=label, file=self.stream,
                              bar_format=_FORMAT, ncols=_columns(self.stream) - 1, nrows=20,
-                             mininterval=0.1, miniters=1, smoothing=0.0, leave=True)
+                             mininterval=0.1, miniters=1, smoothing=0.0, leave=True, unit=unit)
 
     def update(self, generation: int, best: float, evals: int) -> str:
         """Record that ``generation`` is done after ``evals`` more candidate evaluations.
@@ -120,16 +123,35 @@ class ProgressBar:
         elapsed = self._clock() - self._t0
         rate = f"{self._evals / elapsed:.0f}" if elapsed > 0 else "?"
         best_s = f"{best:.4g}" if best == best else "-"
-        stats = f"best OPI {best_s} | {rate} eval/s"
-        line = tqdm.format_meter(generation, self.total, elapsed, prefix=self.label,
+        return self._emit(generation, f"best OPI {best_s} | {rate} eval/s", elapsed)
+
+    def advance(self, done: int, stats: str) -> str:
+        """Record that ``done`` units are complete, with the figures ``stats`` beside the bar.
+
+        Parameters
+        ----------
+        done : int
+            Units completed (counting those of an earlier, resumed session).
+        stats : str
+            What to show between the counter and the time left.
+
+        Returns
+        -------
+        str
+            The progress line, in its plain form (drawn when enabled).
+        """
+        return self._emit(done, stats, self._clock() - self._t0)
+
+    def _emit(self, done: int, stats: str, elapsed: float) -> str:
+        line = tqdm.format_meter(done, self.total, elapsed, prefix=self.label,
                                  bar_format=_PLAIN_FORMAT, initial=self.start, ascii=_PLAIN_BAR,
-                                 stats=stats)  # type: ignore[call-arg]  # a {stats} field
+                                 stats=stats, unit=self.unit)  # type: ignore[call-arg]
         if self._bar is not None:
             self._bar.stats = stats
-            self._bar.update(generation - self._bar.n)  # redraws at most every 0.1 s
+            self._bar.update(done - self._bar.n)  # redraws at most every 0.1 s
         elif self.enabled:
-            decile = int(min(max(generation / self.total, 0.0), 1.0) * 10)
-            if decile != self._last_decile or generation >= self.total:
+            decile = int(min(max(done / self.total, 0.0), 1.0) * 10)
+            if decile != self._last_decile or done >= self.total:
                 self.stream.write(line + "\n")
                 self.stream.flush()
                 self._last_decile = decile

@@ -1,0 +1,262 @@
+"""A whole campaign: chunks run (here or on Dask), kept on disk, resumed, assembled.
+
+Output folder (``--out``)::
+
+    campaign.toml        the campaign as run (references resolved), for replay
+    chunks/chunk-NNNNN.parquet   one per chunk, written as it finishes
+    runs.parquet         the run table (or runs.csv with --format csv)
+    summary.json         per controller: success rate and Wilson interval,
+                         metric quantiles, the worst runs (iadrc.campaign.summary)
+    report.html, figures/*.png   the report (iadrc.campaign.report)
+
+Every file is written atomically, and each Parquet file's schema metadata
+holds the provenance (campaign digest, seed, iadrc version, chunk). A chunk
+file whose digest and draws match the campaign is reused, so the same
+command after a kill continues where it stopped and gives the same table as
+an uninterrupted run (the rows of a chunk do not depend on where or when it
+ran, see :func:`iadrc.campaign.plan.run_chunk`).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pacsv
+import pyarrow.parquet as pq
+import tomli_w
+
+from .. import __version__
+from ..io import atomic_path, atomic_write
+from ..outdir import OutputFolder
+from ..progress import ProgressBar
+from .plan import Plan, make_plan, run_chunk
+from .spec import CampaignSpec, _resolve, load_campaign
+
+__all__ = ["CampaignResult", "run_campaign", "read_table", "FORMATS", "SPEC_FILE"]
+
+#: Formats of the run table.
+FORMATS = ("parquet", "csv")
+#: The campaign as run, in the output folder.
+SPEC_FILE = "campaign.toml"
+_META_KEY = b"iadrc"
+
+
+@dataclass
+class CampaignResult:
+    """What :func:`run_campaign` did.
+
+    Parameters
+    ----------
+    plan : Plan
+    table : pyarrow.Table
+        The run table (empty of rows when interrupted before any chunk).
+    files : list of Path
+        Files written.
+    chunks_run, chunks_reused : int
+        Chunks flown in this call, and kept from an earlier one.
+    interrupted : bool
+        Ctrl-C stopped it; the chunks done are kept, the table is not written.
+    where : str
+        ``"local"`` or the scheduler's address.
+    wall_s : float
+        Wall time, s.
+    """
+
+    plan: Plan
+    table: pa.Table
+    files: list[Path] = field(default_factory=list)
+    chunks_run: int = 0
+    chunks_reused: int = 0
+    interrupted: bool = False
+    where: str = "local"
+    wall_s: float = 0.0
+
+
+def provenance(plan: Plan, **extra: Any) -> dict[str, Any]:
+    """What produced a campaign file: the campaign's name, digest and seed, iadrc's version."""
+    return {"campaign": plan.spec.name, "digest": plan.digest, "seed": plan.spec.seed,
+            "iadrc_version": __version__, "runs": plan.n_runs, **extra}
+
+
+def to_table(cols: dict[str, np.ndarray], meta: dict[str, Any]) -> pa.Table:
+    """The columns as an Arrow table with ``meta`` (JSON) in its schema metadata."""
+    arrays = {k: pa.array(list(v) if v.dtype == object else v) for k, v in cols.items()}
+    table = pa.table(arrays)
+    return table.replace_schema_metadata({_META_KEY: json.dumps(meta).encode()})
+
+
+def table_meta(table: pa.Table) -> dict[str, Any]:
+    """The provenance stored by :func:`to_table` (empty when there is none)."""
+    md = table.schema.metadata or {}
+    return json.loads(md[_META_KEY]) if _META_KEY in md else {}
+
+
+def _write_parquet(path: Path, table: pa.Table) -> None:
+    with atomic_path(path) as tmp:
+        pq.write_table(table, str(tmp))
+
+
+def _write_csv(path: Path, table: pa.Table) -> None:
+    with atomic_path(path) as tmp:
+        pacsv.write_csv(table, str(tmp))
+
+
+def read_table(path: str | Path) -> pa.Table:
+    """Read a run table (``.parquet`` or ``.csv``) written by a campaign."""
+    p = Path(path)
+    return pacsv.read_csv(str(p)) if p.suffix == ".csv" else pq.read_table(str(p))
+
+
+def _chunk_name(c: int) -> str:
+    return f"chunk-{c:05d}.parquet"
+
+
+def _reusable(path: Path, plan: Plan, c: int) -> pa.Table | None:
+    """The chunk's table if a file from this very campaign and layout is there."""
+    if not path.is_file():
+        return None
+    try:
+        table = pq.read_table(str(path))
+    except (OSError, pa.ArrowException):
+        return None
+    meta = table_meta(table)
+    draws = plan.chunk_draws(c)
+    if (meta.get("digest") != plan.digest or meta.get("draws") != [draws.start, draws.stop]
+            or table.num_rows != len(draws) * plan.runs_per_draw):
+        return None
+    return table
+
+
+def spec_document(spec: CampaignSpec) -> dict[str, Any]:
+    """The campaign's document with file references made absolute (valid from any folder)."""
+    d = spec.to_dict()
+    d["vehicle"] = _absolute(spec.vehicle, spec.path)
+    d["conditions"] = _absolute(spec.conditions, spec.path)
+    d["scenarios"] = [_absolute(s, spec.path) for s in spec.scenarios]
+    d["presets"] = [_absolute(p, spec.path) for p in spec.presets]
+    return d
+
+
+def _absolute(ref: str, base: str) -> str:
+    r = _resolve(ref, base)
+    return str(Path(r).resolve()) if r.endswith(".toml") else r
+
+
+def run_campaign(
+    spec: str | Path | CampaignSpec,
+    out: OutputFolder,
+    *,
+    scheduler: str | Any | None = None,
+    fmt: str = "parquet",
+    progress: bool = True,
+    report: Callable[[Plan, pa.Table, OutputFolder], list[Path]] | None = None,
+    command: str = "",
+) -> CampaignResult:
+    """Run a campaign into a checked output folder, reusing the chunks already there.
+
+    Parameters
+    ----------
+    spec : str, Path or CampaignSpec
+        The campaign (:func:`iadrc.campaign.load_campaign`).
+    out : OutputFolder
+        Checked (:meth:`iadrc.outdir.OutputFolder.check`).
+    scheduler : str, distributed.Client or None
+        Dask scheduler (default: the file's ``[cluster]``; None there too: here).
+    fmt : {"parquet", "csv"}
+        Format of the run table (chunks are always Parquet).
+    progress : bool
+        A progress bar on stderr, one step per chunk.
+    report : callable, optional
+        ``report(plan, table, out) -> files``: the summary and report writer,
+        called when every chunk is done.
+    command : str
+        The command line, for the provenance.
+
+    Returns
+    -------
+    CampaignResult
+
+    Raises
+    ------
+    ConfigError
+        For an invalid campaign, format, or scheduler.
+    """
+    t0 = time.perf_counter()
+    spec = load_campaign(spec)
+    if fmt not in FORMATS:
+        from ..errors import config_error
+        raise config_error("format", fmt, f"one of {list(FORMATS)}")
+    plan = make_plan(spec)
+    files: list[Path] = []
+    spec_path = out.path(SPEC_FILE)
+    doc = spec_document(spec)
+    with atomic_write(spec_path, "wb") as fh:
+        fh.write((f"# The campaign {spec.name!r} as run by iadrc {__version__}"
+                  f"{' (' + command + ')' if command else ''}; digest {plan.digest}\n").encode())
+        tomli_w.dump(doc, fh)
+    files.append(spec_path)
+
+    tables: dict[int, pa.Table] = {}
+    todo = []
+    for c in range(plan.n_chunks):
+        p = out.path("chunks", _chunk_name(c))
+        kept = _reusable(p, plan, c)
+        if kept is not None:
+            tables[c] = kept
+        else:
+            todo.append(c)
+    reused = len(tables)
+    bar = ProgressBar(plan.n_chunks, start=reused, label=f"campaign {spec.name}",
+                      enabled=progress, unit="chunk")
+    runs_done = [0]
+
+    def done(c: int, cols: dict[str, np.ndarray]) -> None:
+        draws = plan.chunk_draws(c)
+        table = to_table(cols, provenance(plan, chunk=c, draws=[draws.start, draws.stop]))
+        path = out.path("chunks", _chunk_name(c))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        _write_parquet(path, table)
+        tables[c] = table
+        runs_done[0] += table.num_rows
+        ok = sum(1 for s in cols["status"] if s == "ok")
+        bar.advance(len(tables), f"{runs_done[0]} runs, {ok}/{table.num_rows} ok in the last")
+
+    where = "local"
+    sched = scheduler if scheduler is not None else spec.scheduler
+    try:
+        where = _run(plan, todo, done, sched)
+    except KeyboardInterrupt:
+        bar.close()
+        out.commit(provenance(plan, command=command, complete=False))
+        empty = to_table({}, {}) if not tables else pa.concat_tables(
+            [tables[c] for c in sorted(tables)])
+        return CampaignResult(plan, empty, files, len(tables) - reused, reused, True, where,
+                              time.perf_counter() - t0)
+    bar.close()
+    files += [out.root / "chunks" / _chunk_name(c) for c in range(plan.n_chunks)]
+    table = pa.concat_tables([tables[c] for c in range(plan.n_chunks)])
+    table = table.replace_schema_metadata({_META_KEY: json.dumps(provenance(
+        plan, command=command, where=where)).encode()})
+    tpath = out.path(f"runs.{fmt}")
+    (_write_parquet if fmt == "parquet" else _write_csv)(tpath, table)
+    files.append(tpath)
+    if report is not None:
+        files += report(plan, table, out)
+    out.commit(provenance(plan, command=command, complete=True, where=where))
+    return CampaignResult(plan, table, files, plan.n_chunks - reused, reused, False, where,
+                          time.perf_counter() - t0)
+
+
+def _run(plan: Plan, todo: list[int], done: Callable[[int, Any], None], sched: Any) -> str:
+    from ..executor import run_chunks
+
+    if not todo:
+        return "local" if sched is None else str(sched)
+    return run_chunks(run_chunk, plan, todo, done, scheduler=sched)

@@ -1,0 +1,158 @@
+"""What a campaign's run table says, per controller: success, quantiles, worst runs, maps.
+
+* A run succeeds when its status is ``ok`` (it flew to the end inside the
+  scenario's bounds and did not hit the ground).
+* The success rate comes with its Wilson 95 % interval
+  (:func:`iadrc.campaign.sampling.wilson_interval`).
+* Metric quantiles (median, 90th and 99th percentile, numpy's linear
+  interpolation) are taken over **all** runs of a controller, a failed run
+  counting as an infinite error: a quantile above the success rate is then
+  infinite (reported as null, "failed" in the report), so a high percentile
+  never looks better by leaving out the crashes.
+* The worst runs: failed runs first (earliest stop first), then the largest
+  tilt; each with its run number and the command that replays it.
+* A map (campaigns with a grid): per controller and cell, the success rate
+  and the 90th percentile of ``peak_attitude_error_deg`` (the largest peak
+  error of the attitude channels), shaped as the grid.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+
+from .plan import Plan
+from .sampling import wilson_interval
+
+__all__ = ["QUANTILES", "summarise", "controller_label", "map_arrays", "N_WORST",
+           "attitude_peak"]
+
+#: Quantiles of every metric in the summary.
+QUANTILES = (0.5, 0.9, 0.99)
+#: Worst runs listed per controller.
+N_WORST = 5
+_ANGLES = ("phi", "theta", "psi")
+
+
+def controller_label(kind: str, preset: str) -> str:
+    """``"iadrc:robust"``: a controller kind with its preset."""
+    return f"{kind}:{preset}"
+
+
+def _col(table: pa.Table, name: str) -> np.ndarray:
+    return table.column(name).to_numpy(zero_copy_only=False)
+
+
+def attitude_peak(table: pa.Table) -> np.ndarray:
+    """Largest peak error of the attitude channels of each run, degrees (shape (n_runs,))."""
+    cols = [_col(table, f"peak_error_{c}") for c in _ANGLES
+            if f"peak_error_{c}" in table.column_names]
+    if not cols:
+        return np.full(table.num_rows, np.nan)
+    return np.nanmax(np.column_stack(cols), axis=1)
+
+
+def _metric_columns(table: pa.Table) -> list[str]:
+    return [c for c in table.column_names
+            if c.startswith(("peak_error_", "itae_")) or c in ("max_tilt_deg", "saturated_share")]
+
+
+def _quantiles(values: np.ndarray, ok: np.ndarray) -> dict[str, float | None]:
+    v = np.where(ok, values, np.inf)
+    v = np.where(np.isnan(v), np.inf, v)
+    out: dict[str, float | None] = {}
+    for q in QUANTILES:
+        x = float(np.quantile(v, q, method="linear")) if v.size else math.nan
+        out[f"p{round(q * 100)}"] = x if math.isfinite(x) else None
+    return out
+
+
+def summarise(plan: Plan, table: pa.Table) -> dict[str, Any]:
+    """The campaign's summary (JSON-safe).
+
+    Parameters
+    ----------
+    plan : Plan
+    table : pyarrow.Table
+        The run table (:func:`iadrc.campaign.run.run_campaign`).
+
+    Returns
+    -------
+    dict
+        ``campaign``, ``runs``, ``parameters`` and ``controllers``: per
+        controller label (:func:`controller_label`) ``runs``, ``ok``,
+        ``success_rate``, ``wilson95`` ``[low, high]``, ``statuses`` (counts),
+        ``quantiles`` (metric to ``{p50, p90, p99}``, null = infinite), and
+        ``worst`` (list of ``{run, run_id, status, stop_time, max_tilt_deg,
+        parameters}``).
+    """
+    kinds = _col(table, "controller")
+    presets = _col(table, "preset")
+    status = _col(table, "status")
+    stop = _col(table, "stop_time")
+    tilt = _col(table, "max_tilt_deg")
+    runs = _col(table, "run")
+    ids = _col(table, "run_id")
+    att = attitude_peak(table)
+    metrics = _metric_columns(table)
+    out: dict[str, Any] = {"campaign": plan.spec.name, "runs": int(table.num_rows),
+                           "parameters": list(plan.names), "controllers": {}}
+    for pr in plan.presets:
+        for k in plan.spec.controllers:
+            m = (kinds == k) & (presets == pr.name)
+            n = int(m.sum())
+            ok = status[m] == "ok"
+            lo, hi = wilson_interval(int(ok.sum()), n)
+            names, counts = np.unique(status[m], return_counts=True)
+            q = {name: _quantiles(_col(table, name)[m], ok) for name in metrics}
+            q["peak_attitude_error_deg"] = _quantiles(att[m], ok)
+            order = np.lexsort((-np.nan_to_num(tilt[m], nan=np.inf), stop[m], ok))
+            worst = []
+            for i in order[:N_WORST]:
+                r = np.flatnonzero(m)[i]
+                worst.append({
+                    "run": int(runs[r]), "run_id": int(ids[r]), "status": str(status[r]),
+                    "stop_time": float(stop[r]), "max_tilt_deg": float(tilt[r]),
+                    "parameters": {nm: float(_col(table, nm)[r]) for nm in plan.names},
+                })
+            out["controllers"][controller_label(k, pr.name)] = {
+                "runs": n, "ok": int(ok.sum()), "success_rate": float(ok.mean()) if n else None,
+                "wilson95": [lo, hi],
+                "statuses": {str(a): int(b) for a, b in zip(names, counts, strict=True)},
+                "quantiles": q, "worst": worst,
+            }
+    return out
+
+
+def map_arrays(plan: Plan, table: pa.Table) -> dict[str, dict[str, np.ndarray]]:
+    """Per controller label: ``success`` and ``p90`` arrays shaped as the grid.
+
+    ``p90`` is the 90th percentile of ``peak_attitude_error_deg`` over the
+    cell's runs, failures counted as infinite (so ``inf`` where more than 10 %
+    failed). Empty without a grid.
+    """
+    if not plan.spec.grid:
+        return {}
+    shape = tuple(len(a.values) for a in plan.spec.grid)
+    kinds = _col(table, "controller")
+    presets = _col(table, "preset")
+    cell = _col(table, "cell")
+    ok = _col(table, "status") == "ok"
+    att = np.where(ok, attitude_peak(table), np.inf)
+    out = {}
+    for pr in plan.presets:
+        for k in plan.spec.controllers:
+            m = (kinds == k) & (presets == pr.name)
+            succ = np.full(plan.cells.shape[0], np.nan)
+            p90 = np.full(plan.cells.shape[0], np.nan)
+            for c in range(plan.cells.shape[0]):
+                mc = m & (cell == c)
+                if mc.any():
+                    succ[c] = ok[mc].mean()
+                    p90[c] = np.quantile(att[mc], 0.9, method="linear")
+            out[controller_label(k, pr.name)] = {"success": succ.reshape(shape),
+                                                 "p90": p90.reshape(shape)}
+    return out
