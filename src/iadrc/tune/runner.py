@@ -52,11 +52,11 @@ from ..control.builder import itd_work
 from ..errors import config_error
 from ..metrics import OPIWeights
 from ..presets import Preset, as_preset
+from ..progress import ProgressBar
 from ..scenarios import Scenario, load_scenario
 from ..vocab import UNIT_CHANNELS
 from .checkpoint import TUNING_ENTRIES, load_checkpoint, save_checkpoint
 from .objective import Objective
-from ..progress import ProgressBar
 from .space import Bounds, SearchSpace, load_bounds
 
 __all__ = [
