@@ -28,6 +28,19 @@ python_loop_50s_ms
     interpreted (``py_func``) version of the same eq. (2) kernel, ms.
 speedup_single_vs_python
     python_loop_50s_ms / sim_50s_single_ms.
+campaign_10k_realistic_s
+    A 10,002-run campaign (``iadrc campaign``: 3334 draws x IADRC, LPID, NLPID
+    with the ``robust`` preset on ``disturbance-roll-pitch``, 50 s each) on the
+    paper's vehicle given drag, so that the Dryden turbulence acts, under
+    ``realistic`` (rotors, 20 ms motors, onboard sensors, turbulence, ground),
+    mass and motor lag sampled; local, all cores, chunks of 1000; s, including
+    the metrics and the Parquet files (target: at most 30).
+campaign_runs_per_s
+    Its runs per second.
+campaign_dask_s, campaign_dask_overhead
+    The same campaign on a two-worker ``distributed.LocalCluster`` (one
+    thread each; the cluster's start-up not counted), s, and its ratio to the
+    local run (target: at most 1.15). Left out without the ``dask`` extra.
 """
 
 from __future__ import annotations
@@ -84,6 +97,54 @@ def python_loop(duration: float = DURATION) -> np.ndarray:
     return x
 
 
+BENCH_CAMPAIGN = {
+    "name": "bench-10k", "seed": 1, "scenarios": ["disturbance-roll-pitch"],
+    "controllers": ["iadrc", "lpid", "nlpid"], "presets": ["robust"], "vehicle": "paper",
+    "conditions": "realistic", "samples": 3334, "sampler": "random", "chunk_runs": 1000,
+    "vary": {"vehicle.c_quad": 0.0075,
+             "vehicle.m": {"dist": "uniform", "low": 0.8, "high": 1.2, "relative": True},
+             "vehicle.tau": {"dist": "uniform", "low": 0.01, "high": 0.03}},
+}
+
+
+def campaign_benchmark() -> dict[str, float]:
+    """Time the 10k-run campaign locally and, with the dask extra, on a LocalCluster."""
+    import tempfile
+    from pathlib import Path
+
+    from iadrc.campaign import CampaignSpec
+    from iadrc.campaign.run import run_campaign
+    from iadrc.outdir import OutputFolder
+
+    spec = CampaignSpec.from_dict(BENCH_CAMPAIGN)
+    small = CampaignSpec.from_dict({**BENCH_CAMPAIGN, "samples": 2})
+    out: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as d:
+        run_campaign(small, OutputFolder(Path(d) / "warm").check(), progress=False)
+        t0 = time.perf_counter()
+        local = run_campaign(spec, OutputFolder(Path(d) / "local").check(), progress=False)
+        out["campaign_10k_realistic_s"] = round(time.perf_counter() - t0, 2)
+        out["campaign_runs_per_s"] = round(local.table.num_rows / out["campaign_10k_realistic_s"])
+        try:
+            import distributed
+        except ImportError:
+            return out
+        with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                      dashboard_address=None) as cluster, \
+                distributed.Client(cluster) as client:
+            run_campaign(small, OutputFolder(Path(d) / "warm-dask").check(), progress=False,
+                         scheduler=client)
+            t0 = time.perf_counter()
+            remote = run_campaign(spec, OutputFolder(Path(d) / "dask").check(), progress=False,
+                                  scheduler=client)
+            dask_s = time.perf_counter() - t0
+        if not remote.table.equals(local.table):
+            raise SystemExit("the Dask campaign differs from the local one")
+        out["campaign_dask_s"] = round(dask_s, 2)
+        out["campaign_dask_overhead"] = round(dask_s / out["campaign_10k_realistic_s"], 3)
+    return out
+
+
 def main() -> None:
     ctrl = hover_controller()
     x0 = np.zeros(12)
@@ -138,6 +199,8 @@ def main() -> None:
         "python_loop_50s_ms": round(py_ms, 1),
         "speedup_single_vs_python": round(py_ms / single_ms, 1),
     }
+    if "--skip-campaign" not in sys.argv:
+        figures.update(campaign_benchmark())
     if "--skip-tune" not in sys.argv:
         try:
             from iadrc.tune.bench import tune_benchmark

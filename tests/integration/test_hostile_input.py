@@ -73,6 +73,15 @@ def _edit(base: dict[str, Any], path: str, value: Any) -> dict[str, Any]:
     return d
 
 
+#: a valid campaign of 3 runs
+CAMPAIGN: dict[str, Any] = {"name": "c", "scenarios": ["disturbance-roll-pitch"], "samples": 1,
+                            "vary": {}}
+
+
+def campaign(key: str, value: Any) -> str:
+    return tomli_w.dumps({**CAMPAIGN, key: value})
+
+
 def preset(path: str, value: Any) -> str:
     return tomli_w.dumps(_edit(PAPER, path, value))
 
@@ -110,6 +119,21 @@ R_HUGE = toml({**PAPER, "iadrc": {u: {**t, "R": 1e12} for u, t in PAPER["iadrc"]
 
 #: every input file a row may name, by the first component of its ``@`` token
 FILES: dict[str, str | bytes | Dir] = {
+    # campaigns
+    "camp_ok.toml": toml(CAMPAIGN),
+    "camp_bad_dist.toml": campaign("vary", {"vehicle.m": {"dist": "gamma", "k": 2.0}}),
+    "camp_low_high.toml": campaign("vary", {"vehicle.m": {"dist": "uniform", "low": 2.0,
+                                                          "high": 1.0}}),
+    "camp_unknown_param.toml": campaign("vary", {"vehicle.mass": 1.0}),
+    "camp_sampler.toml": campaign("sampler", "halton"),
+    "camp_key.toml": campaign("colour", "red"),
+    "camp_grid3.toml": campaign("grid", {k: {"values": [1.0]} for k in
+                                         ("vehicle.m", "vehicle.l", "vehicle.b")}),
+    "camp_no_turbulence.toml": toml({**CAMPAIGN, "conditions": "ideal",
+                                     "vary": {"wind.w20": 3.0}}),
+    "camp_samples.toml": campaign("samples", 10**8),
+    "camp_bad_draw.toml": campaign("vary", {"vehicle.m": {"dist": "normal", "mean": 1.0,
+                                                          "std": 5.0, "relative": True}}),
     # any file type
     "binary.toml": BINARY,
     "malformed.toml": MALFORMED,
@@ -602,6 +626,41 @@ ROWS: list[Row] = [
     R("reproduce-report-name-is-folder",
       "reproduce --preset paper --scenario @short.toml --no-figures --no-data "
       "--out @report_is_dir", "--out", "report.html", "folder"),
+    # ---- campaign ------------------------------------------------------------------------
+    R("campaign-bad-dist", "campaign @camp_bad_dist.toml --out @out", "camp_bad_dist.toml",
+      "vary.vehicle.m.dist", "gamma", "uniform", kind="campaign"),
+    R("campaign-low-above-high", "campaign @camp_low_high.toml --out @out",
+      "vary.vehicle.m.high", "above low", kind="campaign"),
+    R("campaign-unknown-parameter", "campaign @camp_unknown_param.toml --out @out",
+      "vary.vehicle.mass", "a parameter among", kind="campaign"),
+    R("campaign-sampler", "campaign @camp_sampler.toml --out @out", "sampler", "halton",
+      "sobol", kind="campaign"),
+    R("campaign-unknown-key", "campaign @camp_key.toml --out @out", "colour",
+      kind="campaign"),
+    R("campaign-three-grid-axes", "campaign @camp_grid3.toml --out @out", "grid",
+      "at most 2", kind="campaign"),
+    R("campaign-w20-without-turbulence", "campaign @camp_no_turbulence.toml --out @out",
+      "vary.wind.w20", "no [wind.dryden]", kind="campaign"),
+    R("campaign-too-many-runs", "campaign @camp_samples.toml --out @out", "samples",
+      "at most", kind="campaign"),
+    R("campaign-drawn-mass-negative", "campaign @camp_bad_draw.toml --out @out", "body.m",
+      "sample vehicle.m", kind="campaign"),
+    R("campaign-malformed", "campaign @malformed.toml --out @out", "malformed.toml",
+      kind="campaign"),
+    R("campaign-missing-file", "campaign @missing.toml --out @out", "missing.toml",
+      kind="campaign"),
+    R("campaign-unknown-name", "campaign nosuch --out @out", "campaign", "nosuch",
+      "payload-and-motors", kind="campaign"),
+    R("campaign-two-specs", "campaign a b --out @out", "SPEC", "one campaign"),
+    R("campaign-format", "campaign @camp_ok.toml --format xls", "invalid choice"),
+    R("campaign-out-is-file", "campaign @camp_ok.toml --out @afile", "--out", "existing file"),
+    R("campaign-out-foreign-folder", "campaign @camp_ok.toml --out @foreign", "--out", MANIFEST),
+    R("campaign-replay-not-a-campaign", "campaign replay @foreign 0", "DIR",
+      "finished campaign"),
+    R("campaign-replay-run-not-a-number", "campaign replay @foreign first", "RUN", "integer"),
+    R("campaign-replay-missing-args", "campaign replay @foreign", "replay", "DIR RUN"),
+    R("campaign-bad-dist-console", "campaign @camp_bad_dist.toml --out @out",
+      "vary.vehicle.m.dist", kind="campaign", sub=True),
     # ---- the command line itself -------------------------------------------------------
     R("cli-unknown-command", "fly", "invalid choice"),
     R("cli-unknown-option", "presets --colour", "unrecognized arguments"),
@@ -643,9 +702,10 @@ def test_hostile_input_is_refused(row: Row, tmp_path, monkeypatch, capsys):
 
 def test_the_table_covers_every_command_and_file_type():
     commands = {r.argv[0] for r in ROWS}
-    assert {"simulate", "reproduce", "stability", "tune", "presets", "scenarios"} <= commands
+    assert {"simulate", "reproduce", "stability", "tune", "presets", "scenarios",
+            "campaign"} <= commands
     kinds = {r.kind for r in ROWS}
-    assert {"preset", "scenario", "weights", "bounds", "plant", "checkpoint"} <= kinds
+    assert {"preset", "scenario", "weights", "bounds", "plant", "checkpoint", "campaign"} <= kinds
     assert len(ROWS) >= 60
     assert len({r.id for r in ROWS}) == len(ROWS)
     assert sum(r.subprocess for r in ROWS) >= 3

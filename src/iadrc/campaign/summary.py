@@ -8,7 +8,9 @@
   interpolation) are taken over **all** runs of a controller, a failed run
   counting as an infinite error: a quantile above the success rate is then
   infinite (reported as null, "failed" in the report), so a high percentile
-  never looks better by leaving out the crashes.
+  never looks better by leaving out the crashes. The same quantiles over the
+  successful runs alone are given beside them (``quantiles_ok``): how well
+  the controller flies when it does fly.
 * The worst runs: failed runs first (earliest stop first), then the largest
   tilt; each with its run number and the command that replays it.
 * A map (campaigns with a grid): per controller and cell, the success rate
@@ -65,7 +67,8 @@ def _quantiles(values: np.ndarray, ok: np.ndarray) -> dict[str, float | None]:
     v = np.where(np.isnan(v), np.inf, v)
     out: dict[str, float | None] = {}
     for q in QUANTILES:
-        x = float(np.quantile(v, q, method="linear")) if v.size else math.nan
+        with np.errstate(invalid="ignore"):   # inf - inf between two failed runs
+            x = float(np.quantile(v, q, method="linear")) if v.size else math.nan
         out[f"p{round(q * 100)}"] = x if math.isfinite(x) else None
     return out
 
@@ -85,7 +88,8 @@ def summarise(plan: Plan, table: pa.Table) -> dict[str, Any]:
         ``campaign``, ``runs``, ``parameters`` and ``controllers``: per
         controller label (:func:`controller_label`) ``runs``, ``ok``,
         ``success_rate``, ``wilson95`` ``[low, high]``, ``statuses`` (counts),
-        ``quantiles`` (metric to ``{p50, p90, p99}``, null = infinite), and
+        ``quantiles`` (metric to ``{p50, p90, p99}`` over all runs, null =
+        infinite), ``quantiles_ok`` (the same over the successful runs only), and
         ``worst`` (list of ``{run, run_id, status, stop_time, max_tilt_deg,
         parameters}``).
     """
@@ -109,6 +113,9 @@ def summarise(plan: Plan, table: pa.Table) -> dict[str, Any]:
             names, counts = np.unique(status[m], return_counts=True)
             q = {name: _quantiles(_col(table, name)[m], ok) for name in metrics}
             q["peak_attitude_error_deg"] = _quantiles(att[m], ok)
+            every = np.ones(int(ok.sum()), dtype=bool)
+            q_ok = {name: _quantiles(_col(table, name)[m][ok], every) for name in metrics}
+            q_ok["peak_attitude_error_deg"] = _quantiles(att[m][ok], every)
             order = np.lexsort((-np.nan_to_num(tilt[m], nan=np.inf), stop[m], ok))
             worst = []
             for i in order[:N_WORST]:
@@ -122,7 +129,7 @@ def summarise(plan: Plan, table: pa.Table) -> dict[str, Any]:
                 "runs": n, "ok": int(ok.sum()), "success_rate": float(ok.mean()) if n else None,
                 "wilson95": [lo, hi],
                 "statuses": {str(a): int(b) for a, b in zip(names, counts, strict=True)},
-                "quantiles": q, "worst": worst,
+                "quantiles": q, "quantiles_ok": q_ok, "worst": worst,
             }
     return out
 
@@ -152,7 +159,8 @@ def map_arrays(plan: Plan, table: pa.Table) -> dict[str, dict[str, np.ndarray]]:
                 mc = m & (cell == c)
                 if mc.any():
                     succ[c] = ok[mc].mean()
-                    p90[c] = np.quantile(att[mc], 0.9, method="linear")
+                    with np.errstate(invalid="ignore"):
+                        p90[c] = np.quantile(att[mc], 0.9, method="linear")
             out[controller_label(k, pr.name)] = {"success": succ.reshape(shape),
                                                  "p90": p90.reshape(shape)}
     return out

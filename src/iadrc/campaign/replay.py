@@ -1,0 +1,136 @@
+"""Replay one run of a finished campaign, exactly, and check it against the run table.
+
+The campaign's folder holds the campaign as run (``campaign.toml``) and the
+run table; a run's number gives its draw, scenario, preset, controller and
+case (:class:`iadrc.campaign.plan.Plan`), hence its vehicle, conditions and
+random streams. Flown alone, it must give the very numbers of its row (the
+compiled loop's runs do not depend on their batch), which
+:func:`replay` checks column by column.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import config_error
+from ..io import read_toml
+from ..sim import SimResult
+from ..vocab import STATUS_NAMES
+from .plan import Plan, _fly, _metrics, make_plan, metric_names
+from .run import SPEC_FILE, read_table, table_meta
+from .spec import CampaignSpec
+
+__all__ = ["Replay", "replay", "load_folder"]
+
+
+@dataclass
+class Replay:
+    """A replayed run.
+
+    Parameters
+    ----------
+    run : int
+        Its number in the run table.
+    result : SimResult
+        The run, with its full time series.
+    row : dict
+        Its row of the run table, as stored.
+    replayed : dict
+        The same columns, recomputed now.
+    mismatched : list of str
+        Columns that differ (empty: bit-identical).
+    scenario, case : str
+        Where it flew.
+    kind, preset : str
+        Who flew it.
+    """
+
+    run: int
+    result: SimResult
+    row: dict[str, Any]
+    replayed: dict[str, Any]
+    mismatched: list[str]
+    scenario: Any
+    case_index: int
+    kind: str
+    preset: str
+
+
+def load_folder(folder: str | Path) -> tuple[Plan, Any]:
+    """The plan and the run table of a campaign's output folder.
+
+    Raises
+    ------
+    ConfigError
+        When the folder is not a finished campaign's, or its files changed
+        since (the campaign's digest differs from the table's).
+    """
+    root = Path(folder)
+    spec_path = root / SPEC_FILE
+    tables = [root / "runs.parquet", root / "runs.csv"]
+    table_path = next((p for p in tables if p.is_file()), None)
+    if not spec_path.is_file() or table_path is None:
+        raise config_error("DIR", str(root), f"the output folder of a finished campaign (with "
+                           f"{SPEC_FILE} and runs.parquet or runs.csv)")
+    spec = CampaignSpec.from_dict(read_toml(spec_path, "campaign"), path=str(spec_path))
+    plan = make_plan(spec)
+    table = read_table(table_path)
+    recorded = table_meta(table).get("digest") if table_path.suffix == ".parquet" else None
+    if recorded is not None and recorded != plan.digest:
+        raise config_error("DIR", str(root), "a campaign whose files are unchanged since it ran "
+                           "(its vehicle, conditions, scenarios or presets now differ)")
+    return plan, table
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, float) or isinstance(b, float):
+        fa, fb = float(a), float(b)
+        return (math.isnan(fa) and math.isnan(fb)) or fa == fb
+    return bool(a == b)
+
+
+def replay(folder: str | Path, run: int) -> Replay:
+    """Fly run ``run`` of the campaign in ``folder`` again, and compare it with its row.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The campaign's output folder.
+    run : int
+        The run's number (column ``run`` of the table).
+
+    Returns
+    -------
+    Replay
+
+    Raises
+    ------
+    ConfigError
+        For a folder that is not a finished campaign's, or a run number out of range.
+    """
+    plan, table = load_folder(folder)
+    if not 0 <= run < plan.n_runs:
+        raise config_error("RUN", run, f"a run number in 0..{plan.n_runs - 1}")
+    g, off = divmod(run, plan.runs_per_draw)
+    jobs = list(plan.jobs())
+    job = jobs[off]
+    _, sc, preset, kind, ci = job
+    res = _fly(plan, sc, [job], range(g, g + 1), [plan.world(g)])
+    runs = table.column("run").to_numpy()
+    idx = int(np.flatnonzero(runs == run)[0])
+    stored = {c: table.column(c)[idx].as_py() for c in table.column_names}
+    mets = {m: np.full(1, np.nan) for m in metric_names(plan.scenarios)}
+    _metrics(res, sc, np.zeros(1, dtype=np.int64), np.array([ci]), mets)
+    now: dict[str, Any] = {"status": STATUS_NAMES[int(res.status[0])],
+                           "stop_time": float(res.stop_time[0]),
+                           "run_id": plan.run_id(g, sc.name, sc.cases[ci].name)}
+    now.update({m: float(v[0]) for m, v in mets.items()})
+    now.update({n: x for n, (x, _) in plan.values(g).items()})
+    bad = [c for c, v in now.items() if c in stored and not _same(stored[c], v)]
+    single = replace(sc, cases=(sc.cases[ci],))
+    return Replay(run, res, stored, now, bad, single, ci, kind, preset.name)

@@ -1,0 +1,188 @@
+"""Campaigns end to end: chunking, resume after an interruption or a kill, replay, Dask.
+
+Every comparison is between two independent executions (different chunking,
+a killed and resumed run against an uninterrupted one, a single replayed run
+against its batch, a Dask cluster against this process), all required to be
+bit-identical.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+import iadrc.campaign.plan as plan_mod
+from iadrc.campaign import CampaignSpec, make_plan
+from iadrc.campaign.replay import replay
+from iadrc.campaign.run import read_table, run_campaign, table_meta
+from iadrc.errors import ConfigError
+from iadrc.outdir import OutputFolder
+
+SPEC = {
+    "name": "tiny",
+    "seed": 4,
+    "scenarios": ["disturbance-roll-pitch"],
+    "samples": 3,
+    "sampler": "lhs",
+    "chunk_runs": 3,
+    "vary": {"vehicle.m": {"dist": "uniform", "low": 0.7, "high": 1.3, "relative": True},
+             "sensors.noise_scale": {"dist": "lognormal", "median": 1.0, "sigma": 0.3}},
+    "grid": {"vehicle.tau": {"values": [0.01, 0.06]}},
+}
+
+
+def _spec(tmp_path: Path, **change) -> Path:
+    import tomli_w
+
+    p = tmp_path / f"spec-{len(list(tmp_path.glob('spec-*')))}.toml"
+    p.write_bytes(tomli_w.dumps({**SPEC, **change}).encode())
+    return p
+
+
+def _run(spec, out: Path, **kw):
+    return run_campaign(spec, OutputFolder(out).check(), progress=False, **kw)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("ref")
+    spec = _spec(tmp)
+    res = _run(spec, tmp / "out")
+    return spec, tmp / "out", res
+
+
+def test_runs_statuses_and_provenance(reference):
+    spec, out, res = reference
+    t = res.table
+    assert t.num_rows == res.plan.n_runs == 2 * 3 * 3
+    assert sorted(set(t.column("controller").to_pylist())) == ["iadrc", "lpid", "nlpid"]
+    assert list(t.column("run").to_pylist()) == list(range(t.num_rows))
+    meta = table_meta(pq.read_table(out / "runs.parquet"))
+    assert meta["digest"] == res.plan.digest and meta["seed"] == 4 and meta["runs"] == 18
+    assert "iadrc_version" in meta
+    # every controller of a draw met the same noise; the slow-motor cell is a different world
+    ids = t.column("run_id").to_numpy().reshape(-1, 3)
+    assert np.all(ids == ids[:, :1])
+    stop = t.column("stop_time").to_numpy()
+    status = np.array(t.column("status").to_pylist())
+    assert np.all((status == "ok") == (stop == 50.0))
+
+
+def test_chunking_does_not_change_a_row(reference, tmp_path):
+    _, _, res = reference
+    other = _run(_spec(tmp_path, chunk_runs=1000), tmp_path / "one-chunk")
+    assert other.plan.n_chunks == 1 and res.plan.n_chunks == 6
+    assert other.table.drop_columns([]).equals(res.table)
+
+
+def test_interrupted_then_resumed_equals_uninterrupted(reference, tmp_path, monkeypatch):
+    spec, _, res = reference
+    real = plan_mod.run_chunk
+    calls = []
+
+    def stop_at_third(plan, c):
+        calls.append(c)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(plan, c)
+
+    monkeypatch.setattr("iadrc.campaign.run.run_chunk", stop_at_third)
+    part = _run(spec, tmp_path / "out")
+    assert part.interrupted and part.chunks_run == 2
+    assert len(list((tmp_path / "out" / "chunks").glob("chunk-*.parquet"))) == 2
+    assert not (tmp_path / "out" / "runs.parquet").exists()
+    monkeypatch.setattr("iadrc.campaign.run.run_chunk", real)
+    again = _run(spec, tmp_path / "out")
+    assert (again.chunks_reused, again.chunks_run) == (2, 4)
+    assert again.table.equals(res.table)
+
+
+def test_killed_process_resumes_to_the_same_table(reference, tmp_path):
+    spec, _, res = reference
+    out = tmp_path / "killed"
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    cmd = [sys.executable, "-m", "iadrc", "campaign", str(spec), "--out", str(out), "--quiet"]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    chunks = out / "chunks"
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline and len(list(chunks.glob("chunk-*.parquet"))) < 2:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    kept = len(list(chunks.glob("chunk-*.parquet")))
+    assert 2 <= kept < 6, "the kill came too late to test a resume"
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert f"({kept} reused)" in done.stdout
+    assert read_table(out / "runs.parquet").equals(res.table)
+    assert not list(out.rglob(".*.part"))
+
+
+def test_replay_is_bit_identical_and_a_changed_row_is_noticed(reference, tmp_path):
+    _, out, res = reference
+    for run in (0, 7, 17):
+        rep = replay(out, run)
+        assert rep.mismatched == [], rep.mismatched
+        assert rep.replayed["status"] == res.table.column("status")[run].as_py()
+        assert rep.result.n_runs == 1 and rep.result.states.shape[1] == 5001
+    with pytest.raises(ConfigError, match="RUN"):
+        replay(out, 18)
+    # a tampered table is noticed column by column
+    import pyarrow as pa
+    t = pq.read_table(out / "runs.parquet")
+    col = t.column("max_tilt_deg").to_numpy().copy()
+    col[7] += 1e-12
+    t2 = t.set_column(t.column_names.index("max_tilt_deg"), "max_tilt_deg", pa.array(col))
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "campaign.toml").write_bytes((out / "campaign.toml").read_bytes())
+    pq.write_table(t2, bad / "runs.parquet")
+    assert replay(bad, 7).mismatched == ["max_tilt_deg"]
+
+
+def test_csv_format_holds_the_same_numbers(reference, tmp_path):
+    spec, _, res = reference
+    other = _run(spec, tmp_path / "csv", fmt="csv")
+    t = read_table(tmp_path / "csv" / "runs.csv")
+    assert t.num_rows == res.table.num_rows
+    for c in ("stop_time", "max_tilt_deg", "peak_error_phi", "vehicle.m"):
+        assert np.array_equal(t.column(c).to_numpy(), res.table.column(c).to_numpy()), c
+    assert other.table.equals(res.table)
+
+
+def test_dask_local_cluster_equals_local_run(reference):
+    distributed = pytest.importorskip("distributed", reason="the dask extra is not installed")
+    spec, _, res = reference
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        import tempfile
+        with tempfile.TemporaryDirectory() as d:
+            on_dask = _run(spec, Path(d) / "out", scheduler=client)
+            assert on_dask.where == cluster.scheduler_address
+            workers = set(client.run(os.getpid).values())
+    assert on_dask.table.equals(res.table)
+    assert len(workers) == 2 and os.getpid() not in workers
+
+
+def test_unreachable_scheduler_is_a_config_error(reference, tmp_path):
+    pytest.importorskip("distributed", reason="the dask extra is not installed")
+    spec, _, _ = reference
+    with pytest.raises(ConfigError, match="scheduler"):
+        _run(spec, tmp_path / "x", scheduler="tcp://127.0.0.1:1")
+
+
+def test_plan_is_the_same_from_the_saved_campaign_file(reference):
+    from iadrc.io import read_toml
+    _, out, res = reference
+    saved = CampaignSpec.from_dict(read_toml(out / "campaign.toml", "campaign"),
+                                   path=str(out / "campaign.toml"))
+    assert make_plan(saved).digest == res.plan.digest

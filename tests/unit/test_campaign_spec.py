@@ -1,0 +1,239 @@
+"""Campaign files, distributions, samplers, parameters and the Wilson interval.
+
+References are independent of the code under test: scipy.stats' own moments,
+the Wilson interval as the roots of its defining quadratic, the stratification
+property of Sobol and Latin hypercube points, hand-computed vehicle changes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from iadrc.campaign import (
+    CampaignSpec,
+    Distribution,
+    apply_values,
+    campaign_names,
+    draw_unit,
+    load_campaign,
+    make_plan,
+    wilson_interval,
+)
+from iadrc.conditions import load_conditions, load_vehicle
+from iadrc.errors import ConfigError
+
+# --- distributions ------------------------------------------------------------------
+
+
+def _draw(entry, n=40000, seed=5):
+    d = Distribution.from_value("vary.x", entry)
+    return d.ppf(draw_unit("random", n, 1, seed)[:, 0])
+
+
+def test_uniform_moments():
+    x = _draw({"dist": "uniform", "low": 2.0, "high": 5.0})
+    assert x.min() >= 2.0 and x.max() <= 5.0
+    assert x.mean() == pytest.approx(3.5, abs=0.02)
+    assert x.var() == pytest.approx(9.0 / 12.0, rel=0.03)
+
+
+def test_normal_moments():
+    x = _draw({"dist": "normal", "mean": -1.0, "std": 0.5})
+    assert x.mean() == pytest.approx(-1.0, abs=0.01)
+    assert x.std() == pytest.approx(0.5, rel=0.02)
+    assert stats.kstest(x, stats.norm(-1.0, 0.5).cdf).pvalue > 1e-3
+
+
+def test_lognormal_median_and_log_spread():
+    x = _draw({"dist": "lognormal", "median": 3.0, "sigma": 0.5})
+    assert np.median(x) == pytest.approx(3.0, rel=0.02)
+    assert np.log(x).std() == pytest.approx(0.5, rel=0.02)
+    # scipy's lognorm with s = sigma, scale = median has mean median exp(sigma^2 / 2)
+    assert x.mean() == pytest.approx(stats.lognorm(0.5, scale=3.0).mean(), rel=0.02)
+
+
+def test_truncnormal_bounds_and_mean_against_scipy():
+    x = _draw({"dist": "truncnormal", "mean": 1.0, "std": 1.0, "low": 0.5, "high": 3.0})
+    assert x.min() >= 0.5 and x.max() <= 3.0
+    ref = stats.truncnorm(-0.5, 2.0, loc=1.0, scale=1.0)
+    assert x.mean() == pytest.approx(ref.mean(), abs=0.01)
+    assert x.std() == pytest.approx(ref.std(), rel=0.03)
+
+
+def test_choice_frequencies_and_fixed():
+    x = _draw({"dist": "choice", "values": [0, 1, 2]}, n=30000)
+    freq = np.array([(x == v).mean() for v in (0, 1, 2)])
+    assert set(np.unique(x)) == {0.0, 1.0, 2.0}
+    assert np.allclose(freq, 1 / 3, atol=0.015)
+    d = Distribution.from_value("vary.x", 0.25)
+    assert not d.random and np.all(d.ppf(np.array([0.0, 0.7])) == 0.25)
+
+
+@pytest.mark.parametrize(("entry", "key"), [
+    ({"dist": "gamma", "k": 1}, "vary.x.dist"),
+    ({"dist": "uniform", "low": 1.0}, "vary.x.high"),
+    ({"dist": "uniform", "low": 2.0, "high": 1.0}, "vary.x.high"),
+    ({"dist": "normal", "mean": 0.0, "std": 0.0}, "vary.x.std"),
+    ({"dist": "normal", "mean": 0.0, "std": 1.0, "low": 0.0}, "vary.x.low"),
+    ({"dist": "lognormal", "median": -1.0, "sigma": 1.0}, "vary.x.median"),
+    ({"dist": "choice", "values": []}, "vary.x.values"),
+    ({"dist": "uniform", "low": 0.0, "high": math.inf}, "vary.x.high"),
+    ({"dist": "uniform", "low": 0.0, "high": 1.0, "relative": "yes"}, "vary.x.relative"),
+    ("many", "vary.x"),
+])
+def test_bad_distributions_name_the_key(entry, key):
+    with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+        Distribution.from_value("vary.x", entry)
+
+
+# --- samplers -----------------------------------------------------------------------
+
+
+def test_sobol_points_are_balanced_in_every_dimension():
+    n = 64
+    u = draw_unit("sobol", n, 3, seed=11)
+    for j in range(3):
+        # a (0, m, s)-net in base 2: each of the n intervals [k/n, (k+1)/n) holds one point
+        counts = np.bincount((u[:, j] * n).astype(int), minlength=n)
+        assert np.all(counts == 1)
+    # and in 2-D, each of the 8 x 8 squares holds one point (t = 0 for the first two)
+    cells = (u[:, 0] * 8).astype(int) * 8 + (u[:, 1] * 8).astype(int)
+    assert np.all(np.bincount(cells, minlength=64) == 1)
+
+
+def test_latin_hypercube_strata():
+    n = 50
+    u = draw_unit("lhs", n, 4, seed=2)
+    for j in range(4):
+        assert np.all(np.bincount((u[:, j] * n).astype(int), minlength=n) == 1)
+
+
+def test_random_points_are_not_stratified_and_seeds_reproduce():
+    u = draw_unit("random", 64, 2, seed=3)
+    assert np.bincount((u[:, 0] * 64).astype(int), minlength=64).max() > 1
+    for s in ("random", "sobol", "lhs"):
+        assert np.array_equal(draw_unit(s, 16, 2, 7), draw_unit(s, 16, 2, 7))
+        assert not np.array_equal(draw_unit(s, 16, 2, 7), draw_unit(s, 16, 2, 8))
+
+
+# --- Wilson ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(("k", "n"), [(8, 10), (0, 20), (20, 20), (517, 1000), (1, 3)])
+def test_wilson_interval_is_the_root_pair_of_its_quadratic(k, n):
+    z = stats.norm.ppf(0.975)
+    p = k / n
+    # |p - q| = z sqrt(q (1 - q) / n)  <=>  (1 + z^2/n) q^2 - (2p + z^2/n) q + p^2 = 0
+    roots = np.sort(np.roots([1 + z * z / n, -(2 * p + z * z / n), p * p]).real)
+    lo, hi = wilson_interval(k, n)
+    assert lo == pytest.approx(max(roots[0], 0.0), abs=1e-12)
+    assert hi == pytest.approx(min(roots[1], 1.0), abs=1e-12)
+
+
+def test_wilson_known_value_and_empty():
+    # 8 of 10: 0.4902 .. 0.9433 (Wilson score interval, 95 %)
+    lo, hi = wilson_interval(8, 10)
+    assert (round(lo, 4), round(hi, 4)) == (0.4902, 0.9433)
+    assert wilson_interval(0, 0) == (0.0, 1.0)
+
+
+# --- parameters -----------------------------------------------------------------------
+
+
+def test_thrust_to_weight_is_of_the_vehicle_as_flown():
+    v0, c0 = load_vehicle("paper"), load_conditions("realistic")
+    v, c = apply_values(v0, c0, {"vehicle.m": (1.5, True), "vehicle.thrust_to_weight": (2.0, False),
+                                 "vehicle.tau": (0.03, False)})
+    assert v.m == pytest.approx(1.5 * v0.m)
+    assert 4 * v.b * v.omega_max ** 2 == pytest.approx(2.0 * v.m * v.g, rel=1e-12)
+    assert v.tau_up == v.tau_down == 0.03
+    assert (v0.m, v0.tau_up) == (load_vehicle("paper").m, load_vehicle("paper").tau_up)
+    assert c is c0
+
+
+def test_sensor_wind_and_fault_changes():
+    v0, c0 = load_vehicle("paper"), load_conditions("realistic")
+    _, c = apply_values(v0, c0, {"sensors.noise_scale": (2.0, False),
+                                 "sensors.delay": (2.0, False),
+                                 "wind.w20": (6.0, False),
+                                 "wind.gust.amplitude": (4.0, False),
+                                 "fault.remaining": (0.5, False)})
+    assert np.allclose(c.sensors.noise_std, 2.0 * np.array(c0.sensors.noise_std))
+    assert c.sensors.delay == 2 and c.wind.dryden.w20 == 6.0
+    (g,) = c.wind.gusts
+    assert g.amplitude == (4.0, 0.0, 0.0) and (g.start, g.length) == (20.0, 3.0)
+    (f,) = c.faults
+    assert (f.rotor, f.time, f.remaining) == (1, 20.0, 0.5)
+    with pytest.raises(ConfigError, match="whole number"):
+        apply_values(v0, c0, {"sensors.delay": (1.5, False)})
+    with pytest.raises(ConfigError, match="thrust_to_weight"):
+        apply_values(v0, c0, {"vehicle.thrust_to_weight": (0.9, False)})
+
+
+# --- the campaign file ------------------------------------------------------------------
+
+BASE = {"scenarios": ["disturbance-roll-pitch"], "samples": 4,
+        "vary": {"vehicle.m": {"dist": "uniform", "low": 0.8, "high": 1.2, "relative": True}}}
+
+
+@pytest.mark.parametrize(("change", "key"), [
+    ({"colour": "red"}, "colour"),
+    ({"sampler": "halton"}, "sampler"),
+    ({"controllers": ["pid"]}, r"controllers\[0\]"),
+    ({"samples": 0}, "samples"),
+    ({"vary": {"vehicle.mass": 1.0}}, r"vary\.vehicle\.mass"),
+    ({"grid": {"vehicle.m": {"values": [0.9, 1.0]}}}, r"grid\.vehicle\.m"),
+    ({"grid": {"vehicle.tau": {"low": 0.01, "high": 0.02, "n": 1}}}, r"grid\.vehicle\.tau\.n"),
+    ({"grid": {"vehicle.tau": {"values": [0.01, 0.01]}}}, r"grid\.vehicle\.tau\.values"),
+    ({"grid": {"vehicle.tau": {"values": [0.01]}, "vehicle.l": {"values": [0.2]},
+               "vehicle.b": {"values": [1e-4]}}}, "grid"),
+    ({"conditions": "ideal", "vary": {"wind.w20": 3.0}}, r"vary\.wind\.w20"),
+    ({"conditions": "ideal", "vary": {"fault.time": 3.0}}, r"vary\.fault\.time"),
+    ({"presets": ["no-such-preset"]}, "presets"),
+    ({"cluster": {"scheduler": ""}}, r"cluster\.scheduler"),
+    ({"samples": 10**7}, "samples"),
+])
+def test_bad_campaign_files_name_the_key(change, key):
+    with pytest.raises(ConfigError, match=key):
+        CampaignSpec.from_dict({**BASE, **change})
+
+
+def test_a_drawn_value_that_is_not_allowed_is_refused_before_any_run():
+    spec = CampaignSpec.from_dict({**BASE, "vary": {
+        "vehicle.m": {"dist": "normal", "mean": 1.0, "std": 3.0, "relative": True}}})
+    with pytest.raises(ConfigError, match=r"body\.m"):
+        make_plan(spec)
+
+
+def test_packaged_campaigns_load_and_round_trip():
+    assert set(campaign_names()) >= {"payload-and-motors", "gusty-day"}
+    for name in campaign_names():
+        spec = load_campaign(name)
+        again = CampaignSpec.from_dict(spec.to_dict(), name=spec.name)
+        assert again == spec and again.digest() == spec.digest()
+    pm = load_campaign("payload-and-motors")
+    assert [a.name for a in pm.grid] == ["vehicle.thrust_to_weight", "vehicle.tau"]
+    assert min(pm.grid[0].values) == 1.8 and max(pm.grid[0].values) == 4.0
+    assert min(pm.grid[1].values) == 0.005 and max(pm.grid[1].values) == 0.04
+    assert pm.vary["vehicle.m"].support() == (0.5, 1.5) and pm.vary["vehicle.m"].relative
+
+
+def test_plan_layout_common_random_numbers_and_chunks():
+    spec = CampaignSpec.from_dict({**BASE, "chunk_runs": 7,
+                                   "grid": {"vehicle.tau": {"values": [0.01, 0.02, 0.03]}}})
+    plan = make_plan(spec)
+    assert plan.runs_per_draw == 3 and plan.n_draws == 12 and plan.n_runs == 36
+    assert plan.draws_per_chunk == 2 and plan.n_chunks == 6
+    covered = [g for c in range(plan.n_chunks) for g in plan.chunk_draws(c)]
+    assert covered == list(range(12))
+    # the same draw in every cell: same mass, same noise; the cell changes tau only
+    a, b = plan.values(1), plan.values(1 + 4)
+    assert a["vehicle.m"] == b["vehicle.m"] and a["vehicle.tau"] != b["vehicle.tau"]
+    assert plan.run_id(1, "s", "c") == plan.run_id(5, "s", "c") != plan.run_id(2, "s", "c")
+    # a different seed changes the draws
+    other = make_plan(CampaignSpec.from_dict({**BASE, "seed": 9}))
+    assert other.draws[0, 0] != make_plan(CampaignSpec.from_dict(BASE)).draws[0, 0]
