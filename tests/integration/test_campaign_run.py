@@ -66,7 +66,9 @@ def test_runs_statuses_and_provenance(reference):
     assert sorted(set(t.column("controller").to_pylist())) == ["iadrc", "lpid", "nlpid"]
     assert list(t.column("run").to_pylist()) == list(range(t.num_rows))
     meta = table_meta(pq.read_table(out / "runs.parquet"))
-    assert meta["digest"] == res.plan.digest and meta["seed"] == 4 and meta["runs"] == 18
+    assert meta["digest"] == res.plan.digest
+    assert meta["seed"] == 4
+    assert meta["runs"] == 18
     assert "iadrc_version" in meta
     # every controller of a draw met the same noise; the slow-motor cell is a different world
     ids = t.column("run_id").to_numpy().reshape(-1, 3)
@@ -79,7 +81,8 @@ def test_runs_statuses_and_provenance(reference):
 def test_chunking_does_not_change_a_row(reference, tmp_path):
     _, _, res = reference
     other = _run(_spec(tmp_path, chunk_runs=1000), tmp_path / "one-chunk")
-    assert other.plan.n_chunks == 1 and res.plan.n_chunks == 6
+    assert other.plan.n_chunks == 1
+    assert res.plan.n_chunks == 6
     assert other.table.drop_columns([]).equals(res.table)
 
 
@@ -96,7 +99,8 @@ def test_interrupted_then_resumed_equals_uninterrupted(reference, tmp_path, monk
 
     monkeypatch.setattr("iadrc.campaign.run.run_chunk", stop_at_third)
     part = _run(spec, tmp_path / "out")
-    assert part.interrupted and part.chunks_run == 2
+    assert part.interrupted
+    assert part.chunks_run == 2
     assert len(list((tmp_path / "out" / "chunks").glob("chunk-*.parquet"))) == 2
     assert not (tmp_path / "out" / "runs.parquet").exists()
     monkeypatch.setattr("iadrc.campaign.run.run_chunk", real)
@@ -109,12 +113,15 @@ def test_killed_process_resumes_to_the_same_table(reference, tmp_path):
     spec, _, res = reference
     out = tmp_path / "killed"
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    cmd = [sys.executable, "-m", "iadrc", "campaign", str(spec), "--out", str(out), "--quiet"]
+    exe = str(Path(sys.executable).parent / "iadrc")
+    cmd = [exe, "campaign", str(spec), "--out", str(out), "--quiet"]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     chunks = out / "chunks"
     deadline = time.monotonic() + 240
-    while time.monotonic() < deadline and len(list(chunks.glob("chunk-*.parquet"))) < 2:
+    while (time.monotonic() < deadline and proc.poll() is None
+           and len(list(chunks.glob("chunk-*.parquet"))) < 2):
         time.sleep(0.05)
+    assert proc.poll() is None, proc.stderr.read().decode() if proc.stderr else ""
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     kept = len(list(chunks.glob("chunk-*.parquet")))
@@ -132,7 +139,8 @@ def test_replay_is_bit_identical_and_a_changed_row_is_noticed(reference, tmp_pat
         rep = replay(out, run)
         assert rep.mismatched == [], rep.mismatched
         assert rep.replayed["status"] == res.table.column("status")[run].as_py()
-        assert rep.result.n_runs == 1 and rep.result.states.shape[1] == 5001
+        assert rep.result.n_runs == 1
+        assert rep.result.states.shape[1] == 5001
     with pytest.raises(ConfigError, match="RUN"):
         replay(out, 18)
     # a tampered table is noticed column by column
@@ -170,7 +178,8 @@ def test_dask_local_cluster_equals_local_run(reference):
             assert on_dask.where == cluster.scheduler_address
             workers = set(client.run(os.getpid).values())
     assert on_dask.table.equals(res.table)
-    assert len(workers) == 2 and os.getpid() not in workers
+    assert len(workers) == 2
+    assert os.getpid() not in workers
 
 
 def test_unreachable_scheduler_is_a_config_error(reference, tmp_path):

@@ -36,7 +36,8 @@ def _draw(entry, n=40000, seed=5):
 
 def test_uniform_moments():
     x = _draw({"dist": "uniform", "low": 2.0, "high": 5.0})
-    assert x.min() >= 2.0 and x.max() <= 5.0
+    assert x.min() >= 2.0
+    assert x.max() <= 5.0
     assert x.mean() == pytest.approx(3.5, abs=0.02)
     assert x.var() == pytest.approx(9.0 / 12.0, rel=0.03)
 
@@ -58,7 +59,8 @@ def test_lognormal_median_and_log_spread():
 
 def test_truncnormal_bounds_and_mean_against_scipy():
     x = _draw({"dist": "truncnormal", "mean": 1.0, "std": 1.0, "low": 0.5, "high": 3.0})
-    assert x.min() >= 0.5 and x.max() <= 3.0
+    assert x.min() >= 0.5
+    assert x.max() <= 3.0
     ref = stats.truncnorm(-0.5, 2.0, loc=1.0, scale=1.0)
     assert x.mean() == pytest.approx(ref.mean(), abs=0.01)
     assert x.std() == pytest.approx(ref.std(), rel=0.03)
@@ -70,7 +72,8 @@ def test_choice_frequencies_and_fixed():
     assert set(np.unique(x)) == {0.0, 1.0, 2.0}
     assert np.allclose(freq, 1 / 3, atol=0.015)
     d = Distribution.from_value("vary.x", 0.25)
-    assert not d.random and np.all(d.ppf(np.array([0.0, 0.7])) == 0.25)
+    assert not d.random
+    assert np.all(d.ppf(np.array([0.0, 0.7])) == 0.25)
 
 
 @pytest.mark.parametrize(("entry", "key"), [
@@ -144,12 +147,14 @@ def test_wilson_known_value_and_empty():
 # --- parameters -----------------------------------------------------------------------
 
 
-def test_thrust_to_weight_is_of_the_vehicle_as_flown():
+def test_thrust_to_weight_sizes_the_motors_at_the_nominal_mass():
     v0, c0 = load_vehicle("paper"), load_conditions("realistic")
     v, c = apply_values(v0, c0, {"vehicle.m": (1.5, True), "vehicle.thrust_to_weight": (2.0, False),
                                  "vehicle.tau": (0.03, False)})
     assert v.m == pytest.approx(1.5 * v0.m)
-    assert 4 * v.b * v.omega_max ** 2 == pytest.approx(2.0 * v.m * v.g, rel=1e-12)
+    # 4 b omega_max^2 = 2 m_nominal g: with the payload the vehicle flies at 2 / 1.5
+    assert 4 * v.b * v.omega_max ** 2 == pytest.approx(2.0 * v0.m * v.g, rel=1e-12)
+    assert v.thrust_to_weight == pytest.approx(2.0 / 1.5, rel=1e-12)
     assert v.tau_up == v.tau_down == 0.03
     assert (v0.m, v0.tau_up) == (load_vehicle("paper").m, load_vehicle("paper").tau_up)
     assert c is c0
@@ -163,9 +168,11 @@ def test_sensor_wind_and_fault_changes():
                                  "wind.gust.amplitude": (4.0, False),
                                  "fault.remaining": (0.5, False)})
     assert np.allclose(c.sensors.noise_std, 2.0 * np.array(c0.sensors.noise_std))
-    assert c.sensors.delay == 2 and c.wind.dryden.w20 == 6.0
+    assert c.sensors.delay == 2
+    assert c.wind.dryden.w20 == 6.0
     (g,) = c.wind.gusts
-    assert g.amplitude == (4.0, 0.0, 0.0) and (g.start, g.length) == (20.0, 3.0)
+    assert g.amplitude == (4.0, 0.0, 0.0)
+    assert (g.start, g.length) == (20.0, 3.0)
     (f,) = c.faults
     assert (f.rotor, f.time, f.remaining) == (1, 20.0, 0.5)
     with pytest.raises(ConfigError, match="whole number"):
@@ -214,25 +221,33 @@ def test_packaged_campaigns_load_and_round_trip():
     for name in campaign_names():
         spec = load_campaign(name)
         again = CampaignSpec.from_dict(spec.to_dict(), name=spec.name)
-        assert again == spec and again.digest() == spec.digest()
+        assert again == spec
+        assert again.digest() == spec.digest()
     pm = load_campaign("payload-and-motors")
     assert [a.name for a in pm.grid] == ["vehicle.thrust_to_weight", "vehicle.tau"]
-    assert min(pm.grid[0].values) == 1.8 and max(pm.grid[0].values) == 4.0
-    assert min(pm.grid[1].values) == 0.005 and max(pm.grid[1].values) == 0.04
-    assert pm.vary["vehicle.m"].support() == (0.5, 1.5) and pm.vary["vehicle.m"].relative
+    assert min(pm.grid[0].values) == 1.8
+    assert max(pm.grid[0].values) == 4.0
+    assert min(pm.grid[1].values) == 0.005
+    assert max(pm.grid[1].values) == 0.04
+    assert pm.vary["vehicle.m"].support() == (0.5, 1.5)
+    assert pm.vary["vehicle.m"].relative
 
 
 def test_plan_layout_common_random_numbers_and_chunks():
     spec = CampaignSpec.from_dict({**BASE, "chunk_runs": 7,
                                    "grid": {"vehicle.tau": {"values": [0.01, 0.02, 0.03]}}})
     plan = make_plan(spec)
-    assert plan.runs_per_draw == 3 and plan.n_draws == 12 and plan.n_runs == 36
-    assert plan.draws_per_chunk == 2 and plan.n_chunks == 6
+    assert plan.runs_per_draw == 3
+    assert plan.n_draws == 12
+    assert plan.n_runs == 36
+    assert plan.draws_per_chunk == 2
+    assert plan.n_chunks == 6
     covered = [g for c in range(plan.n_chunks) for g in plan.chunk_draws(c)]
     assert covered == list(range(12))
     # the same draw in every cell: same mass, same noise; the cell changes tau only
     a, b = plan.values(1), plan.values(1 + 4)
-    assert a["vehicle.m"] == b["vehicle.m"] and a["vehicle.tau"] != b["vehicle.tau"]
+    assert a["vehicle.m"] == b["vehicle.m"]
+    assert a["vehicle.tau"] != b["vehicle.tau"]
     assert plan.run_id(1, "s", "c") == plan.run_id(5, "s", "c") != plan.run_id(2, "s", "c")
     # a different seed changes the draws
     other = make_plan(CampaignSpec.from_dict({**BASE, "seed": 9}))

@@ -5,10 +5,12 @@ Names are dotted paths (units SI, as in the vehicle and conditions files):
 * ``vehicle.<field>`` for ``m, Ix, Iy, Iz, b, d, l, omega_min, omega_max,
   tau_up, tau_down, motor_noise_std``; ``vehicle.tau`` sets both motor time
   constants; ``vehicle.c_lin`` / ``vehicle.c_quad`` set the drag coefficient
-  of all three body axes; ``vehicle.thrust_to_weight`` sets ``omega_max`` so
-  that ``4 b omega_max^2 = ratio m g`` with the run's (sampled) mass, so it is
-  the ratio of the vehicle as flown. It is applied after every other vehicle
-  parameter.
+  of all three body axes; ``vehicle.thrust_to_weight`` sizes the motors: it
+  sets ``omega_max`` so that ``4 b omega_max^2 = ratio m g`` with the
+  vehicle's *nominal* mass and thrust coefficient, before any other vehicle
+  parameter is applied. A sampled payload (``vehicle.m``) then lowers the
+  ratio of the vehicle as flown (``ratio m_nominal / m``), as a heavier load
+  would on a real airframe.
 * ``sensors.noise_scale`` multiplies every channel's white-noise standard
   deviation, ``sensors.walk_scale`` every random-walk intensity;
   ``sensors.noise_std.<channel>`` sets one channel's (channel names of
@@ -99,6 +101,9 @@ def check_parameter(where: str, name: str, conditions: Conditions) -> None:
 
 
 def _vehicle(v: Vehicle, values: Mapping[str, tuple[float, bool]]) -> Vehicle:
+    if "vehicle.thrust_to_weight" in values:     # the motors' size, at the nominal mass
+        x, rel = values["vehicle.thrust_to_weight"]
+        v = v.with_thrust_to_weight(v.thrust_to_weight * x if rel else x)
     changes: dict[str, Any] = {}
     for name, (x, rel) in values.items():
         f = name.split(".", 1)[1]
@@ -111,11 +116,7 @@ def _vehicle(v: Vehicle, values: Mapping[str, tuple[float, bool]]) -> Vehicle:
         targets = ("tau_up", "tau_down") if f == "tau" else (f,)
         for t in targets:
             changes[t] = getattr(v, t) * x if rel else x
-    out = v.with_changes(**changes) if changes else v
-    if "vehicle.thrust_to_weight" in values:
-        x, rel = values["vehicle.thrust_to_weight"]
-        out = out.with_thrust_to_weight(out.thrust_to_weight * x if rel else x)
-    return out
+    return v.with_changes(**changes) if changes else v
 
 
 def _scaled(base: tuple[float, ...], x: float) -> tuple[float, ...]:

@@ -230,9 +230,8 @@ def run_chunk(plan: Plan, chunk: int) -> dict[str, np.ndarray]:
         "controller": np.array([k for _ in draws for _, _, _, k, _ in jobs], dtype=object),
         "run_id": np.zeros(n, dtype=np.int64),
     }
-    for i, name in enumerate(plan.names):
+    for name in plan.names:
         out[name] = np.repeat([plan.values(g)[name][0] for g in draws], rpd)
-        del i
     status = np.zeros(n, dtype=np.int64)
     stop = np.zeros(n)
     mets = {m: np.full(n, np.nan) for m in metric_names(plan.scenarios)}

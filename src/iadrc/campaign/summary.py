@@ -30,7 +30,7 @@ from .plan import Plan
 from .sampling import wilson_interval
 
 __all__ = ["QUANTILES", "summarise", "controller_label", "map_arrays", "N_WORST",
-           "attitude_peak"]
+           "attitude_peak", "quantile_with_failures"]
 
 #: Quantiles of every metric in the summary.
 QUANTILES = (0.5, 0.9, 0.99)
@@ -62,13 +62,42 @@ def _metric_columns(table: pa.Table) -> list[str]:
             if c.startswith(("peak_error_", "itae_")) or c in ("max_tilt_deg", "saturated_share")]
 
 
+#: Stand-in for a failed run's infinite error inside ``np.quantile`` (whose linear
+#: interpolation gives NaN next to an infinity); results at or above _FAILED_AT are infinite.
+_FAILED = 1e300
+_FAILED_AT = 1e290
+
+
+def quantile_with_failures(values: np.ndarray, ok: np.ndarray, q: float) -> float:
+    """The ``q`` quantile (linear interpolation) of ``values``, a failed run counting as ``inf``.
+
+    Parameters
+    ----------
+    values : ndarray, shape (n,)
+        One metric per run (NaN for a successful run without that metric: left out).
+    ok : ndarray of bool, shape (n,)
+        Which runs succeeded.
+    q : float
+        In [0, 1].
+
+    Returns
+    -------
+    float
+        ``inf`` when the quantile reaches into the failed runs (with any weight),
+        NaN when there is no run.
+    """
+    keep = ~ok | ~np.isnan(values)
+    v = np.where(ok, values, _FAILED)[keep]
+    if not v.size:
+        return math.nan
+    x = float(np.quantile(v, q, method="linear"))
+    return math.inf if x >= _FAILED_AT else x
+
+
 def _quantiles(values: np.ndarray, ok: np.ndarray) -> dict[str, float | None]:
-    v = np.where(ok, values, np.inf)
-    v = np.where(np.isnan(v), np.inf, v)
     out: dict[str, float | None] = {}
     for q in QUANTILES:
-        with np.errstate(invalid="ignore"):   # inf - inf between two failed runs
-            x = float(np.quantile(v, q, method="linear")) if v.size else math.nan
+        x = quantile_with_failures(values, ok, q)
         out[f"p{round(q * 100)}"] = x if math.isfinite(x) else None
     return out
 
@@ -91,7 +120,7 @@ def summarise(plan: Plan, table: pa.Table) -> dict[str, Any]:
         ``quantiles`` (metric to ``{p50, p90, p99}`` over all runs, null =
         infinite), ``quantiles_ok`` (the same over the successful runs only), and
         ``worst`` (list of ``{run, run_id, status, stop_time, max_tilt_deg,
-        parameters}``).
+        parameters}``; ``iadrc campaign replay DIR RUN`` flies one again).
     """
     kinds = _col(table, "controller")
     presets = _col(table, "preset")
@@ -148,7 +177,7 @@ def map_arrays(plan: Plan, table: pa.Table) -> dict[str, dict[str, np.ndarray]]:
     presets = _col(table, "preset")
     cell = _col(table, "cell")
     ok = _col(table, "status") == "ok"
-    att = np.where(ok, attitude_peak(table), np.inf)
+    att = attitude_peak(table)
     out = {}
     for pr in plan.presets:
         for k in plan.spec.controllers:
@@ -159,8 +188,7 @@ def map_arrays(plan: Plan, table: pa.Table) -> dict[str, dict[str, np.ndarray]]:
                 mc = m & (cell == c)
                 if mc.any():
                     succ[c] = ok[mc].mean()
-                    with np.errstate(invalid="ignore"):
-                        p90[c] = np.quantile(att[mc], 0.9, method="linear")
+                    p90[c] = quantile_with_failures(att[mc], ok[mc], 0.9)
             out[controller_label(k, pr.name)] = {"success": succ.reshape(shape),
                                                  "p90": p90.reshape(shape)}
     return out
