@@ -32,7 +32,7 @@ import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 import tomli_w
 
-from .. import __version__
+from .. import __version__, budget
 from ..io import atomic_path, atomic_write
 from ..outdir import OutputFolder
 from ..progress import ProgressBar
@@ -195,6 +195,21 @@ def run_campaign(
         raise config_error("format", fmt, f"one of {list(FORMATS)}")
     plan = make_plan(spec)
     files: list[Path] = []
+    tables: dict[int, pa.Table] = {}
+    todo = []
+    for c in range(plan.n_chunks):
+        kept = _reusable(out.root / "chunks" / _chunk_name(c), plan, c)
+        if kept is not None:
+            tables[c] = kept
+        else:
+            todo.append(c)
+    reused = len(tables)
+    n_todo = sum(len(plan.chunk_draws(c)) for c in todo) * plan.runs_per_draw
+    sc0 = plan.scenarios[0]
+    budget.check(f"the campaign {spec.name!r} ({n_todo:,} runs of {sc0.duration:g} s left)",
+                 substeps=n_todo * round(sc0.duration / sc0.h))
+    for c in tables:
+        out.path("chunks", _chunk_name(c))     # kept: listed in the manifest again
     spec_path = out.path(SPEC_FILE)
     doc = spec_document(spec)
     with atomic_write(spec_path, "wb") as fh:
@@ -203,16 +218,6 @@ def run_campaign(
         tomli_w.dump(doc, fh)
     files.append(spec_path)
 
-    tables: dict[int, pa.Table] = {}
-    todo = []
-    for c in range(plan.n_chunks):
-        p = out.path("chunks", _chunk_name(c))
-        kept = _reusable(p, plan, c)
-        if kept is not None:
-            tables[c] = kept
-        else:
-            todo.append(c)
-    reused = len(tables)
     bar = ProgressBar(plan.n_chunks, start=reused, label=f"campaign {spec.name}",
                       enabled=progress, unit="chunk")
     runs_done = [0]
