@@ -603,8 +603,12 @@ def _summary_metrics(summary: dict[str, Any]) -> list[tuple[str, str]]:
     return [(n, h) for n, h in out if n in names]
 
 
-def _summary_table(summary: dict[str, Any], series: Sequence[Series]) -> str:
-    """One row per controller: runs, ok, success rate, Wilson interval, error quantiles."""
+def _summary_table(summary: dict[str, Any], series: Sequence[Series],
+                   key: str = "quantiles") -> str:
+    """One row per controller: runs, ok, success rate, Wilson interval, error quantiles.
+
+    ``key``: ``"quantiles"`` (over all runs) or ``"quantiles_ok"`` (over the runs that flew).
+    """
     metrics = _summary_metrics(summary)
     qs = [f"p{round(q * 100)}" for q in QUANTILES]
     n_q = len(qs)
@@ -625,9 +629,10 @@ def _summary_table(summary: dict[str, Any], series: Sequence[Series]) -> str:
         cells = [f"<td title='{_e(s.label)}'>{_e(s.name)}</td>",
                  f"<td class='num'>{c['runs']}</td>", f"<td class='num'>{c['ok']}</td>",
                  f"<td class='num'>{shown} [{_pct(lo)}, {_pct(hi)}]</td>"]
-        cells += [_q(c["quantiles"][m][q]) for m, _ in metrics for q in qs]
+        cells += [_q(c[key][m][q]) for m, _ in metrics for q in qs]
         rows.append(f"<tr class='controller'>{''.join(cells)}</tr>")
-    return (f"<div style='overflow-x:auto'><table class='summary' id='summary-table'><thead>"
+    ident = "summary-table" if key == "quantiles" else "summary-table-ok"
+    return (f"<div style='overflow-x:auto'><table class='summary' id='{ident}'><thead>"
             f"{top}{mid}{sub}</thead><tbody>{''.join(rows)}</tbody></table></div>")
 
 
@@ -770,6 +775,9 @@ def render_html(plan: Plan, table: pa.Table, summary: dict[str, Any],
                "run counts as an infinite error, so <span class='bad'>failed</span> means that "
                "quantile is infinite (too many runs failed for it to be finite).</p>")
     out.append(_summary_table(summary, series))
+    out.append("<p>The same quantiles over the runs that flew to the end (status ok) only: "
+               "how well each controller flies when it does fly.</p>")
+    out.append(_summary_table(summary, series, "quantiles_ok"))
     out.append("<h2 id='statuses'>Run statuses</h2>" + _status_table(summary, series))
     out.append("<h2 id='figures'>Figures</h2>")
     for f in figures:

@@ -105,8 +105,11 @@ def _print_summary(res, out: str) -> None:
         lo, hi = c["wilson95"]
         p90 = c["quantiles"]["peak_attitude_error_deg"]["p90"]
         p90s = "failed" if p90 is None else f"{p90:.3g} deg"
+        p90ok = c["quantiles_ok"]["peak_attitude_error_deg"]["p90"]
+        p90oks = "-" if p90ok is None else f"{p90ok:.3g} deg"
         print(f"  {label}: ok {c['ok']}/{c['runs']} = {100 * c['success_rate']:.1f} % "
-              f"(95 % {100 * lo:.1f}-{100 * hi:.1f} %); p90 peak attitude error {p90s}")
+              f"(95 % {100 * lo:.1f}-{100 * hi:.1f} %); p90 peak attitude error {p90s} "
+              f"(over the runs that flew: {p90oks})")
     print(f"wrote {out}/runs.{'csv' if any(f.suffix == '.csv' for f in res.files) else 'parquet'}"
           f", {out}/summary.json, {out}/report.html")
 
