@@ -138,8 +138,13 @@ def campaign_benchmark() -> dict[str, float]:
             remote = run_campaign(spec, OutputFolder(Path(d) / "dask").check(), progress=False,
                                   scheduler=client)
             dask_s = time.perf_counter() - t0
-        if not remote.table.equals(local.table):
-            raise SystemExit("the Dask campaign differs from the local one")
+        for c in local.table.column_names:    # bit for bit, NaN included
+            a = local.table.column(c).to_numpy(zero_copy_only=False)
+            b = remote.table.column(c).to_numpy(zero_copy_only=False)
+            same = (np.array_equal(a.view(np.int64), b.view(np.int64)) if a.dtype == np.float64
+                    else np.array_equal(a, b))
+            if not same:
+                raise SystemExit(f"the Dask campaign differs from the local one in {c}")
         out["campaign_dask_s"] = round(dask_s, 2)
         out["campaign_dask_overhead"] = round(dask_s / out["campaign_10k_realistic_s"], 3)
     return out

@@ -47,6 +47,21 @@ def _spec(tmp_path: Path, **change) -> Path:
     return p
 
 
+def same_table(a, b) -> bool:
+    """Bit-identical tables: same columns, same bits in every float (NaN included)."""
+    if a.column_names != b.column_names or a.num_rows != b.num_rows:
+        return False
+    for c in a.column_names:
+        x = a.column(c).to_numpy(zero_copy_only=False)
+        y = b.column(c).to_numpy(zero_copy_only=False)
+        if x.dtype == np.float64:
+            if not np.array_equal(x.view(np.int64), y.view(np.int64)):
+                return False
+        elif not np.array_equal(x, y):
+            return False
+    return True
+
+
 def _run(spec, out: Path, **kw):
     return run_campaign(spec, OutputFolder(out).check(), progress=False, **kw)
 
@@ -83,7 +98,7 @@ def test_chunking_does_not_change_a_row(reference, tmp_path):
     other = _run(_spec(tmp_path, chunk_runs=1000), tmp_path / "one-chunk")
     assert other.plan.n_chunks == 1
     assert res.plan.n_chunks == 6
-    assert other.table.drop_columns([]).equals(res.table)
+    assert same_table(other.table, res.table)
 
 
 def test_interrupted_then_resumed_equals_uninterrupted(reference, tmp_path, monkeypatch):
@@ -106,7 +121,7 @@ def test_interrupted_then_resumed_equals_uninterrupted(reference, tmp_path, monk
     monkeypatch.setattr("iadrc.campaign.run.run_chunk", real)
     again = _run(spec, tmp_path / "out")
     assert (again.chunks_reused, again.chunks_run) == (2, 4)
-    assert again.table.equals(res.table)
+    assert same_table(again.table, res.table)
 
 
 def test_killed_process_resumes_to_the_same_table(reference, tmp_path):
@@ -129,7 +144,7 @@ def test_killed_process_resumes_to_the_same_table(reference, tmp_path):
     done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     assert f"({kept} reused)" in done.stdout
-    assert read_table(out / "runs.parquet").equals(res.table)
+    assert same_table(read_table(out / "runs.parquet"), res.table)
     assert not list(out.rglob(".*.part"))
 
 
@@ -163,7 +178,7 @@ def test_csv_format_holds_the_same_numbers(reference, tmp_path):
     assert t.num_rows == res.table.num_rows
     for c in ("stop_time", "max_tilt_deg", "peak_error_phi", "vehicle.m"):
         assert np.array_equal(t.column(c).to_numpy(), res.table.column(c).to_numpy()), c
-    assert other.table.equals(res.table)
+    assert same_table(other.table, res.table)
 
 
 def test_dask_local_cluster_equals_local_run(reference):
@@ -177,7 +192,7 @@ def test_dask_local_cluster_equals_local_run(reference):
             on_dask = _run(spec, Path(d) / "out", scheduler=client)
             assert on_dask.where == cluster.scheduler_address
             workers = set(client.run(os.getpid).values())
-    assert on_dask.table.equals(res.table)
+    assert same_table(on_dask.table, res.table)
     assert len(workers) == 2
     assert os.getpid() not in workers
 
@@ -195,3 +210,34 @@ def test_plan_is_the_same_from_the_saved_campaign_file(reference):
     saved = CampaignSpec.from_dict(read_toml(out / "campaign.toml", "campaign"),
                                    path=str(out / "campaign.toml"))
     assert make_plan(saved).digest == res.plan.digest
+
+
+def test_ctrl_c_ends_a_campaign_within_a_second_and_keeps_its_chunks(tmp_path):
+    spec = _spec(tmp_path, samples=20)      # 40 chunks: the interrupt lands among them
+    out = tmp_path / "sigint"
+    exe = str(Path(sys.executable).parent / "iadrc")
+    cmd = [exe, "campaign", str(spec), "--out", str(out), "--quiet"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    chunks = out / "chunks"
+    deadline = time.monotonic() + 240
+    while (time.monotonic() < deadline and proc.poll() is None
+           and not list(chunks.glob("chunk-*.parquet"))):
+        time.sleep(0.02)
+    assert proc.poll() is None, "the campaign ended before it could be interrupted"
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    took = time.monotonic() - sent
+    assert proc.returncode == 130, err
+    assert took < 1.0, f"took {took:.2f} s after SIGINT"
+    assert "Traceback" not in err
+    assert "run the same command again" in err
+    assert not (out / "runs.parquet").exists()
+    assert not list(out.rglob(".*.part"))
+    kept = len(list(chunks.glob("chunk-*.parquet")))
+    assert 1 <= kept < 40
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr
+    assert f"({kept} reused)" in again.stdout
+    whole = _run(spec, tmp_path / "whole")
+    assert same_table(read_table(out / "runs.parquet"), whole.table)
