@@ -513,6 +513,21 @@ ROWS: list[Row] = [
     R("stability-T-1e-12-subprocess", "stability --T 1e-12", "T = 1e-12", "not meaningful",
       sub=True),
     # ---- tune: weights, bounds, checkpoint, scenario, preset, outputs -------------------
+    R("tune-campaign-with-scenario", "tune --controller lpid --campaign @camp_ok.toml "
+      "--scenario tracking --out @t.toml", "--scenario", "unset with --campaign"),
+    R("tune-campaign-with-conditions", "tune --controller lpid --campaign @camp_ok.toml "
+      "--conditions ideal --vehicle crazyflie --out @t.toml", "--vehicle", "crazyflie",
+      "unset with --campaign"),
+    R("tune-campaign-alpha-1", "tune --controller lpid --campaign @camp_ok.toml --risk cvar "
+      "--alpha 1 --out @t.toml", "alpha", "strictly between 0 and 1"),
+    R("tune-campaign-risk", "tune --controller lpid --campaign @camp_ok.toml --risk var "
+      "--out @t.toml", "invalid choice"),
+    R("tune-campaign-pareto", "tune --controller lpid --campaign @camp_ok.toml --pareto "
+      "--out @t.toml", "pareto", "weighted-sum GA"),
+    R("tune-campaign-bad-spec", "tune --controller lpid --campaign @camp_bad_dist.toml "
+      "--out @t.toml", "vary.vehicle.m.dist", "gamma", kind="campaign"),
+    R("tune-campaign-unknown", "tune --controller lpid --campaign nosuch --out @t.toml",
+      "campaign", "nosuch"),
     R("tune-population-100000", TUNE_OUT.replace("--population 6", "--population 100000"),
       "population of 100000", "GiB", "--population", "--max-memory"),
     R("tune-population-1", TUNE_OUT.replace("--population 6", "--population 1"),
@@ -662,6 +677,9 @@ ROWS: list[Row] = [
     R("campaign-format", "campaign @camp_ok.toml --format xls", "invalid choice"),
     R("campaign-out-is-file", "campaign @camp_ok.toml --out @afile", "--out", "existing file"),
     R("campaign-out-foreign-folder", "campaign @camp_ok.toml --out @foreign", "--out", MANIFEST),
+    R("campaign-seed-negative", "campaign @camp_ok.toml --seed -1 --out @out", "seed", "-1"),
+    R("campaign-presets-missing", "campaign @camp_ok.toml --presets nosuch.toml --out @out",
+      "presets", "nosuch.toml"),
     R("campaign-replay-not-a-campaign", "campaign replay @foreign 0", "DIR",
       "finished campaign"),
     R("campaign-replay-run-not-a-number", "campaign replay @foreign first", "RUN", "integer"),

@@ -44,6 +44,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="Dask scheduler address, e.g. tcp://10.0.0.1:8786 (default: the "
                    "file's [cluster] table, else this machine)")
+    p.add_argument("--seed", type=int, default=None,
+                   help="replace the file's seed (new draws and new noise: a held-out campaign)")
+    p.add_argument("--presets", default=None, metavar="P[,P...]",
+                   help="replace the file's presets (names or .toml paths, comma-separated), "
+                   "e.g. to compare a freshly tuned preset with robust")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_budget_options(p)
     p.set_defaults(func=run)
@@ -77,12 +82,14 @@ def _campaign(args: argparse.Namespace) -> int:
     from ..campaign.run import run_campaign
     from ..outdir import safe_name
 
-    spec = load_campaign(args.target[0])
-    out = args.out if args.out is not None else str(Path("results/campaign")
-                                                    / safe_name(spec.name))
+    spec = _with_overrides(load_campaign(args.target[0]), args)
+    stem = spec.name + ("" if args.seed is None else f"-seed{args.seed}")
+    out = args.out if args.out is not None else str(Path("results/campaign") / safe_name(stem))
     folder = output_folder(out, expect=("runs.parquet", "summary.json", "report.html"))
     command = " ".join(["iadrc", "campaign", args.target[0], "--out", out]
-                       + (["--format", args.format] if args.format != "parquet" else []))
+                       + (["--format", args.format] if args.format != "parquet" else [])
+                       + ([] if args.seed is None else ["--seed", str(args.seed)])
+                       + ([] if args.presets is None else ["--presets", args.presets]))
     with budget_limits(args):
         res = run_campaign(spec, folder, scheduler=args.scheduler, fmt=args.format,
                            progress=not args.quiet, report=write_report, command=command)
@@ -93,6 +100,22 @@ def _campaign(args: argparse.Namespace) -> int:
         return 130
     _print_summary(res, out)
     return 0
+
+
+def _with_overrides(spec, args: argparse.Namespace):
+    """The campaign with ``--seed`` / ``--presets`` in place of the file's, validated again."""
+    if args.seed is None and args.presets is None:
+        return spec
+    from ..campaign import CampaignSpec
+
+    d = spec.to_dict()
+    if args.seed is not None:
+        d["seed"] = args.seed
+    if args.presets is not None:
+        # paths on the command line are relative to the working folder, not to the file
+        d["presets"] = [str(Path(p).resolve()) if p.endswith(".toml") else p
+                        for p in (x.strip() for x in args.presets.split(",")) if p]
+    return CampaignSpec.from_dict(d, spec.name, path=spec.path)
 
 
 def _print_summary(res, out: str) -> None:

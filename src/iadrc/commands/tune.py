@@ -32,9 +32,17 @@ def register(sub: argparse._SubParsersAction) -> None:
         ),
     )
     p.add_argument("--controller", required=True, choices=KINDS, help="controller kind to tune")
-    p.add_argument("--scenario", default="tracking",
+    p.add_argument("--scenario", default=None,
                    help="scenario name(s) or TOML file(s), comma-separated (default tracking, "
                    "eq. 29); several: the OPI is the mean of the per-scenario OPIs")
+    p.add_argument("--campaign", default=None, metavar="SPEC",
+                   help="risk-aware tuning: fly every candidate on every draw of this campaign "
+                   "(name or .toml; its scenarios, vehicle, conditions and seed) and minimise "
+                   "--risk of the per-draw OPIs; a failed draw scores 1e5")
+    p.add_argument("--risk", choices=("mean", "cvar", "worst"), default="mean",
+                   help="risk measure over the campaign's draws (default mean)")
+    p.add_argument("--alpha", type=float, default=0.9,
+                   help="CVaR level: the mean of the worst 1 - alpha of the draws (default 0.9)")
     p.add_argument("--units", default="z,phi,theta,psi",
                    help="comma-separated units to tune and score (default z,phi,theta,psi)")
     p.add_argument("--population", type=int, default=50, help="candidates per generation (50)")
@@ -81,8 +89,17 @@ def run(args: argparse.Namespace) -> int:
     """Run the tuner; 0 on success, 1 if no feasible candidate was found, 130 if interrupted."""
     from ..tune import TuneConfig, default_checkpoint, tune
 
-    scen = "+".join(Path(s).stem if s.endswith(".toml") else s
-                    for s in args.scenario.split(",") if s.strip())
+    if args.campaign is not None:
+        for opt, given, default in (("--scenario", args.scenario, None),
+                                    ("--conditions", args.conditions, "ideal"),
+                                    ("--vehicle", args.vehicle, "paper")):
+            if given != default:
+                raise config_error(opt, given, f"unset with --campaign (the campaign names its "
+                                   f"{opt[2:]})")
+        scen = Path(args.campaign).stem if args.campaign.endswith(".toml") else args.campaign
+    else:
+        scen = "+".join(Path(s).stem if s.endswith(".toml") else s
+                        for s in (args.scenario or "tracking").split(",") if s.strip())
     out = Path("results/tune") / f"{args.controller}-{scen}.toml" if args.out is None \
         else check_output_file(args.out, "--out")
     check_output_file(out.with_suffix(".json"), "--out")
@@ -103,6 +120,9 @@ def run(args: argparse.Namespace) -> int:
         name=args.name,
         conditions=args.conditions,
         vehicle=args.vehicle,
+        campaign=args.campaign,
+        risk=args.risk,
+        alpha=args.alpha,
     )
     with budget_limits(args):
         res = tune(config, out=out, checkpoint=ckpt, resume=args.resume,
@@ -114,8 +134,14 @@ def run(args: argparse.Namespace) -> int:
     kinds = Counter(r.split(":", 1)[0] for _, _, r in res.penalties)
     print(f"controller {args.controller}, scenario {scen}, units {','.join(res.config.units)}: "
           f"{res.generation} generations x {args.population} (seed {args.seed})")
-    print(f"OPI: start {res.start_opi:.6g} -> tuned {res.best_opi:.6g}"
+    measure = "" if res.campaign is None else (
+        f" ({res.config.risk}{'' if res.config.risk != 'cvar' else f' {res.config.alpha:g}'} "
+        f"over {res.campaign['draws']} draws of {res.campaign['name']})")
+    print(f"OPI{measure}: start {res.start_opi:.6g} -> tuned {res.best_opi:.6g}"
           + ("" if not res.front else f"; Pareto front of {len(res.front)} points"))
+    if res.campaign is not None:
+        print(f"failed draws: start {res.campaign['start_fail_share']:.1%} -> tuned "
+              f"{res.campaign['final_fail_share']:.1%}")
     if kinds:
         print("penalised candidates: " + ", ".join(f"{k} {n}" for k, n in sorted(kinds.items())))
     if res.stability is not None:

@@ -53,11 +53,28 @@ so that "less bad" is better:
 
 Every penalised candidate gets a reason (``"unstable: theta closed-loop
 radius 1.0002"``, ``"diverged: case tracking/phi tilt_limit at 3.42 s"``).
+
+Over a campaign (risk-aware tuning)
+-----------------------------------
+With ``campaign`` (a :class:`iadrc.campaign.plan.Plan`), every candidate flies
+every draw of the campaign: run ``(i * D + d) * n_cases + c`` is candidate
+``i`` on draw ``d`` (the draw's vehicle and conditions, as
+:meth:`~iadrc.campaign.plan.Plan.world` makes them) and case ``c``, with the
+campaign's own run id (:meth:`~iadrc.campaign.plan.Plan.run_id`): the same
+noise for every candidate of every generation (common random numbers), and
+exactly the runs ``iadrc campaign`` flies for that draw. The OPI of each draw
+is the one above (the same fixed ideal-world normalisers); a draw on which
+any case stopped scores :data:`FEASIBLE_CAP`, and the candidate's OPI is the
+risk measure (:mod:`iadrc.tune.risk`) of its per-draw OPIs, so failed draws
+are penalised by their share. A candidate that fails EVERY draw is diverged
+(``F`` in ``[1e6, 2e6]`` as above); the controllers are built for the
+campaign's nominal vehicle and are not told the drawn one.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -74,12 +91,14 @@ from ..sim import STATUS_NAMES, SimBounds, simulate
 from ..sim.rng import derive_seed
 from ..sim.signals import effort, output, reference
 from ..vocab import UNIT_CHANNELS
+from .risk import RiskMeasure, risk_of
 from .space import SearchSpace
 
 __all__ = [
     "FEASIBLE_CAP",
     "DIVERGED_BASE",
     "UNSTABLE_BASE",
+    "MAX_BATCH_RUNS",
     "Evaluation",
     "Objective",
     "restrict_weights",
@@ -92,6 +111,8 @@ FEASIBLE_CAP = 1.0e5
 DIVERGED_BASE = 1.0e6
 #: Candidates refused by the stability check score in ``[UNSTABLE_BASE, UNSTABLE_BASE + 1e6]``.
 UNSTABLE_BASE = 2.0e6
+#: Largest number of runs simulated in one call (a campaign's candidates are split to fit).
+MAX_BATCH_RUNS = 1024
 
 
 def restrict_weights(weights: OPIWeights, units: tuple[str, ...]) -> OPIWeights:
@@ -144,7 +165,16 @@ class Evaluation:
     reasons : list of str
         ``"ok"`` or why the candidate was penalised.
     n_runs : int
-        Simulated runs (candidates that passed the stability check x cases).
+        Simulated runs (candidates that passed the stability check x cases
+        x draws).
+    per_draw : numpy.ndarray, shape (n, D)
+        The OPI of each draw (``inf`` where a case of the draw stopped, NaN
+        when not simulated); ``D = 1`` without a campaign.
+    fail_share : numpy.ndarray, shape (n,)
+        Share of the draws on which a case stopped (NaN when not simulated).
+
+    With a campaign, ``opi`` is the risk measure of the per-draw OPIs and
+    ``terms`` the mean over the draws that flew to the end.
     """
 
     F: np.ndarray
@@ -152,6 +182,8 @@ class Evaluation:
     terms: np.ndarray
     reasons: list[str]
     n_runs: int
+    per_draw: np.ndarray
+    fail_share: np.ndarray
 
     @property
     def penalised(self) -> np.ndarray:
@@ -199,6 +231,12 @@ class Objective:
     vehicle : Vehicle, optional
         The vehicle outside the ideal world (default ``"paper"``), also the
         controllers' plant model there.
+    campaign : iadrc.campaign.plan.Plan, optional
+        Fly every candidate on every draw of this campaign (risk-aware
+        tuning, see the module docstring); ``scenarios``, ``conditions`` and
+        ``vehicle`` must then be the campaign's.
+    risk : RiskMeasure, optional
+        The measure of the per-draw OPIs (default the mean); campaign only.
 
     Attributes
     ----------
@@ -227,9 +265,16 @@ class Objective:
         pareto: bool = False,
         conditions: Conditions | None = None,
         vehicle: Vehicle | None = None,
+        campaign: Any = None,
+        risk: RiskMeasure | None = None,
     ) -> None:
         scs = (scenarios,) if isinstance(scenarios, Scenario) else tuple(scenarios)
         _check_batchable(scs)
+        if campaign is not None and pareto:
+            raise config_error("pareto", True, "the weighted-sum GA when tuning over a campaign "
+                               "(the Pareto mode scores one world)")
+        self.campaign = campaign
+        self.risk = risk if risk is not None else RiskMeasure()
         self.conditions = conditions if conditions is not None else load_conditions("ideal")
         self.vehicle = vehicle if vehicle is not None else load_vehicle("paper")
         self.kind = kind
@@ -249,6 +294,14 @@ class Objective:
         self._case_ids = np.array([derive_seed(scs[i].name, scs[i].case_names[c])
                                    for i, c in self.cases], dtype=np.int64)
         self._scen_of_case = np.array([i for i, _ in self.cases])
+        self.n_draws = 1 if campaign is None else int(campaign.n_draws)
+        if campaign is not None:
+            worlds = [campaign.world(g) for g in range(self.n_draws)]
+            self._draw_vehicles = [w[0] for w in worlds for _ in self.cases]
+            self._draw_conditions = [w[1] for w in worlds for _ in self.cases]
+            self._draw_ids = np.array([campaign.run_id(g, scs[i].name, scs[i].case_names[c])
+                                       for g in range(self.n_draws) for i, c in self.cases],
+                                      dtype=np.int64)
         self.controller = build_controller(kind, start, **self._build_args)
         self.base_row = pack_params(kind, start, **self._build_args)
         refs = [scs[i].references()[c] for i, c in self.cases]
@@ -277,9 +330,14 @@ class Objective:
 
     # -- construction helpers -------------------------------------------------
     @property
+    def runs_per_candidate(self) -> int:
+        """Runs of one candidate: cases x draws."""
+        return len(self.cases) * self.n_draws
+
+    @property
     def _build_args(self) -> dict:
         """Arguments of ``pack_params``/``build_controller`` shared by every controller here."""
-        if self.conditions.is_ideal:
+        if self.conditions.is_ideal and self.campaign is None:
             return {"T": self.T, "plant": self.plant, "position_loop": self.position_loop}
         return {"T": self.T, "vehicle": self.vehicle, "position_loop": self.position_loop}
 
@@ -295,6 +353,7 @@ class Objective:
         row = pack_params(kind, preset, **args)
         ctrl = build_controller(kind, preset, **args)
         terms, status, stop = self._simulate(ctrl, row[None, :], ideal=True)
+        terms, status, stop = terms[:, 0], status[:, 0], stop[:, 0]
         label = f"{kind}:{preset.name}"
         bad = np.flatnonzero(status[0] != 0)
         if bad.size:
@@ -328,39 +387,57 @@ class Objective:
     # -- evaluation -------------------------------------------------------------
     def _simulate(self, ctrl, rows: np.ndarray, ideal: bool = False
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Run ``rows`` (n, N_PARAMS) on every selected case in ONE simulate call.
+        """Run ``rows`` (n, N_PARAMS) on every selected case (and draw), batched.
 
-        ``ideal``: in the paper's world whatever :attr:`conditions` are (the
-        normalisers).
+        ``ideal``: in the paper's world, on the nominal plant, whatever
+        :attr:`conditions` are (the normalisers; one draw).
 
-        Returns terms (n, n_scenarios, n_units, 3), each summed over the
-        scenario's cases, status (n, n_cases) and stop times (n, n_cases), s.
+        Returns terms (n, D, n_scenarios, n_units, 3), each summed over the
+        scenario's cases, status (n, D, n_cases) and stop times (n, D,
+        n_cases), s; ``D`` is 1 when ``ideal`` or without a campaign.
         """
+        n = rows.shape[0]
+        per = len(self.cases) * (1 if ideal else self.n_draws)
+        group = max(1, MAX_BATCH_RUNS // per) if self.campaign is not None else max(n, 1)
+        parts = [self._simulate_batch(ctrl, rows[a:a + group], ideal)
+                 for a in range(0, n, group)]
+        return tuple(np.concatenate([p[k] for p in parts]) for k in range(3))  # type: ignore
+
+    def _simulate_batch(self, ctrl, rows: np.ndarray, ideal: bool
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One simulate call of :meth:`_simulate` (see there)."""
         n, nc = rows.shape[0], len(self.cases)
+        nd = 1 if ideal else self.n_draws
         world: dict[str, Any] = {"params": self.plant}
-        if not (ideal or self.conditions.is_ideal):
+        x0, refs, scheds = self._x0, self._refs, self._scheds
+        if not ideal and self.campaign is not None:
+            # cyclic over the candidates: run (i, d, c) = (i * D + d) * nc + c
+            world = {"vehicle": self._draw_vehicles, "conditions": self._draw_conditions,
+                     "run_ids": np.tile(self._draw_ids, n)}
+            x0, refs, scheds = np.tile(x0, (nd, 1)), np.tile(refs, (nd, 1, 1)), scheds * nd
+        elif not (ideal or self.conditions.is_ideal):
             world = {"vehicle": self.vehicle, "conditions": self.conditions,
                      "run_ids": np.tile(self._case_ids, n)}
         res = simulate(
-            replace(ctrl, params=np.repeat(rows, nc, axis=0)),
+            replace(ctrl, params=np.repeat(rows, nd * nc, axis=0)),
             duration=self.duration, T=self.T, h=self.h,
-            x0=self._x0,  # cyclic: run (candidate i, case j) = row i * nc + j
-            schedule=self._scheds,
-            references=self._refs,
+            x0=x0,  # cyclic: run (candidate i, case j) = row i * nc + j
+            schedule=scheds,
+            references=refs,
             bounds=self.sim_bounds,
             record=("states", "refs", "commands"),  # all the OPI reads
             meta={"scenario": ",".join(self.scenario_names), "purpose": "tune"},
             **world,
         )
-        terms = np.zeros((n, len(self.scenarios), len(self.units), len(OPI_TERMS)))
+        terms = np.zeros((n, nd, len(self.scenarios), len(self.units), len(OPI_TERMS)))
         for j, u in enumerate(self.units):
             e = reference(res, u) - output(res, u)
             tj = opi_terms(res.t, e, effort(res, u, self._hover))
             for k, term in enumerate(OPI_TERMS):
-                per_case = np.asarray(tj[term]).reshape(n, nc)
+                per_case = np.asarray(tj[term]).reshape(n, nd, nc)
                 for si in range(len(self.scenarios)):
-                    terms[:, si, j, k] = per_case[:, self._scen_of_case == si].sum(axis=1)
-        return terms, res.status.reshape(n, nc), res.stop_time.reshape(n, nc)
+                    terms[:, :, si, j, k] = per_case[:, :, self._scen_of_case == si].sum(axis=2)
+        return (terms, res.status.reshape(n, nd, nc), res.stop_time.reshape(n, nd, nc))
 
     def _stability(self, rows: np.ndarray) -> tuple[np.ndarray, list[str], np.ndarray]:
         """Stability verdicts of the tuned IADRC units of each row.
@@ -442,33 +519,49 @@ class Objective:
                                                           1.0)
         F[~ok] = unstable_f[~ok, None]
         idx = np.flatnonzero(ok)
-        n_runs = idx.size * len(self.cases)
+        n_runs = idx.size * self.runs_per_candidate
+        per_draw = np.full((n, self.n_draws), np.nan)
+        fail_share = np.full(n, np.nan)
         if idx.size:
             t_sim, status, stop = self._simulate(self.controller, rows[idx])
-            terms[idx] = t_sim
-            o = self._scores(t_sim, self._w_opi)
+            m, nd = t_sim.shape[:2]
+            flat = t_sim.reshape((m * nd,) + t_sim.shape[2:])
+            o = self._scores(flat, self._w_opi).reshape(m, nd)
+            failed = (status != 0).any(axis=2) | ~np.isfinite(o)           # (m, D)
+            per_draw[idx] = np.where(failed, math.inf, o)
+            fail_share[idx] = failed.mean(axis=1)
+            with np.errstate(invalid="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)     # a draw-less mean is NaN
+                terms[idx] = np.nanmean(np.where(failed[:, :, None, None, None], np.nan, t_sim),
+                                        axis=1)
+            if self.campaign is not None:
+                risk = risk_of(np.where(failed, FEASIBLE_CAP, np.minimum(o, FEASIBLE_CAP)),
+                               self.risk)
             if self.pareto:
-                fo = np.column_stack([self._scores(t_sim, self._w_itae),
-                                      self._scores(t_sim, self._w_usqr)])
+                fo = np.column_stack([self._scores(flat, self._w_itae),
+                                      self._scores(flat, self._w_usqr)])
             else:
-                fo = o[:, None]
-            survived = np.mean(np.clip(stop / self.duration, 0.0, 1.0), axis=1)
+                fo = (risk if self.campaign is not None else o[:, 0])[:, None]
+            survived = np.mean(np.clip(stop / self.duration, 0.0, 1.0), axis=(1, 2))
             for a, i in enumerate(idx):
-                stopped = np.flatnonzero(status[a] != 0)
-                if stopped.size or not np.all(np.isfinite(fo[a])):
-                    s = float(survived[a]) if stopped.size else 1.0
-                    F[i] = DIVERGED_BASE * (2.0 - s)
+                lost = failed[a].all() if self.campaign is not None else failed[a, 0]
+                if lost or not np.all(np.isfinite(fo[a])):
+                    stopped = np.argwhere(status[a] != 0)
+                    F[i] = DIVERGED_BASE * (2.0 - (float(survived[a]) if stopped.size else 1.0))
                     if stopped.size:
-                        c = stopped[0]
-                        reasons[i] = (f"diverged: case {self.case_labels[c]} "
-                                      f"{STATUS_NAMES[status[a, c]]} at {stop[a, c]:.2f} s")
+                        d, c = stopped[0]
+                        first = (f"case {self.case_labels[c]} {STATUS_NAMES[status[a, d, c]]} "
+                                 f"at {stop[a, d, c]:.2f} s")
+                        reasons[i] = (f"diverged: {first}" if self.campaign is None else
+                                      f"diverged: on every draw (draw 0: {first})")
                     else:
                         reasons[i] = "diverged: non-finite OPI term"
                 else:
                     F[i] = np.minimum(fo[a], FEASIBLE_CAP)
-                    opi_v[i] = o[a]
+                    opi_v[i] = float(fo[a, 0]) if self.campaign is not None else o[a, 0]
         F = F[:, 0] if n_obj == 1 else F
-        return Evaluation(F=F, opi=opi_v, terms=terms, reasons=reasons, n_runs=n_runs)
+        return Evaluation(F=F, opi=opi_v, terms=terms, reasons=reasons, n_runs=n_runs,
+                          per_draw=per_draw, fail_share=fail_share)
 
     def terms_dict(self, terms: np.ndarray) -> dict[str, dict[str, dict[str, float]]]:
         """One candidate's terms (n_scenarios, n_units, 3) as ``{scenario: {unit: {term: v}}}``."""

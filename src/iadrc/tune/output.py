@@ -199,6 +199,7 @@ def write_report(path: str | Path, res: Any) -> Path:
         "history": res.history,
         "penalties": [{"generation": g, "index": i, "reason": r} for g, i, r in res.penalties],
         "front": res.front,
+        "campaign": getattr(res, "campaign", None),
     }
     with atomic_write(path) as fh:
         json.dump(_json_safe(data), fh, indent=1)

@@ -56,7 +56,8 @@ from ..progress import ProgressBar
 from ..scenarios import Scenario, load_scenario
 from ..vocab import UNIT_CHANNELS
 from .checkpoint import TUNING_ENTRIES, load_checkpoint, save_checkpoint
-from .objective import Objective
+from .objective import FEASIBLE_CAP, Objective
+from .risk import RiskMeasure
 from .space import Bounds, SearchSpace, load_bounds
 
 __all__ = [
@@ -117,10 +118,25 @@ class TuneConfig:
     vehicle : str, Path or Vehicle
         The vehicle outside the ideal world (default ``"paper"``); the
         controllers get its rotor limits (their mixer and observers use them).
+    campaign : str or Path, optional
+        Risk-aware tuning: a campaign file or packaged name
+        (:func:`iadrc.campaign.load_campaign`). Every candidate flies every
+        draw of the campaign (its grid cells x samples, its scenarios, its
+        nominal vehicle and conditions, its seed: common random numbers), and
+        the GA minimises ``risk`` of the per-draw OPIs
+        (:mod:`iadrc.tune.risk`). ``scenario``, ``conditions`` and ``vehicle``
+        are then the campaign's (leave them unset); its ``controllers`` and
+        ``presets`` are not used, and a run fails exactly when the campaign
+        would call it failed (the scenarios' limits; the bounds file's
+        ``[limits]`` do not apply).
+    risk : {"mean", "cvar", "worst"}
+        The risk measure over the campaign's draws (default ``mean``).
+    alpha : float
+        The CVaR level (default 0.9: the mean of the worst 10 % of draws).
     """
 
     controller: str
-    scenario: str | Path | Scenario | tuple[str | Path | Scenario, ...] = "tracking"
+    scenario: str | Path | Scenario | tuple[str | Path | Scenario, ...] | None = None
     units: tuple[str, ...] = UNIT_CHANNELS
     population: int = 50
     generations: int = 50
@@ -133,6 +149,9 @@ class TuneConfig:
     name: str | None = None
     conditions: str | Path | Conditions = "ideal"
     vehicle: str | Path | Vehicle = "paper"
+    campaign: str | Path | None = None
+    risk: str = "mean"
+    alpha: float = 0.9
 
 
 @dataclass(frozen=True)
@@ -210,6 +229,9 @@ class TuneResult:
         Files written.
     files : list of Path
         Every output file written.
+    campaign : dict or None
+        Risk-aware tuning: the campaign, the measure, and the start's and the
+        result's failure shares and per-draw OPIs (``inf`` for a failed draw).
     """
 
     config: TuneConfig
@@ -234,6 +256,7 @@ class TuneResult:
     checkpoint: Path | None = None
     out: Path | None = None
     files: list[Path] = field(default_factory=list)
+    campaign: dict[str, Any] | None = None
 
 
 # ---------------------------------------------------------------------------
@@ -300,7 +323,10 @@ def prepare(config: TuneConfig) -> _Setup:
     validate.integer("seed", config.seed, 0, 2**32 - 1)
     units = _units(config.units)
     config = replace(config, units=units)
-    scenarios = _scenarios(config.scenario)
+    risk = RiskMeasure(config.risk, config.alpha)
+    plan = _campaign_plan(config)
+    scenarios = plan.scenarios if plan is not None else _scenarios(
+        "tracking" if config.scenario is None else config.scenario)
     start = as_preset(config.preset)
     start.require(config.controller)
     weights = _weights(config.weights)
@@ -313,22 +339,30 @@ def prepare(config: TuneConfig) -> _Setup:
             raise config_error("normalise", rk, f"a controller kind among {list(KINDS)}")
         reference = (rk, as_preset(rp))
         reference[1].require(rk)
-    sim_bounds = bounds.sim_bounds(_tightest([sc.bounds for sc in scenarios]))
+    sim_bounds = _tightest([sc.bounds for sc in scenarios])
+    if plan is None:
+        # over a campaign a run fails exactly when the campaign calls it failed: the
+        # scenario's limits, not the bounds file's tighter early-stopping ones
+        sim_bounds = bounds.sim_bounds(sim_bounds)
     # pymoo's survival compares candidates pairwise: about a population^2 matrix of doubles
     budget.check(f"a GA with a population of {config.population}",
                  memory_bytes=16.0 * float(config.population) ** 2,
                  memory_hint="use a smaller --population")
-    objective = Objective(config.controller, start, scenarios, space, weights, sim_bounds,
-                          reference=reference, pareto=config.pareto,
-                          conditions=load_conditions(config.conditions),
-                          vehicle=load_vehicle(config.vehicle))
+    objective = Objective(
+        config.controller, start, scenarios, space, weights, sim_bounds,
+        reference=reference, pareto=config.pareto,
+        conditions=plan.conditions if plan is not None else load_conditions(config.conditions),
+        vehicle=plan.vehicle if plan is not None else load_vehicle(config.vehicle),
+        campaign=plan, risk=risk)
     ref_kind, ref_preset = objective.reference
     n_steps = round(objective.duration / objective.T)
     nsub = round(objective.T / objective.h)
     inner = float(np.max(itd_work(objective.base_row[None, :])))
-    runs = config.population * len(objective.cases) * config.generations
+    runs = config.population * objective.runs_per_candidate * config.generations
+    draws = "" if plan is None else f" x {objective.n_draws} draws"
     budget.check(f"tuning ({config.generations} generations x {config.population} candidates x "
-                 f"{len(objective.cases)} cases)", substeps=runs * n_steps * (nsub + inner))
+                 f"{len(objective.cases)} cases{draws})",
+                 substeps=runs * n_steps * (nsub + inner))
     fingerprint = {
         "controller": config.controller,
         "scenario": [sc.name for sc in scenarios],
@@ -348,7 +382,24 @@ def prepare(config: TuneConfig) -> _Setup:
     if not objective.conditions.is_ideal:   # fingerprints of ideal runs stay as they were
         fingerprint["conditions_digest"] = _digest(objective.conditions.to_dict())
         fingerprint["vehicle_digest"] = _digest(objective.vehicle.to_dict())
+    if plan is not None:
+        fingerprint["campaign_digest"] = plan.digest
+        fingerprint["risk"] = risk.label
     return _Setup(config, scenarios, start, weights, bounds, space, objective, fingerprint)
+
+
+def _campaign_plan(config: TuneConfig) -> Any:
+    """The campaign's plan (all its draws), or None without ``campaign``."""
+    if config.campaign is None:
+        return None
+    from ..campaign import load_campaign, make_plan
+
+    for key, default in (("scenario", None), ("conditions", "ideal"), ("vehicle", "paper")):
+        value = getattr(config, key)
+        if value != default:
+            shown = value if isinstance(value, str | Path) else type(value).__name__
+            raise config_error(key, shown, f"unset with --campaign (the campaign names its {key})")
+    return make_plan(load_campaign(config.campaign))
 
 
 def _scenarios(spec: Any) -> tuple[Scenario, ...]:
@@ -503,20 +554,15 @@ def tune(
             pop.set("opi", ev.opi)
             pop.set("terms", ev.terms)
             pop.set("reason", np.array(ev.reasons, dtype=object))
+            pop.set("fail_share", ev.fail_share)
+            pop.set("per_draw", ev.per_draw)
             algo.tell(infills=pop)
             gen += 1
             n_eval += len(pop)
             pen = ev.penalised
             penalties.extend((gen, int(i), ev.reasons[i]) for i in np.flatnonzero(pen))
-            best = _best(algo, config.pareto)
-            entry = {
-                "generation": gen,
-                "n_eval": n_eval,
-                "best_F": float(best.F[0]),
-                "best_opi": float(best.get("opi")),
-                "n_unstable": int(sum(r.startswith("unstable") for r in ev.reasons)),
-                "n_diverged": int(sum(r.startswith("diverged") for r in ev.reasons)),
-            }
+            entry = _history_entry(gen, n_eval, _best(algo, config.pareto), ev,
+                                   obj.campaign is not None)
             history.append(entry)
             if ckpt is not None:
                 save_checkpoint(ckpt, {
@@ -561,6 +607,7 @@ def tune(
     )
     if config.pareto:
         result.start_point = obj.pareto_point(start_ev.terms[0])
+    result.campaign = _campaign_record(obj, start_ev, best)
     if feasible:
         name = config.name or "tuned"
         tuned = preset_with(setup.start, config.controller, values, name=name)
@@ -571,6 +618,41 @@ def tune(
             result.out = Path(out)
             result.files = _write_outputs(result, setup, Path(out))
     return result
+
+
+def _history_entry(gen: int, n_eval: int, best: Any, ev: Any, campaign: bool) -> dict[str, Any]:
+    """One generation's line of the history (with a campaign: the best's failure share)."""
+    entry = {
+        "generation": gen,
+        "n_eval": n_eval,
+        "best_F": float(best.F[0]),
+        "best_opi": float(best.get("opi")),
+        "n_unstable": int(sum(r.startswith("unstable") for r in ev.reasons)),
+        "n_diverged": int(sum(r.startswith("diverged") for r in ev.reasons)),
+    }
+    if campaign:
+        entry["best_fail_share"] = float(best.get("fail_share"))
+    return entry
+
+
+def _campaign_record(obj: Objective, start_ev: Any, best: Any) -> dict[str, Any] | None:
+    """The campaign entry of a result (None without a campaign)."""
+    plan = obj.campaign
+    if plan is None:
+        return None
+    return {
+        "name": plan.spec.name,
+        "digest": plan.digest,
+        "seed": plan.spec.seed,
+        "draws": obj.n_draws,
+        "risk": obj.risk.kind,
+        "alpha": obj.risk.alpha if obj.risk.kind == "cvar" else None,
+        "failed_draw_opi": FEASIBLE_CAP,
+        "start_fail_share": float(start_ev.fail_share[0]),
+        "final_fail_share": float(best.get("fail_share")),
+        "start_per_draw": [float(v) for v in start_ev.per_draw[0]],
+        "final_per_draw": [float(v) for v in best.get("per_draw")],
+    }
 
 
 def _front(algo, setup: _Setup) -> list[dict[str, Any]]:
@@ -595,6 +677,9 @@ def _stability(preset: Preset, setup: _Setup) -> list[dict[str, Any]]:
 def _description(setup: _Setup, res: TuneResult) -> str:
     c = setup.config
     mode = "NSGA-II (ITAE, USQR), least-OPI front member" if c.pareto else "GA on the OPI"
+    if res.campaign is not None:
+        mode = (f"GA on the {setup.objective.risk.label} of the OPI over the "
+                f"{res.campaign['draws']} draws of campaign {res.campaign['name']!r}")
     return (f"{c.controller} gains tuned by iadrc tune ({mode}) on "
             f"{'+'.join(setup.objective.scenario_names)}: "
             f"OPI {res.best_opi:.4g} vs {res.start_opi:.4g} for the start "
@@ -638,6 +723,8 @@ def _provenance(setup: _Setup, res: TuneResult, reason: str) -> dict[str, Any]:
             s["unit"]: {"stable": bool(s["stable"]), "radius": s["closed_loop_radius"]}
             for s in res.stability},
         "verdict": reason,
+        **({} if res.campaign is None else {"campaign": {
+            k: v for k, v in res.campaign.items() if not k.endswith("per_draw")}}),
     }
 
 
