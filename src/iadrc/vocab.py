@@ -14,8 +14,13 @@ from typing import Final
 
 __all__ = [
     "STATE_NAMES",
+    "STATE_UNITS",
     "WRENCH_NAMES",
+    "WRENCH_UNITS",
     "DISTURBANCE_NAMES",
+    "DISTURBANCE_UNITS",
+    "ROTOR_SPEED_NAMES",
+    "ROTOR_SPEED_UNIT",
     "CHANNELS",
     "UNIT_CHANNELS",
     "ANGLE_CHANNELS",
@@ -52,10 +57,21 @@ __all__ = [
 #: The 12 states: NED position (m), body velocity (m/s), Z-Y-X Euler angles (rad),
 #: body rates (rad/s).
 STATE_NAMES: Final = ("x", "y", "z", "u", "v", "w", "phi", "theta", "psi", "p", "q", "r")
+#: SI unit of each state of :data:`STATE_NAMES`.
+STATE_UNITS: Final = ("m", "m", "m", "m/s", "m/s", "m/s", "rad", "rad", "rad",
+                      "rad/s", "rad/s", "rad/s")
 #: The control wrench: total thrust (N) and body torques (N m).
 WRENCH_NAMES: Final = ("f_t", "tau_x", "tau_y", "tau_z")
+#: SI unit of each entry of :data:`WRENCH_NAMES`.
+WRENCH_UNITS: Final = ("N", "N m", "N m", "N m")
 #: The wind disturbance channels: body forces (N) and torques (N m).
 DISTURBANCE_NAMES: Final = ("f_wx", "f_wy", "f_wz", "tau_wx", "tau_wy", "tau_wz")
+#: SI unit of each entry of :data:`DISTURBANCE_NAMES`.
+DISTURBANCE_UNITS: Final = ("N", "N", "N", "N m", "N m", "N m")
+#: The rotor speeds, rotors numbered as eq. (1); unit :data:`ROTOR_SPEED_UNIT`.
+ROTOR_SPEED_NAMES: Final = ("omega_1", "omega_2", "omega_3", "omega_4")
+#: Unit of a rotor speed.
+ROTOR_SPEED_UNIT: Final = "rad/s"
 
 # --- channels ----------------------------------------------------------------
 #: Every channel with a reference, in the order of a reference row (``x, y``

@@ -5,6 +5,8 @@ Output folder (``--out``)::
     campaign.toml        the campaign as run (references resolved), for replay
     chunks/chunk-NNNNN.parquet   one per chunk, written as it finishes
     runs.parquet         the run table (or runs.csv with --format csv)
+    runs.mat             with --format mat, beside runs.parquet: the run table as a
+                         struct of columns and the summary, for MATLAB (write_mat)
     summary.json         per controller: success rate and Wilson interval,
                          metric quantiles, the worst runs (iadrc.campaign.summary)
     report.html, figures/*.png   the report (iadrc.campaign.report)
@@ -39,10 +41,11 @@ from ..progress import ProgressBar
 from .plan import Plan, make_plan, run_chunk
 from .spec import CampaignSpec, _resolve, load_campaign
 
-__all__ = ["CampaignResult", "run_campaign", "read_table", "FORMATS", "SPEC_FILE"]
+__all__ = ["CampaignResult", "run_campaign", "read_table", "write_mat", "FORMATS", "SPEC_FILE"]
 
-#: Formats of the run table.
-FORMATS = ("parquet", "csv")
+#: Formats of the run table (``mat``: ``runs.mat`` beside ``runs.parquet``, which
+#: replay reads).
+FORMATS = ("parquet", "csv", "mat")
 #: The campaign as run, in the output folder.
 SPEC_FILE = "campaign.toml"
 _META_KEY = b"iadrc"
@@ -108,6 +111,49 @@ def _write_csv(path: Path, table: pa.Table) -> None:
         pacsv.write_csv(table, str(tmp))
 
 
+def write_mat(path: Path, plan: Plan, table: pa.Table, prov: dict[str, Any]) -> Path:
+    """Write ``runs.mat``: the run table, its column names, the summary and the provenance.
+
+    Parameters
+    ----------
+    path : Path
+        The file (written atomically, :func:`iadrc.matfile.save_mat`).
+    plan : Plan
+    table : pyarrow.Table
+        The run table.
+    prov : dict
+        The provenance (:func:`provenance`).
+
+    Returns
+    -------
+    Path
+
+    Notes
+    -----
+    Variables: ``runs``, a struct of n_runs x 1 columns, one per column of
+    the table in its order (names made MATLAB-valid: ``vehicle.m`` is
+    ``vehicle_m``; text columns are cellstrs; ``struct2table(S.runs)`` is the
+    table); ``columns``, the table's own column names in the same order;
+    ``summary`` (:func:`iadrc.campaign.summary.summarise` with
+    ``json_safe=False``: ``controllers`` is a struct array, one per
+    controller, with ``label``, ``runs``, ``ok``, ``success_rate``,
+    ``wilson95`` ``[low; high]``, ``statuses``, ``quantiles`` and
+    ``quantiles_ok`` (metric to ``p50``, ``p90``, ``p99``, ``Inf`` where the
+    quantile reaches into the failed runs) and ``worst``); ``provenance``.
+    """
+    from ..matfile import mat_provenance, save_mat
+    from .summary import summarise
+
+    summary = summarise(plan, table, json_safe=False)
+    summary["controllers"] = [{"label": k, **v} for k, v in summary["controllers"].items()]
+    return save_mat(path, {
+        "runs": {c: table.column(c).to_numpy(zero_copy_only=False) for c in table.column_names},
+        "columns": list(table.column_names),
+        "summary": summary,
+        "provenance": {**mat_provenance(str(prov.get("command", ""))), **prov},
+    })
+
+
 def read_table(path: str | Path) -> pa.Table:
     """Read a run table (``.parquet`` or ``.csv``) written by a campaign."""
     p = Path(path)
@@ -169,8 +215,9 @@ def run_campaign(
         Checked (:meth:`iadrc.outdir.OutputFolder.check`).
     scheduler : str, distributed.Client or None
         Dask scheduler (default: the file's ``[cluster]``; None there too: here).
-    fmt : {"parquet", "csv"}
-        Format of the run table (chunks are always Parquet).
+    fmt : {"parquet", "csv", "mat"}
+        Format of the run table (chunks are always Parquet); ``"mat"`` writes
+        ``runs.mat`` (:func:`write_mat`) beside ``runs.parquet``.
     progress : bool
         A progress bar on stderr, one step per chunk.
     report : callable, optional
@@ -249,9 +296,12 @@ def run_campaign(
     table = pa.concat_tables([tables[c] for c in range(plan.n_chunks)])
     table = table.replace_schema_metadata({_META_KEY: json.dumps(provenance(
         plan, command=command, where=where)).encode()})
-    tpath = out.path(f"runs.{fmt}")
-    (_write_parquet if fmt == "parquet" else _write_csv)(tpath, table)
+    tpath = out.path("runs.csv" if fmt == "csv" else "runs.parquet")
+    (_write_csv if fmt == "csv" else _write_parquet)(tpath, table)
     files.append(tpath)
+    if fmt == "mat":
+        files.append(write_mat(out.path("runs.mat"), plan, table,
+                               provenance(plan, command=command, where=where)))
     if report is not None:
         files += report(plan, table, out)
     out.commit(provenance(plan, command=command, complete=True, where=where))

@@ -94,15 +94,15 @@ def quantile_with_failures(values: np.ndarray, ok: np.ndarray, q: float) -> floa
     return math.inf if x >= _FAILED_AT else x
 
 
-def _quantiles(values: np.ndarray, ok: np.ndarray) -> dict[str, float | None]:
+def _quantiles(values: np.ndarray, ok: np.ndarray, json_safe: bool) -> dict[str, float | None]:
     out: dict[str, float | None] = {}
     for q in QUANTILES:
         x = quantile_with_failures(values, ok, q)
-        out[f"p{round(q * 100)}"] = x if math.isfinite(x) else None
+        out[f"p{round(q * 100)}"] = x if math.isfinite(x) or not json_safe else None
     return out
 
 
-def summarise(plan: Plan, table: pa.Table) -> dict[str, Any]:
+def summarise(plan: Plan, table: pa.Table, json_safe: bool = True) -> dict[str, Any]:
     """The campaign's summary (JSON-safe).
 
     Parameters
@@ -110,6 +110,10 @@ def summarise(plan: Plan, table: pa.Table) -> dict[str, Any]:
     plan : Plan
     table : pyarrow.Table
         The run table (:func:`iadrc.campaign.run.run_campaign`).
+    json_safe : bool
+        True (default): a quantile that is infinite (it reaches into the
+        failed runs) or NaN (no run) is ``None`` (JSON null); False: it is
+        ``inf`` or ``nan`` (for a MATLAB file).
 
     Returns
     -------
@@ -140,11 +144,12 @@ def summarise(plan: Plan, table: pa.Table) -> dict[str, Any]:
             ok = status[m] == "ok"
             lo, hi = wilson_interval(int(ok.sum()), n)
             names, counts = np.unique(status[m], return_counts=True)
-            q = {name: _quantiles(_col(table, name)[m], ok) for name in metrics}
-            q["peak_attitude_error_deg"] = _quantiles(att[m], ok)
+            q = {name: _quantiles(_col(table, name)[m], ok, json_safe) for name in metrics}
+            q["peak_attitude_error_deg"] = _quantiles(att[m], ok, json_safe)
             every = np.ones(int(ok.sum()), dtype=bool)
-            q_ok = {name: _quantiles(_col(table, name)[m][ok], every) for name in metrics}
-            q_ok["peak_attitude_error_deg"] = _quantiles(att[m][ok], every)
+            q_ok = {name: _quantiles(_col(table, name)[m][ok], every, json_safe)
+                    for name in metrics}
+            q_ok["peak_attitude_error_deg"] = _quantiles(att[m][ok], every, json_safe)
             order = np.lexsort((-np.nan_to_num(tilt[m], nan=np.inf), stop[m], ok))
             worst = []
             for i in order[:N_WORST]:

@@ -1,6 +1,6 @@
 """``iadrc campaign``: run a robustness campaign, or replay one of its runs.
 
-``iadrc campaign SPEC [--out DIR] [--format parquet|csv] [--scheduler ADDRESS]``
+``iadrc campaign SPEC [--out DIR] [--format parquet|csv|mat] [--scheduler ADDRESS]``
 runs the campaign file SPEC (a packaged name or a .toml path) in chunks,
 keeping each chunk as it finishes, so the same command after Ctrl-C or a kill
 continues where it stopped. ``iadrc campaign replay DIR RUN [--out OUT]``
@@ -18,7 +18,11 @@ from pathlib import Path
 from ..errors import config_error
 from ._common import add_budget_options, budget_limits, output_folder
 
-__all__ = ["register", "run"]
+__all__ = ["register", "run", "FORMATS"]
+
+#: ``--format`` choices: :data:`iadrc.campaign.run.FORMATS` (spelled out here so that
+#: building the parser does not import pyarrow; a test checks that they agree).
+FORMATS = ("parquet", "csv", "mat")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -28,7 +32,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="run a robustness campaign (Monte Carlo, maps) or replay one of its runs",
         description="Run the campaign file SPEC (packaged name or .toml path; 'iadrc campaign' "
         "lists the packaged ones) into --out: campaign.toml, chunks/*.parquet, runs.parquet "
-        "(or .csv), summary.json, report.html and figures/. Chunks already in --out from the "
+        "(or .csv; with --format mat also runs.mat), summary.json, report.html and figures/. "
+        "Chunks already in --out from the "
         "same campaign are reused, so re-running after an interruption continues. With "
         "--scheduler (or a [cluster] table in the file) the chunks run on a Dask cluster. "
         "'iadrc campaign replay DIR RUN' re-runs one run exactly and plots it. Exit 0 when it "
@@ -39,8 +44,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="a campaign name or .toml file; or: replay DIR RUN")
     p.add_argument("--out", default=None, help="output folder (default results/campaign/<name>; "
                    "for replay: DIR/replay-<RUN>)")
-    p.add_argument("--format", choices=("parquet", "csv"), default="parquet",
-                   help="format of the run table (default parquet)")
+    p.add_argument("--format", choices=FORMATS, default="parquet",
+                   help="format of the run table: parquet (default), csv (runs.csv), or mat "
+                   "(runs.mat for MATLAB, the table as a struct of columns and the summary, "
+                   "beside runs.parquet)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="Dask scheduler address, e.g. tcp://10.0.0.1:8786 (default: the "
                    "file's [cluster] table, else this machine)")
@@ -110,8 +117,8 @@ def _print_summary(res, out: str) -> None:
         print(f"  {label}: ok {c['ok']}/{c['runs']} = {100 * c['success_rate']:.1f} % "
               f"(95 % {100 * lo:.1f}-{100 * hi:.1f} %); p90 peak attitude error {p90s} "
               f"(over the runs that flew: {p90oks})")
-    print(f"wrote {out}/runs.{'csv' if any(f.suffix == '.csv' for f in res.files) else 'parquet'}"
-          f", {out}/summary.json, {out}/report.html")
+    tables = [f.name for f in res.files if f.stem == "runs"]
+    print("wrote " + ", ".join(f"{out}/{n}" for n in [*tables, "summary.json", "report.html"]))
 
 
 def _replay(args: argparse.Namespace) -> int:

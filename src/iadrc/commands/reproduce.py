@@ -8,6 +8,7 @@ import sys
 from ..report import DEFAULT_SCENARIOS, reproduce
 from ..report.grid import claim_grid, count_line
 from ..report.markdown import CLAIMS_TABLE_END, CLAIMS_TABLE_START, claims_markdown
+from ..report.reproduce import FORMATS
 from ._common import add_budget_options, add_world_options, budget_limits, output_folder
 
 
@@ -21,7 +22,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "when those presets exist) under each conditions (default: ideal, the paper's world, "
         "and realistic, the paper's vehicle with motors, sensors, wind and ground), and "
         "write DIR/report.html (self-contained), metrics.json, "
-        "metrics.csv, figures/*.png and data/*.csv. Every file is written to a temporary "
+        "metrics.csv, figures/*.png and data/*.csv (or, with --format mat, study.mat for "
+        "MATLAB). Every file is written to a temporary "
         "name and renamed. Exit 0 when everything ran, even if some of the paper's claims "
         "did not hold (the report says which); 2 for bad input.",
     )
@@ -31,7 +33,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="scenario names or .toml paths (repeatable; default all study cases)")
     p.add_argument("--out", default="results", help="output folder "
                    "(default results/)")
-    p.add_argument("--no-data", action="store_true", help="skip the data/*.csv time series")
+    p.add_argument("--no-data", action="store_true", help="skip the time series (data/*.csv, "
+                   "or the runs of study.mat)")
+    p.add_argument("--format", choices=FORMATS, default="csv",
+                   help="format of the time series: csv (data/*.csv, the default) or mat "
+                   "(study.mat for MATLAB: every run as a struct, the metrics and the claims)")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--markdown", action="store_true",
                    help="also print the claims table in Markdown (one column per preset), "
@@ -59,6 +65,7 @@ def _command(args: argparse.Namespace) -> str:
         parts += ["--vehicle", args.vehicle]
     parts += ["--out", str(args.out)]
     parts += ["--no-data"] if args.no_data else []
+    parts += ["--format", args.format] if args.format != "csv" else []
     parts += ["--no-figures"] if args.no_figures else []
     parts += ["--markdown"] if args.markdown else []
     return " ".join(parts)
@@ -66,7 +73,8 @@ def _command(args: argparse.Namespace) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run the study and print the claims (and with ``--markdown`` their table); 0 when it ran."""
-    folder = output_folder(args.out, expect=("report.html", "metrics.json", "metrics.csv"))
+    folder = output_folder(args.out, expect=("report.html", "metrics.json", "metrics.csv")
+                           + (("study.mat",) if args.format == "mat" else ()))
     with budget_limits(args):
         rep = reproduce(
             folder,
@@ -78,6 +86,7 @@ def run(args: argparse.Namespace) -> int:
             command=_command(args),
             conditions=args.conditions,
             vehicle=args.vehicle,
+            fmt=args.format,
         )
     verdict = {True: "held", False: "did NOT hold", None: "not checked"}
     for c in rep.claims:

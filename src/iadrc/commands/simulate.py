@@ -2,7 +2,9 @@
 
 ``iadrc simulate SCENARIO --controller {iadrc,lpid,nlpid} [--preset P] [--out DIR] [--plot]``
 runs every case of a scenario (a packaged name, see ``iadrc scenarios``, or a
-.toml path) in one batch, prints the metric table and writes ``result.csv``,
+.toml path) in one batch, prints the metric table and writes ``result.csv``
+(``--format csv``, the default) or ``result.mat`` (``--format mat``: MATLAB,
+one struct per run in the struct array ``runs``, see :mod:`iadrc.matfile`),
 ``result.npz`` (:class:`iadrc.sim.SimResult` files, run i = case i),
 ``metrics.json`` and, with ``--plot``, one figure per case (plus the observer
 figure for the IADRC).
@@ -14,12 +16,15 @@ The demos ``hover`` and ``open-loop`` need no controller preset and take
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .. import defaults
 from ..errors import config_error
+from ..matfile import mat_provenance, run_structs, save_mat, study_runs
 from ..outdir import OutputFolder, safe_name
 from ..params import QuadrotorParams
 from ..presets import as_preset
@@ -40,6 +45,9 @@ DEMOS = {
     "slowed to keep the thrust (a pure yaw torque: the vehicle spins up in place)",
 }
 
+#: Formats of the time series: ``result.csv`` or ``result.mat``.
+FORMATS = ("csv", "mat")
+
 #: Columns of the printed metric table: (row key, header, format).
 TABLE = (
     ("case", "case", "s"), ("channel", "ch", "s"), ("status", "status", "s"),
@@ -57,7 +65,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="run a scenario with one controller (or a demo) and write its result files",
         description="Run every case of SCENARIO (a packaged scenario, see 'iadrc scenarios', "
         "or a .toml file) with one controller and preset, print the metrics and write "
-        "result.csv, result.npz, metrics.json (and case figures with --plot) into --out. "
+        "result.csv (or result.mat with --format mat), result.npz, metrics.json (and case "
+        "figures with --plot) into --out. "
         "Exit 0 when every run ended ok, 1 when one stopped (tilt, bounds, non-finite), 2 for "
         "bad input. Demos (no preset): " + "; ".join(f"{k}: {v}" for k, v in DEMOS.items()),
     )
@@ -68,6 +77,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="controller kind (default iadrc)")
     p.add_argument("--preset", default="paper", help="preset name or .toml path (default paper)")
     p.add_argument("--plot", action="store_true", help="also write one figure per case")
+    p.add_argument("--format", choices=FORMATS, default="csv",
+                   help="format of the time series: csv (result.csv, the default) or mat "
+                   "(result.mat for MATLAB: the struct array runs, one struct per run with "
+                   "t, states, references, wrench, status and metrics, and a provenance struct)")
     p.add_argument("--duration", type=float, default=None, help="demos only: run length, s "
                    "(default 5)")
     p.add_argument("--T", type=float, default=None, help="demos only: control period, s "
@@ -108,7 +121,11 @@ def _demo(args: argparse.Namespace, folder: OutputFolder) -> int:
                    T=defaults.T if args.T is None else args.T,
                    h=defaults.H if args.h is None else args.h,
                    record_every=args.record_every, meta={"case": args.case}, **world)
-    csv_path = res.save_csv(folder.path("result.csv"))
+    labels = {"scenario": args.case, "case": args.case, "controller": str(res.meta["controller"]),
+              "preset": "", "conditions": cond.name,
+              "vehicle": "scenario plant" if cond.is_ideal else veh.name}
+    series_path = _series_file(args, folder, res, lambda: run_structs(res, [labels]),
+                               {"scenario": args.case, "conditions": cond.name})
     npz_path = res.save_npz(folder.path("result.npz"))
     folder.commit(provenance("simulate"))
     x = res.final_state[0]
@@ -116,7 +133,7 @@ def _demo(args: argparse.Namespace, folder: OutputFolder) -> int:
     print(f"final position [m]: x={x[0]:.4f} y={x[1]:.4f} z={x[2]:.4f}; "
           f"attitude [deg]: phi={np.degrees(x[6]):.2f} theta={np.degrees(x[7]):.2f} "
           f"psi={np.degrees(x[8]):.2f}")
-    print(f"wrote {csv_path} and {npz_path}")
+    print(f"wrote {series_path} and {npz_path}")
     return 0 if res.ok.all() else 1
 
 
@@ -136,11 +153,22 @@ def format_table(rows: list[dict[str, Any]]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run a demo or a scenario; exit 0 when every run ended ``ok``, 1 otherwise."""
-    folder = output_folder(args.out, expect=("result.csv", "result.npz", "metrics.json"))
+    folder = output_folder(args.out, expect=(f"result.{args.format}", "result.npz",
+                                             "metrics.json"))
     with budget_limits(args):
         if args.case in DEMOS:
             return _demo(args, folder)
         return _scenario(args, folder)
+
+
+def _series_file(args: argparse.Namespace, folder: OutputFolder, res: Any,
+                 runs: Callable[[], list[dict[str, Any]]], facts: dict[str, Any]) -> Path:
+    """Write ``result.csv``, or ``result.mat`` (``runs``, ``provenance``) for ``--format mat``."""
+    if args.format == "csv":
+        return res.save_csv(folder.path("result.csv"))
+    return save_mat(folder.path("result.mat"), {
+        "runs": runs(),
+        "provenance": mat_provenance("iadrc simulate", args, **facts)})
 
 
 def _scenario(args: argparse.Namespace, folder: OutputFolder) -> int:
@@ -157,7 +185,11 @@ def _scenario(args: argparse.Namespace, folder: OutputFolder) -> int:
                       record_every=args.record_every)
     res = next(iter(study.results.values()))
     rows = metric_rows(study)
-    written = [res.save_csv(folder.path("result.csv")), res.save_npz(folder.path("result.npz")),
+    facts = {"scenario": sc.name, "scenario_source": sc.source, "preset": pre.name,
+             "preset_source": pre.source, "controller": args.controller,
+             "conditions": cond.name, "vehicle": str(res.meta.get("vehicle", ""))}
+    written = [_series_file(args, folder, res, lambda: study_runs(study, rows), facts),
+               res.save_npz(folder.path("result.npz")),
                write_json(folder.path("metrics.json"), {"meta": {k: v for k, v in res.meta.items()
                                                           if isinstance(v, str | int | float)},
                                                  "rows": rows})]

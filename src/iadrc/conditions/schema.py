@@ -104,7 +104,7 @@ from .. import validate
 from ..errors import ConfigError, config_error, in_file
 from ..io import load_named_file, packaged_files, read_toml
 from ..params import QuadrotorParams
-from ..vocab import STATE_NAMES
+from ..vocab import STATE_NAMES, STATE_UNITS
 from .vehicle import Vehicle
 
 __all__ = [
@@ -145,8 +145,7 @@ MAX_SENSOR_DELAY = 1000
 _DRYDEN_MAX_ALTITUDE = 304.8
 _FT = 0.3048
 
-_UNITS = {"x": "m", "y": "m", "z": "m", "u": "m/s", "v": "m/s", "w": "m/s",
-          "phi": "rad", "theta": "rad", "psi": "rad", "p": "rad/s", "q": "rad/s", "r": "rad/s"}
+_UNITS = dict(zip(STATE_NAMES, STATE_UNITS, strict=True))
 
 # The sensor profiles: per quantity, values by channel or group (SI, state units);
 # absent entries are 0. Each number's reason is beside it.

@@ -9,6 +9,9 @@ last)::
     metrics.csv       one row per preset, scenario, case, controller, channel
     figures/*.png     <preset>__<scenario>__<case>.png and ..._observer.png
     data/*.csv        <preset>__<scenario>__<controller>.csv: every run's time series
+    study.mat         instead of data/*.csv with ``fmt="mat"``: every run as a struct
+                      (the struct array ``runs``), the metric rows and the claims as
+                      tables, and the provenance (iadrc.matfile; MATLAB, see the README)
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ import numpy as np
 from .. import __version__
 from ..conditions import Conditions, Vehicle, load_conditions, load_vehicle
 from ..errors import config_error
+from ..matfile import mat_provenance, rows_table, save_mat, study_runs
 from ..metrics import OPIWeights
 from ..outdir import OutputFolder, safe_name
 from ..presets import Preset, as_preset, list_presets
@@ -37,6 +41,7 @@ from ..scenarios import Scenario, load_scenario
 from ..study import (
     CLAIM_LIMITS,
     KINDS,
+    ROW_KEYS,
     Claim,
     Study,
     evaluate_claims,
@@ -47,8 +52,11 @@ from .data import write_json, write_metrics_csv, write_series_csv
 from .figures import case_figure, figure_png, observer_figure, save_png
 from .html import render_report, write_report
 
-__all__ = ["DEFAULT_SCENARIOS", "DEFAULT_CONDITIONS", "Reproduction", "default_presets",
-           "reproduce", "provenance"]
+__all__ = ["DEFAULT_SCENARIOS", "DEFAULT_CONDITIONS", "FORMATS", "Reproduction",
+           "default_presets", "reproduce", "provenance"]
+
+#: Formats of the time series: ``data/*.csv``, or one ``study.mat``.
+FORMATS: tuple[str, ...] = ("csv", "mat")
 
 #: The worlds every preset is flown in: the paper's, and the realistic vehicle's.
 DEFAULT_CONDITIONS: tuple[str, ...] = ("ideal", "realistic")
@@ -156,6 +164,36 @@ def _title(sc: Scenario, case: str, preset: str) -> str:
     return f"preset {preset} — {sc.name} / {case}{ref}"
 
 
+def _series_csvs(folder: OutputFolder, study: Study, scs: Sequence[Scenario],
+                 kinds: Sequence[str], prov: dict[str, Any]) -> list[Path]:
+    """``data/<label>__<scenario>__<controller>.csv`` of every job (:func:`write_series_csv`)."""
+    files = []
+    for label in study.presets:
+        for sc in scs:
+            for k in kinds:
+                res = study.result(label, sc.name, k)
+                meta = {"preset": study.presets[label].name,
+                        "conditions": study.conditions[label].name,
+                        "scenario": sc.name, "controller": k,
+                        "iadrc_version": __version__, "date_utc": prov["date_utc"],
+                        "T": sc.T, "h": sc.h, "duration": sc.duration}
+                name = f"{safe_name(label)}__{safe_name(sc.name)}__{safe_name(k)}.csv"
+                files.append(write_series_csv(folder.path("data", name), sc, res, meta))
+    return files
+
+
+def _study_mat(path: Path, study: Study, rows: list[dict[str, Any]], claims: list[Claim],
+               prov: dict[str, Any], runs: bool) -> Path:
+    """``study.mat``: ``runs`` (if ``runs``), ``metrics``, ``claims``, ``provenance``."""
+    claim_dicts = [c.to_dict() for c in claims]
+    return save_mat(path, {
+        **({"runs": study_runs(study, rows)} if runs else {}),
+        "metrics": rows_table(rows, [k for k in ROW_KEYS if k not in ("steps", "events")]),
+        "claims": rows_table(claim_dicts, list(claim_dicts[0]) if claim_dicts else []),
+        "provenance": {**mat_provenance(prov["command"]), **prov},
+    })
+
+
 def reproduce(
     out: str | Path | OutputFolder = "results",
     presets: Sequence[str | Preset] | None = None,
@@ -168,6 +206,7 @@ def reproduce(
     command: str | None = None,
     conditions: Sequence[str | Path | Conditions] | None = None,
     vehicle: str | Path | Vehicle = "paper",
+    fmt: str = "csv",
 ) -> Reproduction:
     """Run the study cases with every controller and preset, and write the report.
 
@@ -197,6 +236,14 @@ def reproduce(
         :data:`DEFAULT_CONDITIONS`: the paper's ideal world and ``realistic``).
     vehicle : str, Path or Vehicle
         The vehicle outside the ideal world (default ``"paper"``).
+    fmt : {"csv", "mat"}
+        ``"csv"``: the time series as ``data/*.csv``; ``"mat"``: ``study.mat``
+        instead, with the variables ``runs`` (struct array, one struct per
+        column, scenario, controller and case, :func:`iadrc.matfile.study_runs`;
+        left out when ``data`` is False), ``metrics`` (the rows of
+        ``metrics.csv`` as a struct of columns), ``claims`` (a struct of
+        columns: ``id``, ``claim``, ``source``, ``preset``, ``measured``,
+        ``held`` 1/0/NaN for not checked, ``key``, ``name``) and ``provenance``.
 
     Returns
     -------
@@ -208,6 +255,8 @@ def reproduce(
         For an unknown or invalid preset or scenario (nothing is written).
     """
     say = progress or (lambda s: None)
+    if fmt not in FORMATS:
+        raise config_error("format", fmt, f"one of {list(FORMATS)}")
     folder = out if isinstance(out, OutputFolder) else OutputFolder(out).check()
     out = folder.root
     pres = [as_preset(p) for p in (presets or default_presets())]
@@ -259,22 +308,15 @@ def reproduce(
                     f"{time.perf_counter() - t_s:.1f} s")
         wall["figures"] = time.perf_counter() - t2
 
-    if data:
+    if fmt == "mat" or data:
         t3 = time.perf_counter()
-        for label in labels:
-            for sc in scs:
-                for k in kinds:
-                    res = study.result(label, sc.name, k)
-                    meta = {"preset": study.presets[label].name,
-                            "conditions": study.conditions[label].name,
-                            "scenario": sc.name, "controller": k,
-                            "iadrc_version": __version__, "date_utc": prov["date_utc"],
-                            "T": sc.T, "h": sc.h, "duration": sc.duration}
-                    name = f"{safe_name(label)}__{safe_name(sc.name)}__{safe_name(k)}.csv"
-                    path = folder.path("data", name)
-                    files.append(write_series_csv(path, sc, res, meta))
-        say(f"data: {len(labels) * len(scs) * len(kinds)} time-series files in "
-            f"{time.perf_counter() - t3:.1f} s")
+        if fmt == "mat":
+            files.append(_study_mat(folder.path("study.mat"), study, rows, claims, prov, data))
+            say(f"data: study.mat in {time.perf_counter() - t3:.1f} s")
+        else:
+            files += _series_csvs(folder, study, scs, kinds, prov)
+            say(f"data: {len(labels) * len(scs) * len(kinds)} time-series files in "
+                f"{time.perf_counter() - t3:.1f} s")
         wall["data"] = time.perf_counter() - t3
 
     t4 = time.perf_counter()

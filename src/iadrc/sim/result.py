@@ -12,13 +12,12 @@ import numpy as np
 
 from ..io import atomic_path, atomic_write
 from ..model import DISTURBANCE_NAMES, STATE_NAMES, WRENCH_NAMES
+from ..vocab import ROTOR_SPEED_NAMES
 from .controller import REF_NAMES
 from .engine import STATUS_NAMES
 
 __all__ = ["SimResult", "ROTOR_SPEED_NAMES", "WORLD_SERIES"]
 
-#: Column names of the rotor speeds (rad/s), rotors numbered as eq. (1).
-ROTOR_SPEED_NAMES = ("omega_1", "omega_2", "omega_3", "omega_4")
 #: The optional series of a realistic run, as saved in ``.npz`` files.
 WORLD_SERIES = ("commanded", "rotor_speeds", "measurements")
 
