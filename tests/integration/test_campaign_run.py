@@ -241,3 +241,24 @@ def test_ctrl_c_ends_a_campaign_within_a_second_and_keeps_its_chunks(tmp_path):
     assert f"({kept} reused)" in again.stdout
     whole = _run(spec, tmp_path / "whole")
     assert same_table(read_table(out / "runs.parquet"), whole.table)
+
+
+def test_replay_command_with_a_relative_scenario_path_plots_and_notices_edits(tmp_path,
+                                                                              monkeypatch):
+    """A campaign naming its scenario by a path relative to the file replays from the CLI
+    (figure written), and an in-place edit of that scenario is noticed (its text counts)."""
+    from iadrc.cli import main
+
+    text = (Path(plan_mod.__file__).parents[1] / "scenarios/disturbance-roll-pitch.toml"
+            ).read_text()
+    short = text.replace("duration = 50.0", "duration = 1.0").replace(
+        "start = 10.0", "start = 0.3").replace("start = 25.0", "start = 0.6")
+    assert short != text
+    (tmp_path / "short.toml").write_text(short)
+    spec = _spec(tmp_path, scenarios=["short.toml"], grid={}, samples=2, controllers=["iadrc"])
+    monkeypatch.chdir(tmp_path)
+    assert main(["campaign", str(spec), "--out", "out", "--quiet"]) == 0
+    assert main(["campaign", "replay", "out", "1"]) == 0
+    assert (tmp_path / "out/replay-1/run.png").stat().st_size > 10_000
+    (tmp_path / "short.toml").write_text(short.replace("value = 0.5", "value = 0.4"))
+    assert main(["campaign", "replay", "out", "1", "--out", "again"]) == 2

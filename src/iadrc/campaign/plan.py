@@ -252,8 +252,13 @@ def run_chunk(plan: Plan, chunk: int) -> dict[str, np.ndarray]:
 
 
 def _fly(plan: Plan, sc: Scenario, jobs: list, draws: range,
-         worlds: list[tuple[Vehicle, Conditions]]) -> Any:
-    """One simulate call: every draw of the chunk x the scenario's (preset, kind, case) jobs."""
+         worlds: list[tuple[Vehicle, Conditions]],
+         record: tuple[str, ...] | bool = ("states", "refs")) -> Any:
+    """One simulate call: every draw of the chunk x the scenario's (preset, kind, case) jobs.
+
+    ``record``: the series kept (the metrics need the states and references; a
+    replay keeps them all for its figure, which does not change the run).
+    """
     T = sc.T
     rows = {(p.name, k): pack_params(k, p, T=T, position_loop=sc.position_loop,
                                      vehicle=plan.vehicle)
@@ -272,6 +277,6 @@ def _fly(plan: Plan, sc: Scenario, jobs: list, draws: range,
     return simulate(
         replace(ctrl, params=params), duration=sc.duration, T=T, h=sc.h, x0=x0,
         schedule=[scheds[i] for i in cases], references=refs, bounds=sc.bounds,
-        record=("states", "refs"), vehicle=vehicles, conditions=conds, run_ids=ids,
+        record=record, vehicle=vehicles, conditions=conds, run_ids=ids,
         meta={"purpose": "campaign"},
     )

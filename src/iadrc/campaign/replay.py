@@ -120,7 +120,7 @@ def replay(folder: str | Path, run: int) -> Replay:
     jobs = list(plan.jobs())
     job = jobs[off]
     _, sc, preset, kind, ci = job
-    res = _fly(plan, sc, [job], range(g, g + 1), [plan.world(g)])
+    res = _fly(plan, sc, [job], range(g, g + 1), [plan.world(g)], record=True)
     runs = table.column("run").to_numpy()
     idx = int(np.flatnonzero(runs == run)[0])
     stored = {c: table.column(c)[idx].as_py() for c in table.column_names}

@@ -238,12 +238,15 @@ class CampaignSpec:
         scenarios and presets), so editing a preset in place is noticed on resume.
         """
         d = self.to_dict()
-        for k in ("chunk_runs", "cluster", "name", "description"):
+        # the references themselves do not count: a relative path and the absolute one
+        # written into the saved campaign.toml name the same files
+        for k in ("chunk_runs", "cluster", "name", "description", "vehicle", "conditions",
+                  "scenarios", "presets"):
             d.pop(k, None)
         d["resolved"] = {
             "vehicle": self.load_vehicle().to_dict(),
             "conditions": self.load_conditions().to_dict(),
-            "scenarios": [s.source for s in self.load_scenarios()],
+            "scenarios": [_scenario_text(s) for s in self.load_scenarios()],
             "presets": [p.to_dict() for p in self.load_presets()],
         }
         blob = json.dumps(d, sort_keys=True, default=str).encode()
@@ -324,6 +327,12 @@ class CampaignSpec:
             raise config_error("samples", self.samples, f"a campaign of at most {MAX_RUNS:,} runs "
                                f"(this one has {n:,}: {self.n_cells} cells x {self.samples} "
                                f"draws x {self.runs_per_draw(scs)} runs per draw)")
+
+
+def _scenario_text(sc: Scenario) -> str:
+    """What a scenario's runs depend on: its file's text (its name when built in memory)."""
+    path = Path(sc.source) if sc.source else None
+    return path.read_text(encoding="utf-8") if path is not None and path.is_file() else sc.name
 
 
 def _vary(v: Any) -> dict[str, Distribution]:
