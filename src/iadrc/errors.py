@@ -10,11 +10,39 @@ import contextlib
 from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["ConfigError", "config_error", "in_file"]
+__all__ = ["ConfigError", "MissingExtraError", "config_error", "in_file", "missing_extra"]
 
 
 class ConfigError(ValueError):
     """A configuration value (parameter, preset, scenario, schedule) is invalid."""
+
+
+class MissingExtraError(ConfigError, ImportError):
+    """An optional dependency (an extra of the package) is not installed.
+
+    Both a :class:`ConfigError` (the CLI prints it as one line, exit 2) and an
+    :class:`ImportError` (``except ImportError`` sees it).
+    """
+
+
+def missing_extra(feature: str, module: str, extra: str) -> MissingExtraError:
+    """Build a :class:`MissingExtraError` naming the extra to install.
+
+    Parameters
+    ----------
+    feature : str
+        What needs the module, e.g. ``"iadrc.interop.control"``.
+    module : str
+        The missing import, e.g. ``"control"`` (python-control).
+    extra : str
+        The package extra that provides it, e.g. ``"control"``.
+
+    Returns
+    -------
+    MissingExtraError
+    """
+    return MissingExtraError(f"{feature} needs the {module!r} package, which is not installed: "
+                             f"pip install 'iadrc[{extra}]'")
 
 
 def config_error(field: str, value: object, allowed: str) -> ConfigError:

@@ -65,3 +65,33 @@ def test_readme_claims_table_is_what_the_shipped_presets_measure(shipped):
         f"printed block over the one between {CLAIMS_TABLE_START} and {CLAIMS_TABLE_END}.\n"
         f"generated:\n{generated}"
     )
+
+
+def test_readme_python_control_example_runs():
+    import pytest
+
+    pytest.importorskip("control", reason="python-control is not installed (the 'control' "
+                        "extra: pip install 'iadrc[control]')")
+    text = README.read_text()
+    blocks = [b for b in re.findall(r"```python\n(.*?)```", text, flags=re.S)
+              if "iadrc.interop" in b]
+    assert len(blocks) == 1, "the README has one python-control example"
+    ns: dict = {}
+    exec(compile(blocks[0], "README.md", "exec"), ns)  # noqa: S102 - our own README
+    p = __import__("iadrc").QuadrotorParams()
+    assert np.isclose(ns["lin"].B[9, 1], 1.0 / p.Ix)   # d(p)/dt = tau_x / Ix
+    assert ns["ctrl"].dt == 0.01
+    assert list(ns["ctrl"].input_labels) == ["phi_r", "phi_y"]
+    assert round(20 * np.log10(ns["gm"]), 2) == 6.09
+    assert round(ns["wg"], 1) == 202.6
+    assert round(ns["pm"], 1) == 40.0
+    assert round(ns["wp"], 1) == 98.9
+    from iadrc.analysis import check_preset
+
+    table = text.split("### python-control", 1)[1].split("\n## ", 1)[0]
+    for preset in ("paper", "tuned"):
+        for r in check_preset(preset):
+            assert f"{r.gain_margin_db:.3g} dB at {r.gain_margin_omega:.4g} rad/s".replace(
+                "-", "\u2212") in table, (preset, r.unit)
+            assert f"{r.phase_margin_deg:.1f}\u00b0 at {r.phase_margin_omega:.4g} rad/s".replace(
+                "-", "\u2212") in table, (preset, r.unit)

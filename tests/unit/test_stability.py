@@ -20,7 +20,7 @@ from iadrc.analysis import (
     routh_hurwitz_3,
 )
 from iadrc.cli import main
-from iadrc.commands.stability import JSON_KEYS
+from iadrc.commands.stability import JSON_KEYS, format_report
 from iadrc.control.iadrc import iadrc_step
 from iadrc.control.layout import (
     I_A1,
@@ -323,3 +323,55 @@ def test_command_exit_codes_and_json(capsys, tmp_path):
     assert "no-such-preset" in capsys.readouterr().err
     assert main(["stability", "--T", "0"]) == 2
     assert "T = 0.0" in capsys.readouterr().err
+
+
+# -- loop margins at hover (checked against python-control in test_interop_control.py) ----
+def test_margins_of_an_integrator_loop_in_closed_form():
+    """L = K/(z - 1): |L| = 1 at w T = 2 asin(K/2), PM = 90 - w T/2 deg, no phase crossover."""
+    from iadrc.analysis.loop import stability_margins
+
+    K = 0.5
+    m = stability_margins(np.array([K]), np.array([1.0, 0.0]), T)
+    theta = 2 * math.asin(K / 2)
+    assert m.phase_margin_omega == pytest.approx(theta / T, rel=1e-12)
+    assert m.phase_margin_deg == pytest.approx(90 - math.degrees(theta) / 2, rel=1e-12)
+    assert math.isinf(m.gain_margin_db)
+    assert math.isnan(m.gain_margin_omega)
+
+
+def test_unit_margins_are_crossovers_of_the_kernels_loop():
+    """At the reported frequencies the loop C_y P of controller_maps and plant_zoh (direct
+    complex solves, no polynomials) is real and negative, resp. of modulus 1."""
+    from iadrc.analysis import controller_maps
+
+    for r in check_preset("tuned", T=T):
+        az, bz, cu, du = controller_maps(r.omega_o, r.b0, r.kp, r.kd, T)
+        phi, gam = plant_zoh(r.b, T)
+
+        def loop(w, az=az, bz=bz, cu=cu, du=du, phi=phi, gam=gam):
+            z = np.exp(1j * w * T)
+            c_y = -(cu @ np.linalg.solve(z * np.eye(3) - az, bz) + du)
+            return c_y * np.linalg.solve(z * np.eye(2) - phi, gam)[0]
+
+        v = loop(r.gain_margin_omega)
+        assert v.real < 0
+        assert abs(v.imag) < 1e-9 * abs(v)
+        assert -20 * math.log10(abs(v)) == pytest.approx(r.gain_margin_db, rel=1e-9)
+        v = loop(r.phase_margin_omega)
+        assert abs(v) == pytest.approx(1.0, rel=1e-9)
+        assert math.degrees(np.angle(v)) + 180 == pytest.approx(r.phase_margin_deg, rel=1e-9)
+        assert r.stable
+        assert r.gain_margin_db > 2.0
+        assert r.phase_margin_deg > 20.0
+
+
+def test_margins_can_be_skipped_and_infinite_ones_are_null():
+    r = check_unit(300.0, 0.5, 32.48, 11.436, 9.075, 0.141, B_Z, T)  # the tuner's call
+    d = r.to_dict()
+    assert d["gain_margin_db"] is None
+    assert d["phase_margin_deg"] is None
+    assert "not computed" in format_report([r])
+    full = check_unit(300.0, 0.5, 32.48, 11.436, 9.075, 0.141, B_Z, T, margins=True)
+    assert math.isfinite(full.gain_margin_db)
+    assert math.isfinite(full.phase_margin_deg)
+    assert "loop at hover: gain margin" in format_report([full])

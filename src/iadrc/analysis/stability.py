@@ -33,6 +33,10 @@ Three checks per unit (z, phi, theta, psi) of a preset, at the control period T:
    reported too, for information: frozen-gain stability proves nothing for a
    time-varying gain, and with ``alpha_i != 1`` the law is not even sector
    bounded near 0.
+4. **Loop margins at hover (information, not in the verdict).** The same
+   controller and plant as a loop transfer ``L = C_y P`` (:func:`loop_transfer`)
+   and its gain and phase margins (:func:`loop_margins`, computed with
+   numpy/scipy in :mod:`iadrc.analysis.loop`).
 
 One implementation
 ------------------
@@ -71,6 +75,7 @@ from ..control.itd import ITD_H_LAMBDA
 from ..control.layout import (
     I_A1,
     I_A2,
+    I_ALPHA,
     I_B0,
     I_BETA,
     I_GAMMA,
@@ -80,6 +85,7 @@ from ..control.layout import (
     I_UMAX,
     I_UMIN,
     I_WO,
+    S_R1,
     S_Z,
     STATE_STRIDE,
     UNIT_STRIDE,
@@ -89,13 +95,20 @@ from ..errors import config_error
 from ..params import QuadrotorParams
 from ..presets import Preset, as_preset
 from ..vocab import OPTION_CHOICES, UNIT_CHANNELS
+from .loop import Margins, feedback_transfer, plant_transfer, stability_margins
 
 __all__ = [
+    "LinearUnit",
     "UnitStability",
     "check_preset",
     "check_unit",
+    "LINEARISE_PROBE",
     "closed_loop_matrix",
     "controller_maps",
+    "controller_matrices",
+    "loop_margins",
+    "linear_unit",
+    "loop_transfer",
     "observer_betas",
     "observer_matrix",
     "pd_ranges",
@@ -382,23 +395,12 @@ def controller_maps(
     """
     law_c = _code("law", law)
     obs_c = _code("observer", observer)
-    p = np.zeros(UNIT_STRIDE)
-    p[I_WO] = omega_o
-    p[I_B0] = b0
+    T = float(T)
     # The ITD is decoupled at r = 0 and a zero state; R = ITD_H_LAMBDA / T keeps it at one
     # sub-step per period whatever T (no work that grows with T).
-    p[I_R] = ITD_H_LAMBDA / T
-    p[I_BETA] = 1.0
-    p[I_GAMMA] = 1.0
-    p[I_K11] = kp
-    p[I_K21] = kd
-    p[I_A1] = 1.0
-    p[I_A2] = 1.0
-    p[I_UMIN] = -math.inf
-    p[I_UMAX] = math.inf
-    s = np.zeros(STATE_STRIDE)
+    p = _linear_block(omega_o, b0, kp, kd, ITD_H_LAMBDA / T, 1.0, 1.0, 1.0)
     cols = np.empty((4, 4))
-    T = float(T)
+    s = np.zeros(STATE_STRIDE)
     for j in range(4):
         s[:] = 0.0
         y = 0.0
@@ -410,6 +412,108 @@ def controller_maps(
         cols[0, j] = out[6]
         cols[1:, j] = s[S_Z : S_Z + 3]
     return cols[1:, :3].copy(), cols[1:, 3].copy(), cols[0, :3].copy(), float(cols[0, 3])
+
+
+def _linear_block(
+    omega_o: float, b0: float, kp: float, kd: float, R: float, alpha: float, beta: float,
+    gamma: float,
+) -> NDArray:
+    """IADRC parameter block with the eq. (5) law made linear: ``g1 = kp e``, ``g2 = kd e'``.
+
+    ``k_i2 = 0``, ``mu_i = 0``, ``alpha_i = 1`` and no output limits; the ITD
+    parameters (Table 2) as given.
+    """
+    p = np.zeros(UNIT_STRIDE)
+    p[I_WO] = omega_o
+    p[I_B0] = b0
+    p[I_R] = R
+    p[I_ALPHA] = alpha
+    p[I_BETA] = beta
+    p[I_GAMMA] = gamma
+    p[I_K11] = kp
+    p[I_K21] = kd
+    p[I_A1] = 1.0
+    p[I_A2] = 1.0
+    p[I_UMIN] = -math.inf
+    p[I_UMAX] = math.inf
+    return p
+
+
+#: Probe amplitude of :func:`controller_matrices` (a power of two: the columns that are
+#: linear in the kernels are scaled exactly). Only the ITD's tanh (eq. 3) is not linear; it
+#: is odd, so a probe of amplitude h gives its Jacobian with a relative error of order
+#: ``(h beta / gamma)^2`` (below 1e-10 for Table 2).
+LINEARISE_PROBE = 2.0**-13
+
+
+def controller_matrices(
+    omega_o: float,
+    b0: float,
+    kp: float,
+    kd: float,
+    itd: tuple[float, float, float, float],
+    T: float,
+    law: str | int = "standard",
+    observer: str | int = "current",
+    itd_form: str | int = "error",
+) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """The whole linearised IADRC unit, reference and measurement in, U out.
+
+    One period of :func:`iadrc_step` (ITD eq. 3, LESO eq. 4, the eq. (5) law at
+    the linear gains ``kp``, ``kd`` and the eq. (6) control law), read off the
+    kernel by probing it with unit vectors of amplitude :data:`LINEARISE_PROBE`::
+
+        x(k+1) = A x(k) + B [r(k), y(k)]
+        U(k)   = C x(k) + D [r(k), y(k)],     x = [r1, r2, zs1, zs2, zs3]
+
+    ``r1, r2`` are the ITD state (docs/readings.md#itd-error-form), ``zs`` the
+    stored LESO state (docs/readings.md#observer-discretisation). The ITD's
+    ``tanh`` is linearised about zero tracking error (slope ``1/gamma``); every
+    other part is exactly linear, and the measurement columns equal
+    :func:`controller_maps` (``A[2:, 2:] = Az``, ``B[2:, 1] = Bz``,
+    ``C[2:] = Cu``, ``D[1] = Du``). Hover feed-forward and output limits do
+    not enter (deviations from hover, unsaturated).
+
+    Parameters
+    ----------
+    omega_o, b0, kp, kd, T, law, observer
+        As for :func:`controller_maps`.
+    itd : tuple of float
+        ``(R, alpha, beta, gamma)`` of the unit's ITD (Table 2; R in 1/s).
+    itd_form : {"error", "literal"} or int
+        Eq. (3) reading (preset ``options.itd_form``).
+
+    Returns
+    -------
+    A : ndarray, shape (5, 5)
+    B : ndarray, shape (5, 2)
+        Columns: reference r (m or rad), measured output y (m or rad).
+    C : ndarray, shape (5,)
+    D : ndarray, shape (2,)
+        ``D[0] = 0`` (the ITD output used at instant k is its state), ``D[1] = Du``.
+    """
+    law_c = _code("law", law)
+    obs_c = _code("observer", observer)
+    itd_c = _code("itd_form", itd_form)
+    T = float(T)
+    R, alpha, beta, gamma = (float(v) for v in itd)
+    p = _linear_block(omega_o, b0, kp, kd, R, alpha, beta, gamma)
+    h = LINEARISE_PROBE
+    s = np.zeros(STATE_STRIDE)
+    cols = np.empty((6, 7))
+    for j in range(7):
+        s[:] = 0.0
+        r = y = 0.0
+        if j < 5:
+            s[S_R1 + j] = h
+        elif j == 5:
+            r = h
+        else:
+            y = h
+        out = iadrc_step(r, y, s, p, T, itd_c, law_c, obs_c, 0.0)
+        cols[0, j] = out[6] / h
+        cols[1:, j] = s[S_R1 : S_Z + 3] / h
+    return cols[1:, :5].copy(), cols[1:, 5:].copy(), cols[0, :5].copy(), cols[0, 5:].copy()
 
 
 def closed_loop_matrix(
@@ -459,6 +563,65 @@ def closed_loop_matrix(
         d = np.array([1.0, T, 1.0, T, T * T])
         a = a * d[:, None] / d[None, :]
     return a
+
+
+def loop_transfer(
+    omega_o: float,
+    b0: float,
+    kp: float,
+    kd: float,
+    b: float,
+    T: float,
+    law: str | int = "standard",
+    observer: str | int = "current",
+) -> tuple[NDArray, NDArray]:
+    """Loop transfer ``L = C_y P`` of one unit at hover, in ``w = z - 1``.
+
+    Parameters
+    ----------
+    omega_o, b0, kp, kd, b, T, law, observer
+        As for :func:`closed_loop_matrix`.
+
+    Returns
+    -------
+    num, den : ndarray
+        Coefficients in descending powers of ``w = z - 1``, both of length 6
+        (:mod:`iadrc.analysis.loop`); dimensionless. ``U = -C_y y`` is the
+        controller's feedback path (:func:`controller_maps`), ``P`` the ZOH
+        plant (:func:`plant_zoh`); ``1 + L = 0`` is the closed loop of
+        :func:`closed_loop_matrix`.
+    """
+    nc, dc = feedback_transfer(*controller_maps(omega_o, b0, kp, kd, T, law, observer))
+    phi, gam = plant_zoh(b, T)
+    npl, dpl = plant_transfer(phi, gam)
+    return np.polymul(nc, npl), np.polymul(dc, dpl)
+
+
+
+def loop_margins(
+    omega_o: float,
+    b0: float,
+    kp: float,
+    kd: float,
+    b: float,
+    T: float,
+    law: str | int = "standard",
+    observer: str | int = "current",
+) -> Margins:
+    """Gain and phase margins of one unit's loop at hover (:func:`loop_transfer`).
+
+    Parameters
+    ----------
+    omega_o, b0, kp, kd, b, T, law, observer
+        As for :func:`closed_loop_matrix`.
+
+    Returns
+    -------
+    Margins
+        Computed with numpy/scipy by :func:`iadrc.analysis.loop.stability_margins`
+        (dense grid and Brent refinement; python-control is not needed).
+    """
+    return stability_margins(*loop_transfer(omega_o, b0, kp, kd, b, T, law, observer), T)
 
 
 def _eigvals(a: NDArray) -> NDArray[np.complex128]:
@@ -560,6 +723,15 @@ class UnitStability:
     stable : bool
         ``routh_hurwitz_ok and controller_hurwitz_ok and observer_radius < 1
         and closed_loop_radius < 1``.
+    gain_margin_db, phase_margin_deg : float
+        Margins (dB, deg) of the loop transfer at hover at the small-signal
+        gains (:func:`loop_margins`; the crossover nearest the limit, so the
+        gain margin is negative when the phase crossover nearest 0 dB has
+        ``|L| > 1``); ``inf`` when there is no crossover (``None`` in JSON),
+        NaN when not computed. Information: not in the verdict (a margin is
+        meaningful only for a stable loop).
+    gain_margin_omega, phase_margin_omega : float
+        Their crossover frequencies, rad/s (NaN if none or not computed).
     """
 
     unit: str
@@ -589,13 +761,19 @@ class UnitStability:
     closed_loop_radius: float
     closed_loop_radius_sector: float
     stable: bool
+    gain_margin_db: float = math.nan
+    phase_margin_deg: float = math.nan
+    gain_margin_omega: float = math.nan
+    phase_margin_omega: float = math.nan
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe mapping: NaN/inf as ``None``, complex numbers as ``[re, im]``.
 
         Keys: every attribute; the ones the ``stability --json`` command
         guarantees are ``unit, routh_hurwitz_ok, observer_radius,
-        closed_loop_radius, zeta_min, zeta_max, wn_min, wn_max, stable``.
+        closed_loop_radius, zeta_min, zeta_max, wn_min, wn_max, stable,
+        gain_margin_db, phase_margin_deg`` (an infinite margin, no crossover,
+        is ``None``).
         """
         return {name: _jsonable(getattr(self, name)) for name in self.__dataclass_fields__}
 
@@ -630,6 +808,7 @@ def check_unit(
     law: str | int = "standard",
     observer: str | int = "current",
     sector: bool = True,
+    margins: bool = False,
 ) -> UnitStability:
     """Theorems 1-2 and the discrete closed-loop check for one unit from raw numbers.
 
@@ -654,6 +833,10 @@ def check_unit(
     sector : bool
         Also compute ``closed_loop_radius_sector`` (four more closed loops);
         a tuner that only needs the verdict can pass False (about 2x faster).
+    margins : bool
+        Also compute the gain and phase margins of the loop at hover
+        (:func:`loop_margins`, 1 to 3 ms more); False (the default, the tuner's
+        per-candidate call) leaves them NaN. :func:`check_preset` computes them.
 
     Returns
     -------
@@ -672,7 +855,8 @@ def check_unit(
     per sector corner) and three small eigenvalue problems solved (the
     observer cubic, the 3 x 3 observer matrix, the stacked 5 x 5 closed loops).
     Measured 0.2 ms per call with ``sector=False`` and 0.35 ms with it, on a
-    2-core machine busy with other jobs; less on an idle one.
+    2-core machine busy with other jobs; less on an idle one. ``margins=True``
+    adds 1 to 3 ms (a 4000-point frequency grid and Brent refinements).
     """
     omega_o = validate.real("omega_o", omega_o, "a finite number")
     b0 = validate.real("b0", b0, "a finite number")
@@ -712,6 +896,12 @@ def check_unit(
     radius_sector = float(np.max(radii[1:])) if sector else math.nan
 
     stable = bool(rh_ok and pd["hurwitz"] == 1.0 and obs_radius < 1.0 and radius < 1.0)
+    if margins:
+        mg = loop_margins(omega_o, b0, pd["kp"], pd["kd"], b, T, law_c, obs_c)
+        margin_values = (mg.gain_margin_db, mg.phase_margin_deg, mg.gain_margin_omega,
+                         mg.phase_margin_omega)
+    else:
+        margin_values = (math.nan,) * 4
     return UnitStability(
         unit=unit,
         T=T,
@@ -740,6 +930,76 @@ def check_unit(
         closed_loop_radius=radius,
         closed_loop_radius_sector=radius_sector,
         stable=stable,
+        gain_margin_db=margin_values[0],
+        phase_margin_deg=margin_values[1],
+        gain_margin_omega=margin_values[2],
+        phase_margin_omega=margin_values[3],
+    )
+
+
+@dataclass(frozen=True)
+class LinearUnit:
+    """The numbers of one IADRC unit of a preset that its linearisation uses.
+
+    Attributes
+    ----------
+    unit : str
+        ``z``, ``phi``, ``theta`` or ``psi``.
+    omega_o, b0 : float
+        LESO bandwidth (rad/s) and input gain (Table 1).
+    kp, kd : float
+        Small-signal eq. (5) gains ``k11 + k12/2`` (1/s^2), ``k21 + k22/2`` (1/s)
+        (:func:`pd_ranges`; docs/readings.md#paper-gains).
+    itd : tuple of float
+        ``(R, alpha, beta, gamma)`` (Table 2).
+    law, observer, itd_form : str
+        The preset's ``[options]``.
+    """
+
+    unit: str
+    omega_o: float
+    b0: float
+    kp: float
+    kd: float
+    itd: tuple[float, float, float, float]
+    law: str
+    observer: str
+    itd_form: str
+
+
+def linear_unit(preset: Preset | str | Path, unit: str) -> LinearUnit:
+    """The linearisation numbers of one IADRC unit of a preset.
+
+    Parameters
+    ----------
+    preset : Preset, or str or Path
+        As for :func:`check_preset`.
+    unit : {"z", "phi", "theta", "psi"}
+
+    Returns
+    -------
+    LinearUnit
+
+    Raises
+    ------
+    ConfigError
+        If the preset cannot be loaded, has no ``[iadrc]`` section, or the unit is unknown.
+    """
+    pr = as_preset(preset)
+    if unit not in UNIT_CHANNELS:
+        raise config_error("unit", unit, f"one of {list(UNIT_CHANNELS)}")
+    u = pr.require("iadrc")[unit]
+    pd = pd_ranges(u.k11, u.k12, u.k21, u.k22)
+    return LinearUnit(
+        unit=unit,
+        omega_o=float(u.omega_o),
+        b0=float(u.b0),
+        kp=pd["kp"],
+        kd=pd["kd"],
+        itd=(float(u.R), float(u.alpha), float(u.beta), float(u.gamma)),
+        law=pr.options.law,
+        observer=pr.options.observer,
+        itd_form=pr.options.itd_form,
     )
 
 
@@ -748,6 +1008,7 @@ def check_preset(
     T: float = defaults.T,
     plant: QuadrotorParams | None = None,
     sector: bool = True,
+    margins: bool = True,
 ) -> list[UnitStability]:
     """:func:`check_unit` for every IADRC unit of a preset.
 
@@ -763,8 +1024,8 @@ def check_preset(
         Control period, s.
     plant : QuadrotorParams, optional
         True plant for :func:`plant_gain` (default Table A).
-    sector : bool
-        As for :func:`check_unit`.
+    sector, margins : bool
+        As for :func:`check_unit` (here both default to True).
 
     Returns
     -------
@@ -796,6 +1057,7 @@ def check_preset(
                 law=pr.options.law,
                 observer=pr.options.observer,
                 sector=sector,
+                margins=margins,
             )
         )
     return out

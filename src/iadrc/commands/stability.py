@@ -30,6 +30,8 @@ JSON_KEYS = (
     "wn_min",
     "wn_max",
     "stable",
+    "gain_margin_db",
+    "phase_margin_deg",
 )
 
 
@@ -41,9 +43,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="For each IADRC unit (z, phi, theta, psi) of a preset: the LESO polynomial "
         "and its Routh-Hurwitz conditions (Theorem 1), the spectral radius of the discrete "
         "observer, the PD polynomial over the gain sector with its natural frequency and "
-        "damping ranges (Theorem 2), and the spectral radius of the linearised sampled-data "
-        "closed loop with the true plant gain. Exit 0 if every unit is stable, 1 if some unit "
-        "is not, 2 on invalid input.",
+        "damping ranges (Theorem 2), the spectral radius of the linearised sampled-data "
+        "closed loop with the true plant gain, and the gain and phase margins of its loop "
+        "transfer at hover (information, not in the verdict). Exit 0 if every unit is stable, "
+        "1 if some unit is not, 2 on invalid input.",
     )
     p.add_argument(
         "--preset",
@@ -117,6 +120,19 @@ def _c(z: complex, digits: int = 5) -> str:
     return f"{_g(re_, digits)}{'+' if im >= 0 else '-'}{_g(abs(im), digits)}j"
 
 
+def _margins(r: UnitStability) -> str:
+    """``gain margin X dB at W rad/s, phase margin Y deg at W rad/s`` (inf: no crossover)."""
+    def one(v: float, unit: str, w: float) -> str:
+        if math.isinf(v):
+            return "inf (no crossover)"
+        if math.isnan(v):
+            return "not computed"
+        return f"{v:.3g} {unit} at {w:.4g} rad/s"
+
+    return (f"gain margin {one(r.gain_margin_db, 'dB', r.gain_margin_omega)}, "
+            f"phase margin {one(r.phase_margin_deg, 'deg', r.phase_margin_omega)}")
+
+
 def _yes(ok: bool) -> str:
     return "yes" if ok else "NO"
 
@@ -135,7 +151,7 @@ def format_report(results: list[UnitStability], preset: str = "") -> str:
     -------
     str
         The report: polynomials, Routh-Hurwitz conditions, roots, radii,
-        omega_n / zeta ranges and the verdict per unit.
+        omega_n / zeta ranges, the loop margins at hover and the verdict per unit.
     """
     lines: list[str] = []
     if results:
@@ -194,7 +210,15 @@ def format_report(results: list[UnitStability], preset: str = "") -> str:
             "             poles |z|: "
             + ", ".join(f"{abs(z):.6f}" for z in sorted(r.closed_loop_poles, key=abs, reverse=True))
         )
+        lines.append("             loop at hover: " + _margins(r))
         lines.append(f"  verdict: {'STABLE' if r.stable else 'NOT STABLE'}")
+        lines.append("")
+    if any(r.gain_margin_db < 0.0 for r in results):
+        lines.append(
+            "A negative gain margin: the phase crosses -180 deg where |L| > 1 (the loop is "
+            "conditionally stable, its triple pole at z = 1 starts it at -270 deg); lowering "
+            "the loop gain by that many dB destabilises it."
+        )
         lines.append("")
     n_bad = sum(not r.stable for r in results)
     lines.append(
