@@ -20,6 +20,7 @@ __all__ = [
     "UNIT_CHANNELS",
     "ANGLE_CHANNELS",
     "POSITION_CHANNELS",
+    "TRAJECTORY_CHANNELS",
     "STATE_INDEX",
     "WRENCH_INDEX",
     "KINDS",
@@ -67,6 +68,10 @@ UNIT_CHANNELS: Final = ("z", "phi", "theta", "psi")
 ANGLE_CHANNELS: Final = ("phi", "theta", "psi")
 #: The horizontal channels of the position loop.
 POSITION_CHANNELS: Final = ("x", "y")
+#: The channels a trajectory (:mod:`iadrc.trajectory`) defines, in the order of its
+#: columns: the position (x, y, altitude z) and the heading psi (roll and pitch,
+#: which the position loop derives, left out).
+TRAJECTORY_CHANNELS: Final = tuple(ch for ch in CHANNELS if ch not in ANGLE_CHANNELS[:2])
 #: Index of each channel in the 12-element state ``[x, y, z, u, v, w, phi, theta, psi, p, q, r]``.
 STATE_INDEX: Final = MappingProxyType({ch: STATE_NAMES.index(ch) for ch in CHANNELS})
 #: Index of each unit in the wrench ``[f_t, tau_x, tau_y, tau_z]``.

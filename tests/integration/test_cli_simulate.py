@@ -73,7 +73,7 @@ def test_simulate_bad_input_exits_2(tmp_path, capsys):
 def test_scenarios_lists_and_validates(tmp_path, capsys):
     assert main(["scenarios"]) == 0
     out = capsys.readouterr().out
-    for name in ("tracking", "disturbance", "mass", "decoupling", "trajectory"):
+    for name in ("tracking", "disturbance", "mass", "decoupling", "trajectory", "figure-eight"):
         assert name in out
     assert main(["scenarios", "decoupling"]) == 0
     assert "steps at 5 s" in capsys.readouterr().out

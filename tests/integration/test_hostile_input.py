@@ -50,6 +50,13 @@ SHORT: dict[str, Any] = {
     "case": [{"name": "a", "reference": {"theta": {"type": "steps", "steps": [[0.5, 5.0]]}}}],
 }
 
+#: a valid scenario whose x, y, z come from a [trajectory] (two waypoints)
+SHORT_TRAJ: dict[str, Any] = {
+    **SHORT, "reference": {},
+    "trajectory": {"type": "waypoints", "points": [[0.0, 0.0, 1.0], [0.5, 0.0, 1.0]],
+                   "max_speed": 1.0, "max_acceleration": 2.0},
+}
+
 #: the packaged weights (valid)
 WEIGHTS: dict[str, Any] = {"opi": {u: {"weight": 0.25, "uabs": 0.2, "usqr": 0.2, "itae": 0.6}
                                    for u in ("z", "phi", "theta", "psi")}}
@@ -202,6 +209,16 @@ FILES: dict[str, str | bytes | Dir] = {
     "s_huge.toml": scenario("duration", 1e9),
     "s_long_tiny_h.toml": toml({**SHORT, "duration": 50.0, "h": 1e-9,
                                 "case": [{"name": "a"}]}),
+    # scenarios with a [trajectory]
+    "s_traj_type.toml": scenario("trajectory", {"type": "spiral"}),
+    "s_traj_speed_neg.toml": toml(_edit(SHORT_TRAJ, "trajectory.max_speed", -1.0)),
+    "s_traj_one_point.toml": toml(_edit(SHORT_TRAJ, "trajectory.points", [[0.0, 0.0, 1.0]])),
+    "s_traj_and_ref.toml": toml({**SHORT_TRAJ, "reference": {"x": 1.0}}),
+    "s_traj_csv_missing.toml": toml(_edit(SHORT_TRAJ, "trajectory",
+                                          {"type": "csv", "file": "nope.csv"})),
+    "s_traj_csv_nan.toml": toml(_edit(SHORT_TRAJ, "trajectory",
+                                      {"type": "csv", "file": "traj_nan.csv"})),
+    "traj_nan.csv": "t,x,y,z\n0,0,0,1\n1,nan,0,1\n",
     # plant
     "plant_unknown.toml": toml({"plant": {"mass": 1.0}}),
     "plant_m_neg.toml": toml({"plant": {"m": -1.0}}),
@@ -417,6 +434,20 @@ ROWS: list[Row] = [
       "above the limit of 1e-09 GiB", kind="scenario"),
     R("scenarios-malformed-subprocess", "scenarios @malformed.toml", "valid TOML",
       kind="scenario", sub=True),
+    R("scenarios-trajectory-type", "scenarios @s_traj_type.toml", "trajectory.type = 'spiral'",
+      "a trajectory type among", kind="scenario"),
+    R("scenarios-trajectory-negative-speed", "scenarios @s_traj_speed_neg.toml",
+      "trajectory.max_speed = -1.0", "positive", kind="scenario"),
+    R("scenarios-trajectory-one-waypoint", "scenarios @s_traj_one_point.toml",
+      "trajectory.points = [[0.0, 0.0, 1.0]]", "at least 2 waypoints", kind="scenario"),
+    R("scenarios-trajectory-and-reference", "scenarios @s_traj_and_ref.toml",
+      "reference.x = 1.0", "left out: the trajectory (trajectory) defines x, y, z",
+      kind="scenario"),
+    R("scenarios-trajectory-csv-missing", "scenarios @s_traj_csv_missing.toml",
+      "trajectory.file = 'nope.csv'", "an existing CSV file", kind="scenario"),
+    R("simulate-trajectory-csv-nan", "simulate @s_traj_csv_nan.toml --out @out",
+      "s_traj_csv_nan.toml: trajectory.file: traj_nan.csv: row 3, column x = 'nan'",
+      "a finite number", kind="scenario", extra=("traj_nan.csv",)),
     # ---- simulate ----------------------------------------------------------------------
     R("simulate-binary-scenario", "simulate @binary.toml --out @out", "scenario", "UTF-8",
       kind="scenario"),

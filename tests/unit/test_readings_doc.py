@@ -24,7 +24,7 @@ def test_every_test_the_readings_cite_exists():
 
 def test_every_reference_to_the_readings_names_an_anchor_of_the_document():
     anchors = set(re.findall(r'<a id="([\w-]+)"></a>', DOC.read_text(encoding="utf-8")))
-    assert len(anchors) == 10
+    assert len(anchors) == 11
     refs = set()
     for path in [*(ROOT / "src").rglob("*.py"), *(ROOT / "src").rglob("*.toml"),
                  *(ROOT / "tests").rglob("*.py"), ROOT / "README.md"]:

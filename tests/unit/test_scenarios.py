@@ -16,6 +16,7 @@ PAPER_CASES = {
     "mass": ["mass_x2"],
     "decoupling": ["phi", "theta", "psi"],
     "trajectory": ["helix"],
+    "figure-eight": ["figure-eight"],
 }
 
 BASE = {

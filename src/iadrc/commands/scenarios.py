@@ -41,7 +41,8 @@ def _show(sc: Scenario) -> None:
             sig = c.references[ch]
             r = c.reference(ch, t, si=False)
             r0, r1 = (float(v) if abs(v) > 1e-9 else 0.0 for v in (r[0], r[-1]))
-            text = f"{type(sig).__name__.lower()}, {r0:.4g} at 0 s -> {r1:.4g} at {t[-1]:g} s"
+            kind = getattr(sig, "label", type(sig).__name__.lower())
+            text = f"{kind}, {r0:.4g} at 0 s -> {r1:.4g} at {t[-1]:g} s"
             if steps:
                 text += "; steps at " + ", ".join(f"{s.time:g} s" for s in steps)
             print(f"    reference {ch}: {text}")

@@ -1,8 +1,10 @@
 """The study cases as data files: references, initial states, schedules.
 
 The packaged scenarios live next to this module (``tracking``,
-``disturbance``, ``mass``, ``decoupling``, ``trajectory``). The schema, its
-validation and the loaders are in :mod:`iadrc.scenarios.schema`.
+``disturbance``, ``disturbance-roll-pitch``, ``mass``, ``decoupling``,
+``trajectory``, ``figure-eight``). The schema, its validation and the loaders
+are in :mod:`iadrc.scenarios.schema`; its ``[trajectory]`` table in
+:mod:`iadrc.scenarios.trajectory_table`.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from .schema import (
     Sine,
     Steps,
     Sum,
+    TrajectoryChannel,
     channel_unit,
     list_scenarios,
     load_scenario,
@@ -31,6 +34,7 @@ __all__ = [
     "Sine",
     "Steps",
     "Sum",
+    "TrajectoryChannel",
     "channel_unit",
     "list_scenarios",
     "load_scenario",

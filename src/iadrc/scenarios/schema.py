@@ -25,6 +25,12 @@ Top level (units: m for ``x, y, z``, **degrees** for ``phi, theta, psi``;
     [reference]                  # reference of every case, per channel (see signals)
     z = 1.0                      # a channel left out holds its initial value
 
+    [trajectory]                 # optional: x, y, z (and psi) from a trajectory
+    type = "waypoints"           # see iadrc.scenarios.trajectory_table
+    points = [[0, 0, 1], [2, 0, 1.5]]
+    max_speed = 2.0
+    max_acceleration = 3.0
+
     [schedule]                   # events of every case, as iadrc.events.Schedule.from_dict
     disturbance = [{ channel = "tau_wx", start = 10.0, value = 0.5 }]
     param_change = [{ time = 25.0, param = "m", value = 2.0 }]
@@ -38,6 +44,7 @@ Top level (units: m for ``x, y, z``, **degrees** for ``phi, theta, psi``;
     reference = { ... }          # per-channel overrides of the top-level [reference]
     initial = { ... }            # per-key overrides of the top-level [initial]
     schedule = { ... }           # events added to the top-level [schedule]
+    trajectory = { ... }         # replaces the top-level [trajectory] for this case
 
 Signals (the value of a channel in a ``reference`` table)
 ---------------------------------------------------------
@@ -52,6 +59,27 @@ Signals (the value of a channel in a ``reference`` table)
   degrees), held at its ``start`` value before;
 * a list of the above: their sum (e.g. a climbing helix is a sine on x and y and
   a ramp on z).
+
+Trajectories (the ``[trajectory]`` table)
+-----------------------------------------
+Waypoints joined by minimum-jerk or minimum-snap polynomials, a circle, a
+helix, a figure-eight or a CSV time series (keys in
+:mod:`iadrc.scenarios.trajectory_table`, the curves in :mod:`iadrc.trajectory`).
+It gives the references of x, y, z, and of psi when it has a heading; the
+other channels keep their ``[reference]`` signals. A channel may not have
+both: a ``reference`` signal for a channel the case's trajectory defines is
+refused, naming the reference's key. A channel of the trajectory left out of
+``[initial]`` starts at the trajectory's value at ``t = 0`` (at rest). A
+relative CSV ``file`` is read from the scenario file's folder.
+
+Derivatives
+-----------
+:meth:`Scenario.reference_derivatives` gives the references of x, y, z, psi
+and their time derivatives up to the snap at the control instants, for a
+feedforward (none of the controllers uses them yet): exact for a trajectory
+(:meth:`iadrc.trajectory.Trajectory.evaluate`) and for the signals (a ramp's
+slope, a sine's derivatives); a step's impulses are not represented (the
+derivatives of steps are 0).
 
 A step at ``t_i`` takes effect at the first control instant ``k T >= t_i``.
 Every time must lie in ``[0, duration]``. Unknown keys, unknown channels, wrong
@@ -78,7 +106,9 @@ from ..io import packaged_files, read_toml, resolve_named_file
 from ..metrics import Step
 from ..params import QuadrotorParams
 from ..sim import REF_NAMES, SimBounds, time_grid
-from ..vocab import ANGLE_CHANNELS, POSITION_CHANNELS, UNIT_CHANNELS
+from ..trajectory import MAX_ORDER, Trajectory
+from ..vocab import ANGLE_CHANNELS, POSITION_CHANNELS, TRAJECTORY_CHANNELS, UNIT_CHANNELS
+from .trajectory_table import parse_trajectory
 
 __all__ = [
     "Signal",
@@ -87,6 +117,7 @@ __all__ = [
     "Ramp",
     "Sine",
     "Sum",
+    "TrajectoryChannel",
     "Case",
     "Scenario",
     "load_scenario",
@@ -97,9 +128,9 @@ __all__ = [
 
 _TOP_KEYS = (
     "name", "description", "paper", "duration", "T", "h", "position_loop", "channels",
-    "initial", "reference", "schedule", "plant", "bounds", "case",
+    "initial", "reference", "trajectory", "schedule", "plant", "bounds", "case",
 )
-_CASE_KEYS = ("name", "description", "reference", "initial", "schedule")
+_CASE_KEYS = ("name", "description", "reference", "initial", "schedule", "trajectory")
 
 
 def channel_unit(channel: str) -> str:
@@ -125,11 +156,19 @@ def _active(t: np.ndarray, t0: float) -> np.ndarray:
 class Signal:
     """A reference signal of the scenario vocabulary (file units: m or degrees).
 
-    Subclasses implement :meth:`evaluate` and :meth:`jump_times`.
+    Subclasses implement :meth:`evaluate`, :meth:`derivative` and :meth:`jump_times`.
     """
 
     def evaluate(self, t: np.ndarray) -> np.ndarray:
         """Values at the instants ``t`` (s), shape like ``t``, in file units."""
+        raise NotImplementedError
+
+    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
+        """The ``order``-th time derivative (``order >= 1``) at ``t``; file units per s^order.
+
+        Exact where the signal is smooth; 0 for the steps (their impulses are
+        not represented).
+        """
         raise NotImplementedError
 
     def jump_times(self) -> tuple[float, ...] | None:
@@ -146,6 +185,10 @@ class Constant(Signal):
     def evaluate(self, t: np.ndarray) -> np.ndarray:
         """``value`` at every instant ``t`` (s); shape like ``t``, file units."""
         return np.full(np.shape(t), self.value)
+
+    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
+        """0 at every instant ``t`` (s)."""
+        return np.zeros(np.shape(t))
 
     def jump_times(self) -> tuple[float, ...]:
         """No steps: ``()`` (a constant is piecewise constant with no jump)."""
@@ -170,6 +213,10 @@ class Steps(Signal):
             out = out + np.where(_active(t, ti), ai, 0.0)
         return out
 
+    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
+        """0 at every instant ``t`` (s): the impulses at the steps are left out."""
+        return np.zeros(np.shape(t))
+
     def jump_times(self) -> tuple[float, ...]:
         """Sorted distinct ``t_i`` (s) of the steps with a non-zero amplitude."""
         return tuple(sorted({ti for ti, ai in self.steps if ai != 0.0}))
@@ -188,6 +235,14 @@ class Ramp(Signal):
         """The ramp at the instants ``t`` (s); shape like ``t``, file units."""
         return self.initial + self.slope * np.clip(np.asarray(t) - self.start, 0.0,
                                                    self.end - self.start)
+
+    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
+        """``slope`` on ``[start, end)`` for ``order = 1``, else 0; unit/s^order."""
+        t = np.asarray(t)
+        if order > 1:
+            return np.zeros(np.shape(t))
+        on = _active(t, self.start) & ~_active(t, self.end)
+        return np.where(on, self.slope, 0.0)
 
     def jump_times(self) -> None:
         """``None``: a ramp is not piecewise constant."""
@@ -210,6 +265,14 @@ class Sine(Signal):
         arg = 2.0 * math.pi * tau / self.period + math.radians(self.phase_deg)
         return self.offset + self.amplitude * np.sin(arg)
 
+    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
+        """``A w^n sin(arg + n pi/2)``, ``w = 2 pi/period``, from ``start`` on, 0 before."""
+        t = np.asarray(t)
+        tau = np.maximum(t - self.start, 0.0)
+        w = 2.0 * math.pi / self.period
+        arg = w * tau + math.radians(self.phase_deg) + 0.5 * order * math.pi
+        return np.where(_active(t, self.start), self.amplitude * w**order * np.sin(arg), 0.0)
+
     def jump_times(self) -> None:
         """``None``: a sine is not piecewise constant."""
         return None
@@ -228,6 +291,13 @@ class Sum(Signal):
             out = out + s.evaluate(t)
         return out
 
+    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
+        """The sum of the terms' derivatives at ``t`` (s); file units per s^order."""
+        out = np.zeros(np.shape(t))
+        for s in self.terms:
+            out = out + s.derivative(t, order)
+        return out
+
     def jump_times(self) -> tuple[float, ...] | None:
         """Sorted union of the terms' step times (s).
 
@@ -240,6 +310,52 @@ class Sum(Signal):
                 return None
             times.update(j)
         return tuple(sorted(times))
+
+
+@dataclass(frozen=True)
+class TrajectoryChannel(Signal):
+    """One channel of a trajectory (:mod:`iadrc.trajectory`), as a signal in file units.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        The curve (SI units: m, rad).
+    channel : str
+        One of ``trajectory.channels``; ``psi`` is shown in degrees like every
+        angle of a scenario.
+    """
+
+    trajectory: Trajectory
+    channel: str
+
+    @property
+    def label(self) -> str:
+        """What ``iadrc scenarios`` names the signal: ``"trajectory (Circle)"``.
+
+        With the time its last waypoint or sample is reached, when it has one.
+        """
+        end = getattr(self.trajectory, "end", None)
+        until = "" if end is None else f", ends at {end:.4g} s"
+        return f"trajectory ({type(self.trajectory).__name__}{until})"
+
+    def _column(self, t: np.ndarray, order: int) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        col = self.trajectory.evaluate(t.ravel(), order)[:, TRAJECTORY_CHANNELS.index(
+            self.channel)]
+        col = np.degrees(col) if self.channel in ANGLE_CHANNELS else col
+        return col.reshape(t.shape)
+
+    def evaluate(self, t: np.ndarray) -> np.ndarray:
+        """The channel at the instants ``t`` (s); shape like ``t``, file units (m, deg)."""
+        return self._column(t, 0)
+
+    def derivative(self, t: np.ndarray, order: int) -> np.ndarray:
+        """The channel's ``order``-th derivative at ``t``; m/s^order or deg/s^order."""
+        return self._column(t, order)
+
+    def jump_times(self) -> None:
+        """``None``: a trajectory is not piecewise constant."""
+        return None
 
 
 _SIGNAL_KEYS = {
@@ -363,6 +479,33 @@ class Case:
         """All references at ``t`` in simulator units, shape ``(len(t), 6)`` (m, rad)."""
         return np.stack([self.reference(ch, t) for ch in REF_NAMES], axis=-1)
 
+    def reference_derivatives(self, t: np.ndarray, max_order: int = MAX_ORDER) -> np.ndarray:
+        """References of x, y, z, psi and their derivatives at ``t``, SI units.
+
+        Parameters
+        ----------
+        t : numpy.ndarray, shape (n,)
+            Instants, s.
+        max_order : int
+            Highest derivative, at most 4 (the snap).
+
+        Returns
+        -------
+        numpy.ndarray, shape (n, max_order + 1, 4)
+            ``[:, k, j]``: the ``k``-th derivative of channel
+            :data:`iadrc.vocab.TRAJECTORY_CHANNELS` ``[j]`` (m/s^k, rad/s^k).
+        """
+        if not 0 <= max_order <= MAX_ORDER:
+            raise ValueError(f"max_order = {max_order!r}: an integer in [0, {MAX_ORDER}]")
+        t = np.asarray(t, dtype=float)
+        out = np.empty((t.shape[0], max_order + 1, len(TRAJECTORY_CHANNELS)))
+        for j, ch in enumerate(TRAJECTORY_CHANNELS):
+            sig = self.references[ch]
+            for k in range(max_order + 1):
+                v = sig.evaluate(t) if k == 0 else sig.derivative(t, k)
+                out[:, k, j] = _to_si(ch, v)
+        return out
+
     def initial_state(self) -> np.ndarray:
         """Initial plant state (12,) in NED: at rest, altitude ``z`` is ``-x[2]``."""
         x0 = np.zeros(12)
@@ -479,12 +622,43 @@ class Scenario:
         ConfigError
             If the array would be above the memory limit (:mod:`iadrc.budget`).
         """
-        samples = round(self.duration / self.T) + 1
-        budget.check(f"the references of scenario {self.name!r} ({self.n_cases} cases of "
-                     f"{self.duration:g} s at T = {self.T:g} s)",
-                     memory_bytes=8.0 * samples * (7 + 6 * self.n_cases))
+        self._check_memory("references", 6)
         t = self.time_grid()
         return np.stack([c.references_array(t) for c in self.cases])
+
+    def _check_memory(self, what: str, per_case: int) -> None:
+        """:func:`iadrc.budget.check` of ``per_case`` floats per sample and case (+ the grid)."""
+        samples = round(self.duration / self.T) + 1
+        budget.check(f"the {what} of scenario {self.name!r} ({self.n_cases} cases of "
+                     f"{self.duration:g} s at T = {self.T:g} s)",
+                     memory_bytes=8.0 * samples * (7 + per_case * self.n_cases))
+
+    def reference_derivatives(self, max_order: int = MAX_ORDER) -> np.ndarray:
+        """x, y, z, psi references and their derivatives at the control instants.
+
+        For a feedforward (no controller uses them yet); see
+        :meth:`Case.reference_derivatives`.
+
+        Parameters
+        ----------
+        max_order : int
+            Highest derivative, at most 4 (the snap).
+
+        Returns
+        -------
+        numpy.ndarray, shape (n_cases, K + 1, max_order + 1, 4)
+            ``[i, k, n, j]``: case ``i`` at ``t = k T``, the ``n``-th time
+            derivative of channel :data:`iadrc.vocab.TRAJECTORY_CHANNELS` ``[j]``
+            (``x, y, z, psi``), m/s^n and rad/s^n.
+
+        Raises
+        ------
+        ConfigError
+            If the array would be above the memory limit (:mod:`iadrc.budget`).
+        """
+        self._check_memory("reference derivatives", 4 * (max_order + 2))
+        t = self.time_grid()
+        return np.stack([c.reference_derivatives(t, max_order) for c in self.cases])
 
     def initial_states(self) -> np.ndarray:
         """Initial states of every case, shape ``(n_cases, 12)``."""
@@ -547,7 +721,7 @@ class Scenario:
         channels = _channels(data.get("channels"), pos)
         plant = QuadrotorParams.from_dict(data.get("plant", {}), "plant")
         bounds = _bounds(data.get("bounds", {}))
-        base = _FileDefaults(data, duration, pos)
+        base = _FileDefaults(data, duration, pos, Path(source).parent if source else Path())
         cases_data = data["case"]
         if not isinstance(cases_data, list) or not cases_data:
             raise config_error("case", cases_data, "a non-empty array of [[case]] tables")
@@ -585,12 +759,16 @@ def _channels(channels: Any, position_loop: bool) -> list[str]:
 class _FileDefaults:
     """The file-level ``initial``, ``reference`` and ``schedule`` every case starts from."""
 
-    def __init__(self, data: dict[str, Any], duration: float, position_loop: bool) -> None:
+    def __init__(self, data: dict[str, Any], duration: float, position_loop: bool,
+                 base_dir: Path) -> None:
         self.data = data
         self.duration = duration
         self.position_loop = position_loop
+        self.base_dir = base_dir
         self.initial = _channel_table("initial", data.get("initial", {}), validate.real)
         self.reference = _channel_table("reference", data.get("reference", {}), self.signal)
+        self.trajectory = (None if "trajectory" not in data else
+                           parse_trajectory("trajectory", data["trajectory"], duration, base_dir))
         self.schedule = Schedule.from_dict(data.get("schedule"), "schedule").validate(
             duration, "schedule")
 
@@ -610,11 +788,22 @@ class _FileDefaults:
             raise config_error(f"{w}.description", desc, "a string")
         init = {ch: 0.0 for ch in REF_NAMES}
         init.update(self.initial)
-        init.update(_channel_table(f"{w}.initial", cd.get("initial", {}), validate.real))
+        own_init = _channel_table(f"{w}.initial", cd.get("initial", {}), validate.real)
+        init.update(own_init)
         refs = dict(self.reference)
         refs.update(_channel_table(f"{w}.reference", cd.get("reference", {}), self.signal))
         if self.position_loop:
             self._no_attitude_reference(w, cd, refs)
+        traj, tw = self.trajectory, "trajectory"
+        if "trajectory" in cd:
+            tw = f"{w}.trajectory"
+            traj = parse_trajectory(tw, cd["trajectory"], self.duration, self.base_dir)
+        if traj is not None:
+            self._trajectory_channels(w, cd, tw, traj, refs)
+            for ch in traj.channels:
+                refs[ch] = TrajectoryChannel(traj, ch)
+                if ch not in self.initial and ch not in own_init:
+                    init[ch] = float(refs[ch].evaluate(np.zeros(1))[0])
         for ch in REF_NAMES:
             refs.setdefault(ch, Constant(init[ch]))
         extra = Schedule.from_dict(cd.get("schedule"), f"{w}.schedule").validate(
@@ -622,6 +811,17 @@ class _FileDefaults:
         sched = Schedule(self.schedule.disturbances + extra.disturbances,
                          self.schedule.param_changes + extra.param_changes)
         return Case(cname, desc, refs, init, sched)
+
+    def _trajectory_channels(self, w: str, cd: Any, tw: str, traj: Trajectory,
+                             refs: dict[str, Signal]) -> None:
+        """Refuse a ``reference`` signal for a channel the trajectory defines."""
+        for ch in traj.channels:
+            if ch in refs:
+                own = cd.get("reference", {})
+                where = f"{w}.reference.{ch}" if ch in own else f"reference.{ch}"
+                raw = own.get(ch, self.data.get("reference", {}).get(ch))
+                raise config_error(where, raw, f"left out: the trajectory ({tw}) defines "
+                                   f"{', '.join(traj.channels)}")
 
     def _no_attitude_reference(self, w: str, cd: Any, refs: dict[str, Signal]) -> None:
         """With the position loop, phi and theta are derived: refuse a reference for them."""
