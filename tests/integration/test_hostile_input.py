@@ -558,6 +558,10 @@ ROWS: list[Row] = [
       "unset with --campaign"),
     R("tune-campaign-alpha-1", "tune --controller lpid --campaign @camp_ok.toml --risk cvar "
       "--alpha 1 --out @t.toml", "alpha", "strictly between 0 and 1"),
+    R("tune-risk-without-campaign", TUNE_OUT + " --risk worst", "--risk", "worst",
+      "unless --campaign"),
+    R("tune-alpha-without-cvar", "tune --controller lpid --campaign @camp_ok.toml --alpha 0.5 "
+      "--out @t.toml", "--alpha", "0.5", "only with --risk cvar"),
     R("tune-campaign-risk", "tune --controller lpid --campaign @camp_ok.toml --risk var "
       "--out @t.toml", "invalid choice"),
     R("tune-campaign-pareto", "tune --controller lpid --campaign @camp_ok.toml --pareto "

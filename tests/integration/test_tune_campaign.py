@@ -79,6 +79,12 @@ def test_the_tuner_flies_the_campaigns_own_runs(setup, table):
                                rtol=1e-12, atol=0)
 
 
+def _failed_score(table, failed):
+    """A failed draw's score from the campaign's own table: 1e5 (2 - share flown)."""
+    flown = np.clip(table["stop_time"] / 50.0, 0.0, 1.0)      # one case per draw here
+    return np.where(failed, FEASIBLE_CAP * (2.0 - flown), np.nan)
+
+
 def test_failed_draws_are_penalised_by_their_share(setup, table):
     obj = setup.objective
     ev = obj.evaluate_rows(obj.base_row[None, :], check_stability=False)
@@ -86,19 +92,22 @@ def test_failed_draws_are_penalised_by_their_share(setup, table):
     assert ev.fail_share[0] == pytest.approx(failed.mean())
     assert np.all(np.isinf(ev.per_draw[0, failed]))
     assert np.all(np.isfinite(ev.per_draw[0, ~failed]))
-    want = (failed.sum() * FEASIBLE_CAP + ev.per_draw[0, ~failed].sum()) / failed.size
+    lost = _failed_score(table, failed)[failed]
+    assert np.all((lost > FEASIBLE_CAP) & (lost < 2 * FEASIBLE_CAP))
+    want = (lost.sum() + ev.per_draw[0, ~failed].sum()) / failed.size
     assert ev.opi[0] == pytest.approx(want, rel=1e-12)
     assert ev.F[0] == pytest.approx(want, rel=1e-12)
     assert ev.reasons[0] == "ok"
 
 
 @pytest.mark.parametrize(("risk", "alpha"), [("worst", 0.9), ("cvar", 0.5)])
-def test_the_other_measures_see_the_failures(spec_path, setup, risk, alpha):
+def test_the_other_measures_see_the_failures(spec_path, setup, table, risk, alpha):
     base = setup.objective.evaluate_rows(setup.objective.base_row[None, :])
     obj = _setup(spec_path, risk=risk, alpha=alpha).objective
     ev = obj.evaluate_rows(obj.base_row[None, :])
     np.testing.assert_array_equal(ev.per_draw, base.per_draw)   # the same draws, same noise
-    vals = np.sort(np.where(np.isinf(ev.per_draw[0]), FEASIBLE_CAP, ev.per_draw[0]))
+    failed = table["status"] != "ok"
+    vals = np.sort(np.where(failed, _failed_score(table, failed), ev.per_draw[0]))
     want = vals[-1] if risk == "worst" else vals[-3:].mean()    # worst half of 6 draws
     assert ev.opi[0] == pytest.approx(want, rel=1e-12)
 
@@ -137,8 +146,8 @@ def test_tune_over_a_campaign_end_to_end(spec_path, tmp_path, capsys):
     rep = json.loads(out.with_suffix(".json").read_text())
     assert len(rep["campaign"]["start_per_draw"]) == 6
     assert rep["campaign"]["final_fail_share"] <= rep["campaign"]["start_fail_share"] + 1e-12
-    # a checkpoint made with another measure cannot be resumed with this one
-    resumed = [a if a != "cvar" else "mean" for a in argv] + ["--resume", "--generations", "3"]
+    # a checkpoint made with another measure (CVaR at 0.5) cannot be resumed with CVaR at 0.6
+    resumed = [a if a != "0.5" else "0.6" for a in argv] + ["--resume", "--generations", "3"]
     assert main(resumed) == 2
     assert "resume.risk" in capsys.readouterr().err
 
@@ -176,7 +185,7 @@ def test_robust_campaign_beats_robust_on_held_out_small_motors():
     ok = {(p, k): int(np.sum((col["preset"] == p) & (col["controller"] == k)
                              & (col["status"] == "ok")))
           for p in ("robust", "robust-campaign") for k in ("iadrc", "lpid", "nlpid")}
-    assert sum(ok.values()) <= 6 * 48
+    assert col["status"].size == 6 * 48
     for k in ("iadrc", "lpid", "nlpid"):
         assert ok[("robust-campaign", k)] >= ok[("robust", k)] + 10, ok
     assert ok[("robust-campaign", "iadrc")] >= 40, ok

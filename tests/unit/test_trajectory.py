@@ -541,3 +541,20 @@ def test_invalid_shape_tables_name_the_key(table, message):
     with pytest.raises(ConfigError, match=None) as exc:
         Scenario.from_dict(make("trajectory", table), "bad")
     assert message in str(exc.value)
+
+
+def test_a_scenario_digest_counts_its_trajectory_by_value_not_by_path(tmp_path, monkeypatch):
+    """Editing the CSV a scenario's trajectory reads changes the digest (resume and replay
+    notice it); naming the same file by a relative or an absolute path does not."""
+    from iadrc.scenarios import load_scenario
+
+    (tmp_path / "p.csv").write_text("t,x,y,z\n0,0,0,1\n1,1,0,1\n2,2,1,1\n")
+    (tmp_path / "s.toml").write_text(
+        'description = "csv"\nduration = 2.0\nT = 0.01\nh = 0.001\nposition_loop = true\n'
+        '[trajectory]\ntype = "csv"\nfile = "p.csv"\n[reference]\npsi = 0.0\n'
+        '[[case]]\nname = "c"\n')
+    monkeypatch.chdir(tmp_path)
+    d1 = load_scenario(str(tmp_path / "s.toml")).digest()
+    assert load_scenario("s.toml").digest() == d1
+    (tmp_path / "p.csv").write_text("t,x,y,z\n0,0,0,1\n1,1,0,1\n2,2,1.5,1\n")
+    assert load_scenario("s.toml").digest() != d1

@@ -246,7 +246,7 @@ class CampaignSpec:
         d["resolved"] = {
             "vehicle": self.load_vehicle().to_dict(),
             "conditions": self.load_conditions().to_dict(),
-            "scenarios": [_scenario_text(s) for s in self.load_scenarios()],
+            "scenarios": [s.digest() for s in self.load_scenarios()],
             "presets": [p.to_dict() for p in self.load_presets()],
         }
         blob = json.dumps(d, sort_keys=True, default=str).encode()
@@ -327,12 +327,6 @@ class CampaignSpec:
             raise config_error("samples", self.samples, f"a campaign of at most {MAX_RUNS:,} runs "
                                f"(this one has {n:,}: {self.n_cells} cells x {self.samples} "
                                f"draws x {self.runs_per_draw(scs)} runs per draw)")
-
-
-def _scenario_text(sc: Scenario) -> str:
-    """What a scenario's runs depend on: its file's text (its name when built in memory)."""
-    path = Path(sc.source) if sc.source else None
-    return path.read_text(encoding="utf-8") if path is not None and path.is_file() else sc.name
 
 
 def _vary(v: Any) -> dict[str, Distribution]:

@@ -38,7 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--campaign", default=None, metavar="SPEC",
                    help="risk-aware tuning: fly every candidate on every draw of this campaign "
                    "(name or .toml; its scenarios, vehicle, conditions and seed) and minimise "
-                   "--risk of the per-draw OPIs; a failed draw scores 1e5")
+                   "--risk of the per-draw OPIs; a failed draw scores 1e5 to 2e5")
     p.add_argument("--risk", choices=("mean", "cvar", "worst"), default="mean",
                    help="risk measure over the campaign's draws (default mean)")
     p.add_argument("--alpha", type=float, default=0.9,
@@ -89,6 +89,13 @@ def run(args: argparse.Namespace) -> int:
     """Run the tuner; 0 on success, 1 if no feasible candidate was found, 130 if interrupted."""
     from ..tune import TuneConfig, default_checkpoint, tune
 
+    if args.campaign is None and (args.risk != "mean" or args.alpha != 0.9):
+        raise config_error("--risk" if args.risk != "mean" else "--alpha",
+                           args.risk if args.risk != "mean" else args.alpha,
+                           "the default unless --campaign is given (a risk measure is over "
+                           "a campaign's draws)")
+    if args.risk != "cvar" and args.alpha != 0.9:
+        raise config_error("--alpha", args.alpha, "only with --risk cvar (the CVaR level)")
     if args.campaign is not None:
         for opt, given, default in (("--scenario", args.scenario, None),
                                     ("--conditions", args.conditions, "ideal"),

@@ -90,9 +90,10 @@ message names the file and the key path, e.g.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -613,6 +614,16 @@ class Scenario:
                      f"T = {self.T:g} s)", memory_bytes=8.0 * samples * 4,
                      memory_hint="shorten its duration")
         return time_grid(self.duration, self.T)
+
+    def digest(self) -> str:
+        """SHA-256 of what the scenario's runs depend on, whatever path named its file.
+
+        Its parsed form (without ``source``) and its references at the control
+        instants, so a trajectory's waypoints or CSV samples count by value.
+        """
+        h = hashlib.sha256(repr(replace(self, source="")).encode())
+        h.update(np.ascontiguousarray(self.references()).tobytes())
+        return h.hexdigest()
 
     def references(self) -> np.ndarray:
         """References of every case, shape ``(n_cases, K + 1, 6)``, m and rad.

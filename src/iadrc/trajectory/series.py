@@ -71,8 +71,9 @@ class SampledTrajectory(Trajectory):
         self._digest = hashlib.sha256(self.t.tobytes() + self.values.tobytes()).hexdigest()
 
     def __repr__(self) -> str:
+        # by content, not by path: a scenario's digest is made of its repr
         return (f"SampledTrajectory({self.t.shape[0]} samples from {self.t[0]:g} s to "
-                f"{self.t[-1]:g} s, source={self.source!r})")
+                f"{self.t[-1]:g} s, sha256={self._digest[:16]})")
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, SampledTrajectory):

@@ -63,12 +63,14 @@ every draw of the campaign: run ``(i * D + d) * n_cases + c`` is candidate
 campaign's own run id (:meth:`~iadrc.campaign.plan.Plan.run_id`): the same
 noise for every candidate of every generation (common random numbers), and
 exactly the runs ``iadrc campaign`` flies for that draw. The OPI of each draw
-is the one above (the same fixed ideal-world normalisers); a draw on which
-any case stopped scores :data:`FEASIBLE_CAP`, and the candidate's OPI is the
-risk measure (:mod:`iadrc.tune.risk`) of its per-draw OPIs, so failed draws
-are penalised by their share. A candidate that fails EVERY draw is diverged
-(``F`` in ``[1e6, 2e6]`` as above); the controllers are built for the
-campaign's nominal vehicle and are not told the drawn one.
+is the one above (the same fixed ideal-world normalisers, capped at
+:data:`FEASIBLE_CAP`); a draw on which any case stopped scores
+:func:`failed_draw_score` (1e5 to 2e5, less the longer it flew), and the
+candidate's OPI and fitness are the risk measure (:mod:`iadrc.tune.risk`) of
+its per-draw OPIs, so failed draws are penalised by their share. A candidate
+that fails EVERY draw is diverged (``F`` in ``[1e6, 2e6]`` as above); the
+controllers are built for the campaign's nominal vehicle and are not told the
+drawn one.
 """
 
 from __future__ import annotations
@@ -100,6 +102,7 @@ __all__ = [
     "UNSTABLE_BASE",
     "MAX_BATCH_RUNS",
     "Evaluation",
+    "failed_draw_score",
     "Objective",
     "restrict_weights",
     "select_cases",
@@ -113,6 +116,19 @@ DIVERGED_BASE = 1.0e6
 UNSTABLE_BASE = 2.0e6
 #: Largest number of runs simulated in one call (a campaign's candidates are split to fit).
 MAX_BATCH_RUNS = 1024
+
+
+def failed_draw_score(survived: np.ndarray) -> np.ndarray:
+    """The OPI a failed draw enters the risk measure with: ``FEASIBLE_CAP (2 - s)``.
+
+    ``survived`` (any shape) is the mean over the draw's cases of the share of
+    the run flown before it stopped (1 for a case that flew to the end), so a
+    failed draw scores between 1e5 (it nearly made it) and 2e5 (every case
+    stopped at once): above any flown draw (whose OPI is capped at
+    :data:`FEASIBLE_CAP`), and less bad the longer it flew, so that two
+    candidates whose risk measure is all failed draws still differ.
+    """
+    return FEASIBLE_CAP * (2.0 - np.clip(np.asarray(survived, dtype=float), 0.0, 1.0))
 
 
 def restrict_weights(weights: OPIWeights, units: tuple[str, ...]) -> OPIWeights:
@@ -535,8 +551,9 @@ class Objective:
                 terms[idx] = np.nanmean(np.where(failed[:, :, None, None, None], np.nan, t_sim),
                                         axis=1)
             if self.campaign is not None:
-                risk = risk_of(np.where(failed, FEASIBLE_CAP, np.minimum(o, FEASIBLE_CAP)),
-                               self.risk)
+                lived = np.mean(np.clip(stop / self.duration, 0.0, 1.0), axis=2)   # (m, D)
+                risk = risk_of(np.where(failed, failed_draw_score(lived),
+                                        np.minimum(o, FEASIBLE_CAP)), self.risk)
             if self.pareto:
                 fo = np.column_stack([self._scores(flat, self._w_itae),
                                       self._scores(flat, self._w_usqr)])
@@ -553,12 +570,15 @@ class Objective:
                         first = (f"case {self.case_labels[c]} {STATUS_NAMES[status[a, d, c]]} "
                                  f"at {stop[a, d, c]:.2f} s")
                         reasons[i] = (f"diverged: {first}" if self.campaign is None else
-                                      f"diverged: on every draw (draw 0: {first})")
+                                      f"diverged: on every draw (draw {d}: {first})")
                     else:
                         reasons[i] = "diverged: non-finite OPI term"
+                elif self.campaign is not None:   # in [0, 2 FEASIBLE_CAP]: below diverged
+                    F[i] = fo[a]
+                    opi_v[i] = float(fo[a, 0])
                 else:
                     F[i] = np.minimum(fo[a], FEASIBLE_CAP)
-                    opi_v[i] = float(fo[a, 0]) if self.campaign is not None else o[a, 0]
+                    opi_v[i] = o[a, 0]
         F = F[:, 0] if n_obj == 1 else F
         return Evaluation(F=F, opi=opi_v, terms=terms, reasons=reasons, n_runs=n_runs,
                           per_draw=per_draw, fail_share=fail_share)

@@ -15,10 +15,10 @@ the GA minimises ONE number made of them, the risk measure:
 * ``worst``: the largest OPI over the draws.
 
 A draw on which a run of the candidate failed (any status but ``ok``) enters
-with the value ``failed`` (the tuner passes its feasible cap, 1e5: a draw lost
-is worth 1e5 times the reference's OPI), so the mean is penalised by exactly
-the share of failed draws, CVaR as soon as failures reach its tail, and the
-worst case by any failure.
+with at least 1e5 (:func:`iadrc.tune.objective.failed_draw_score`: a draw lost
+is worth 1e5 to 2e5 times the reference's OPI, less the longer it flew), so
+the mean is penalised by the share of failed draws, CVaR as soon as failures
+reach its tail, and the worst case by any failure.
 """
 
 from __future__ import annotations

@@ -366,7 +366,7 @@ def prepare(config: TuneConfig) -> _Setup:
     fingerprint = {
         "controller": config.controller,
         "scenario": [sc.name for sc in scenarios],
-        "scenario_digest": [_digest(replace(sc, source="")) for sc in scenarios],
+        "scenario_digest": [sc.digest() for sc in scenarios],
         "units": list(units),
         "population": config.population,
         "seed": config.seed,
@@ -647,7 +647,7 @@ def _campaign_record(obj: Objective, start_ev: Any, best: Any) -> dict[str, Any]
         "draws": obj.n_draws,
         "risk": obj.risk.kind,
         "alpha": obj.risk.alpha if obj.risk.kind == "cvar" else None,
-        "failed_draw_opi": FEASIBLE_CAP,
+        "failed_draw_opi": f"{FEASIBLE_CAP:g} (2 - share of the draw flown)",
         "start_fail_share": float(start_ev.fail_share[0]),
         "final_fail_share": float(best.get("fail_share")),
         "start_per_draw": [float(v) for v in start_ev.per_draw[0]],
