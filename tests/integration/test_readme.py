@@ -67,17 +67,23 @@ def test_readme_claims_table_is_what_the_shipped_presets_measure(shipped):
     )
 
 
-def test_readme_python_control_example_runs():
+def _run_interop_example(module: str, package: str, what: str) -> tuple[str, dict]:
+    """Run the README's one example importing ``iadrc.interop.<module>`` (skip without it)."""
     import pytest
 
-    pytest.importorskip("control", reason="python-control is not installed (the 'control' "
-                        "extra: pip install 'iadrc[control]')")
+    pytest.importorskip(package, reason=f"{what} is not installed (the '{module}' extra: "
+                        f"pip install 'iadrc[{module}]')")
     text = README.read_text()
     blocks = [b for b in re.findall(r"```python\n(.*?)```", text, flags=re.S)
-              if "iadrc.interop" in b]
-    assert len(blocks) == 1, "the README has one python-control example"
+              if f"from iadrc.interop import {module}" in b]
+    assert len(blocks) == 1, f"the README has one {what} example"
     ns: dict = {}
     exec(compile(blocks[0], "README.md", "exec"), ns)  # noqa: S102 - our own README
+    return text, ns
+
+
+def test_readme_python_control_example_runs():
+    text, ns = _run_interop_example("control", "control", "python-control")
     p = __import__("iadrc").QuadrotorParams()
     assert np.isclose(ns["lin"].B[9, 1], 1.0 / p.Ix)   # d(p)/dt = tau_x / Ix
     assert ns["ctrl"].dt == 0.01
@@ -95,3 +101,11 @@ def test_readme_python_control_example_runs():
                 "-", "\u2212") in table, (preset, r.unit)
             assert f"{r.phase_margin_deg:.1f}\u00b0 at {r.phase_margin_omega:.4g} rad/s".replace(
                 "-", "\u2212") in table, (preset, r.unit)
+
+
+def test_readme_rotorpy_example_runs():
+    _, ns = _run_interop_example("rotorpy", "rotorpy", "RotorPy")
+    x = ns["x"]
+    assert x.shape == (302, 12)
+    np.testing.assert_allclose(np.degrees(x[-1, 6:9]), [10, 10, 10], atol=0.5)  # "about"
+    assert ns["ctl"].n_saturated == 0

@@ -1,4 +1,4 @@
-"""Without python-control: the core package works, the interop module names the extra."""
+"""Without python-control or RotorPy: the core package works, the interop modules name the extra."""
 
 from __future__ import annotations
 
@@ -20,6 +20,17 @@ def test_interop_without_pythoncontrol_names_the_extra(monkeypatch):
     assert isinstance(info.value, ConfigError)  # the CLI prints it as one line, exit 2
     assert info.value.__cause__ is None
     assert info.value.__suppress_context__
+
+
+def test_interop_without_rotorpy_names_the_extra(monkeypatch):
+    for name in [m for m in sys.modules if m == "rotorpy" or m.startswith("rotorpy.")]:
+        monkeypatch.setitem(sys.modules, name, None)
+    monkeypatch.setitem(sys.modules, "rotorpy", None)   # "import rotorpy..." raises ImportError
+    monkeypatch.delitem(sys.modules, "iadrc.interop.rotorpy", raising=False)
+    with pytest.raises(MissingExtraError, match=r"pip install 'iadrc\[rotorpy\]'") as info:
+        importlib.import_module("iadrc.interop.rotorpy")
+    assert isinstance(info.value, ImportError)
+    assert info.value.__cause__ is None
 
 
 def test_core_and_stability_margins_without_pythoncontrol():
