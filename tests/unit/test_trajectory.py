@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 
 import numpy as np
 import pytest
@@ -483,7 +484,8 @@ def test_a_csv_trajectory_is_read_relative_to_the_scenario_file(tmp_path):
     (tmp_path / "data" / "p.csv").write_text("t,x,y,z,psi\n0,0,0,1,0\n10,5,0,2,90\n")
     toml = tmp_path / "s.toml"
     toml.write_text('description = "csv"\nduration = 5.0\nT = 0.01\nh = 0.001\n'
-                    '[trajectory]\ntype = "csv"\nfile = "data/p.csv"\n[[case]]\nname = "a"\n')
+                    'position_loop = true\n[trajectory]\ntype = "csv"\nfile = "data/p.csv"\n'
+                    '[[case]]\nname = "a"\n')
     sc = load_scenario(toml)
     refs = sc.references()[0]
     np.testing.assert_allclose(refs[-1, [0, 2, 5]], [2.5, 1.5, math.radians(45.0)])
@@ -500,7 +502,7 @@ def test_a_csv_trajectory_is_read_relative_to_the_scenario_file(tmp_path):
                                        "of at least 2"),
     ("trajectory.points", [[0, 0, 1], [1, 1]], "trajectory.points[1] = [1, 1] is invalid"),
     ("trajectory.points", [[0, 0, 1], [0, 0, 1]], "trajectory.points[1] = [0, 0, 1] is "
-                                                  "invalid: a position other than"),
+                                                  "invalid: a position at least 0.001 m from"),
     ("trajectory.points", [[0, 0, 1], [1, "a", 1]], "trajectory.points[1][1] = 'a'"),
     ("trajectory.method", "min-crackle", "trajectory.method = 'min-crackle' is invalid: one of"),
     ("trajectory.start", 25.0, "trajectory.start = 25.0 is invalid: a time in [0, 20] s"),
@@ -558,3 +560,37 @@ def test_a_scenario_digest_counts_its_trajectory_by_value_not_by_path(tmp_path, 
     assert load_scenario("s.toml").digest() == d1
     (tmp_path / "p.csv").write_text("t,x,y,z\n0,0,0,1\n1,1,0,1\n2,2,1.5,1\n")
     assert load_scenario("s.toml").digest() != d1
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ({"position_loop": False}, "trajectory = 'PolynomialTrajectory' is invalid: a scenario with "
+                               "position_loop = true"),
+    ({"trajectory": {"points": [[0, 0, 1], [1e308, 1e308, 1]]}}, "coordinates within"),
+    ({"trajectory": {"points": [[0, 0, 1], [1e-300, 0, 1]]}}, "at least 0.001 m from"),
+    ({"trajectory": {"points": [[0, 0, 1], [0.002, 0, 1], [9000, 0, 1]]}},
+     "a path that ends within the run"),
+])
+def test_extreme_waypoints_are_refused_naming_the_key(change, message):
+    """Values that pass each key's own check but break the path together are refused with
+    the key (they used to reach the user as an internal error)."""
+    d = copy.deepcopy(BASE)
+    for k, v in change.items():
+        if isinstance(v, dict):
+            d[k].update(v)
+        else:
+            d[k] = v
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        Scenario.from_dict(d, "bad")
+
+
+@pytest.mark.parametrize(("shape", "message"), [
+    ({"type": "figure-eight", "size": 3.0, "height": 1.0, "peak_speed": 1e-310},
+     "trajectory.peak_speed"),
+    ({"type": "circle", "radius": 1.0, "height": 1.0, "period": 10.0, "ramp_time": 1e308},
+     "trajectory.ramp_time"),
+])
+def test_extreme_shapes_are_refused_naming_the_key(shape, message):
+    d = copy.deepcopy(BASE)
+    d["trajectory"] = shape
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        Scenario.from_dict(d, "bad")

@@ -202,7 +202,7 @@ class Margins:
     gain_margin_db : float
         ``20 log10(gain_margin)``, dB.
     phase_margin_deg : float
-        ``180 + arg L`` (in (-180, 180]) at the gain crossover nearest 0 deg,
+        ``180 + arg L`` (in [-180, 180)) at the gain crossover nearest 0 deg,
         deg; ``inf`` if ``|L|`` never crosses 1.
     gain_margin_omega, phase_margin_omega : float
         The phase- and gain-crossover frequencies, rad/s (NaN if none).

@@ -810,6 +810,9 @@ class _FileDefaults:
             tw = f"{w}.trajectory"
             traj = parse_trajectory(tw, cd["trajectory"], self.duration, self.base_dir)
         if traj is not None:
+            if not self.position_loop and {"x", "y"} & set(traj.channels):
+                raise config_error(tw, type(traj).__name__, "a scenario with position_loop = "
+                                   "true (only the position loop flies the x and y references)")
             self._trajectory_channels(w, cd, tw, traj, refs)
             for ch in traj.channels:
                 refs[ch] = TrajectoryChannel(traj, ch)

@@ -35,6 +35,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .. import validate
 from ..defaults import TIME_TOL
 from ..errors import ConfigError, config_error
@@ -63,6 +65,12 @@ TRAJECTORY_TYPES: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
 
 #: the most waypoints a trajectory may have (the solve takes about 1 ms per waypoint)
 MAX_WAYPOINTS = 10000
+#: waypoint coordinates are within this many metres of the origin
+MAX_COORDINATE = 1.0e4
+#: consecutive waypoints are at least this far apart, m
+MIN_SPACING = 1.0e-3
+#: the longest period of a closed shape, s
+MAX_PERIOD = 1.0e7
 
 
 def parse_trajectory(where: str, spec: Any, duration: float, base_dir: Path) -> Trajectory:
@@ -96,11 +104,25 @@ def parse_trajectory(where: str, spec: Any, duration: float, base_dir: Path) -> 
                            f"a trajectory type among {list(TRAJECTORY_TYPES)}")
     req, opt = TRAJECTORY_TYPES[kind]
     validate.table(where, spec, ("type", *req, *opt), req)
-    if kind == "waypoints":
-        return _waypoints(where, spec, duration)
-    if kind == "csv":
-        return _csv(where, spec["file"], base_dir)
-    return _shape(where, kind, spec, duration)
+    try:
+        if kind == "waypoints":
+            traj = _waypoints(where, spec, duration)
+            if traj.end > duration + TIME_TOL:
+                raise config_error(
+                    f"{where}.points", f"{len(spec['points'])} waypoints ending at "
+                    f"{traj.end:.6g} s", f"a path that ends within the run ({duration:g} s): "
+                    "raise max_speed or max_acceleration, space the waypoints more evenly "
+                    "(the segment times are scaled together), or lengthen the run")
+            return traj
+        if kind == "csv":
+            return _csv(where, spec["file"], base_dir)
+        return _shape(where, kind, spec, duration)
+    except (ValueError, OverflowError, ZeroDivisionError, np.linalg.LinAlgError) as exc:
+        if isinstance(exc, ConfigError):
+            raise
+        # numbers that pass each key's check but not together (e.g. extreme magnitudes)
+        raise config_error(where, {k: v for k, v in spec.items() if k != "points"},
+                           f"values the trajectory can be built from ({exc})") from None
 
 
 def _waypoints(where: str, spec: dict[str, Any], duration: float) -> Trajectory:
@@ -119,9 +141,11 @@ def _waypoints(where: str, spec: dict[str, Any], duration: float) -> Trajectory:
             raise config_error(w, p, f"a waypoint [x, y, z] (m) or [x, y, z, psi] (m, deg), "
                                f"with as many entries as points[0] ({width or 3})")
         row = [validate.real(f"{w}[{j}]", v) for j, v in enumerate(p)]
-        if rows and row[:3] == rows[-1][:3]:
-            raise config_error(w, p, f"a position other than points[{i - 1}]'s (a waypoint "
-                               "may not repeat the previous one)")
+        if any(abs(v) > MAX_COORDINATE for v in row[:3]):
+            raise config_error(w, p, f"coordinates within +-{MAX_COORDINATE:g} m")
+        if rows and math.dist(row[:3], rows[-1][:3]) < MIN_SPACING:
+            raise config_error(w, p, f"a position at least {MIN_SPACING:g} m from "
+                               f"points[{i - 1}]'s (a waypoint may not repeat the previous one)")
         rows.append(row)
     for r in rows:
         if len(r) == 4:
@@ -149,6 +173,8 @@ def _shape(where: str, kind: str, spec: dict[str, Any], duration: float) -> Traj
     start = validate.time_in(f"{where}.start", spec.get("start", 0.0), duration, TIME_TOL)
     ramp = validate.nonnegative(f"{where}.ramp_time", spec.get("ramp_time", 0.0),
                                 "a duration >= 0 in s")
+    if ramp > duration:
+        raise config_error(f"{where}.ramp_time", ramp, f"at most the run ({duration:g} s)")
     size_key = "size" if kind == "figure-eight" else "radius"
     size = validate.positive(f"{where}.{size_key}", spec[size_key], "a positive length in m")
     climb = 0.0
@@ -156,6 +182,10 @@ def _shape(where: str, kind: str, spec: dict[str, Any], duration: float) -> Traj
         climb = validate.real(f"{where}.climb_rate", spec["climb_rate"],
                               "a climb rate in m/s (negative descends)")
     period = _period(where, spec, kind, size, climb)
+    if not (math.isfinite(period) and period <= MAX_PERIOD):
+        key = "period" if "period" in spec else "peak_speed"
+        raise config_error(f"{where}.{key}", spec[key],
+                           f"a value giving a period of at most {MAX_PERIOD:g} s (got {period:g})")
     if kind == "helix":
         return Helix(size, period, climb, centre=(cx, cy), height=height, psi=psi_rad,
                      start=start, ramp_time=ramp)
