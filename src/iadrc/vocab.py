@@ -13,6 +13,8 @@ from types import MappingProxyType
 from typing import Final
 
 __all__ = [
+    "RESULT_FORMATS",
+    "CAMPAIGN_FORMATS",
     "STATE_NAMES",
     "STATE_UNITS",
     "WRENCH_NAMES",
@@ -168,3 +170,11 @@ class Status(IntEnum):
 
 #: Status names by code (``STATUS_NAMES[Status.TILT_LIMIT] == "tilt_limit"``).
 STATUS_NAMES: Final = tuple(s.name.lower() for s in Status)
+
+
+# --- output formats ------------------------------------------------------------------
+#: ``--format`` of ``simulate`` and ``reproduce``: the series as CSV, or one MATLAB file.
+RESULT_FORMATS: Final = ("csv", "mat")
+#: ``--format`` of ``campaign``: the run table as Parquet or CSV, or ``runs.mat`` beside
+#: ``runs.parquet`` (which resume and replay read).
+CAMPAIGN_FORMATS: Final = ("parquet", "csv", "mat")

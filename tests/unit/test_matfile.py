@@ -11,7 +11,6 @@ from hypothesis import strategies as st
 from scipy.io import loadmat
 
 import iadrc.matfile as matfile
-from iadrc.commands import campaign as campaign_command
 from iadrc.errors import ConfigError
 from iadrc.matfile import (
     CHANNEL_UNITS,
@@ -218,9 +217,3 @@ def test_one_struct_per_run_holds_the_result_bit_for_bit(tmp_path, world):
 def test_channel_units_are_the_states_units():
     assert CHANNEL_UNITS == ("m", "m", "m", "rad", "rad", "rad")
     assert dict(zip(STATE_NAMES, STATE_UNITS, strict=True))["theta"] == "rad"
-
-
-def test_the_campaign_command_offers_the_run_formats():
-    from iadrc.campaign.run import FORMATS
-
-    assert campaign_command.FORMATS == FORMATS

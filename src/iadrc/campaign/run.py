@@ -38,6 +38,7 @@ from .. import __version__, budget
 from ..io import atomic_path, atomic_write
 from ..outdir import OutputFolder
 from ..progress import ProgressBar
+from ..vocab import CAMPAIGN_FORMATS
 from .plan import Plan, make_plan, run_chunk
 from .spec import CampaignSpec, _resolve, load_campaign
 
@@ -45,7 +46,7 @@ __all__ = ["CampaignResult", "run_campaign", "read_table", "write_mat", "FORMATS
 
 #: Formats of the run table (``mat``: ``runs.mat`` beside ``runs.parquet``, which
 #: replay reads).
-FORMATS = ("parquet", "csv", "mat")
+FORMATS = CAMPAIGN_FORMATS
 #: The campaign as run, in the output folder.
 SPEC_FILE = "campaign.toml"
 _META_KEY = b"iadrc"

@@ -16,13 +16,12 @@ import sys
 from pathlib import Path
 
 from ..errors import config_error
+from ..vocab import CAMPAIGN_FORMATS
 from ._common import add_budget_options, budget_limits, output_folder
 
 __all__ = ["register", "run", "FORMATS"]
 
-#: ``--format`` choices: :data:`iadrc.campaign.run.FORMATS` (spelled out here so that
-#: building the parser does not import pyarrow; a test checks that they agree).
-FORMATS = ("parquet", "csv", "mat")
+FORMATS = CAMPAIGN_FORMATS
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -31,6 +31,7 @@ from ..presets import as_preset
 from ..scenarios import load_scenario
 from ..sim import hover_controller, open_loop_rotor_controller, simulate
 from ..study import KINDS, metric_rows, run_study
+from ..vocab import RESULT_FORMATS
 from ._common import (
     add_budget_options,
     add_world_options,
@@ -46,7 +47,7 @@ DEMOS = {
 }
 
 #: Formats of the time series: ``result.csv`` or ``result.mat``.
-FORMATS = ("csv", "mat")
+FORMATS = RESULT_FORMATS
 
 #: Columns of the printed metric table: (row key, header, format).
 TABLE = (

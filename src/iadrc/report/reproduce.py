@@ -48,6 +48,7 @@ from ..study import (
     metric_rows,
     run_study,
 )
+from ..vocab import RESULT_FORMATS
 from .data import write_json, write_metrics_csv, write_series_csv
 from .figures import case_figure, figure_png, observer_figure, save_png
 from .html import render_report, write_report
@@ -56,7 +57,7 @@ __all__ = ["DEFAULT_SCENARIOS", "DEFAULT_CONDITIONS", "FORMATS", "Reproduction",
            "default_presets", "reproduce", "provenance"]
 
 #: Formats of the time series: ``data/*.csv``, or one ``study.mat``.
-FORMATS: tuple[str, ...] = ("csv", "mat")
+FORMATS: tuple[str, ...] = RESULT_FORMATS
 
 #: The worlds every preset is flown in: the paper's, and the realistic vehicle's.
 DEFAULT_CONDITIONS: tuple[str, ...] = ("ideal", "realistic")

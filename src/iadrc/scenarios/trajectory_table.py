@@ -45,6 +45,7 @@ from ..trajectory import (
     Circle,
     FigureEight,
     Helix,
+    PolynomialTrajectory,
     Trajectory,
     read_csv,
     waypoint_trajectory,
@@ -125,7 +126,7 @@ def parse_trajectory(where: str, spec: Any, duration: float, base_dir: Path) -> 
                            f"values the trajectory can be built from ({exc})") from None
 
 
-def _waypoints(where: str, spec: dict[str, Any], duration: float) -> Trajectory:
+def _waypoints(where: str, spec: dict[str, Any], duration: float) -> PolynomialTrajectory:
     pts = spec["points"]
     if not isinstance(pts, list) or len(pts) < 2:
         raise config_error(f"{where}.points", pts,
