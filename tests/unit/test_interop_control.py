@@ -127,7 +127,7 @@ def test_unit_controller_is_the_kernels_linearised(preset, unit):
 @pytest.mark.parametrize(("preset", "unit"), CASES)
 def test_equivalent_pid_is_the_controllers_transfer(preset, unit):
     c_y = -ic.unit_controller(preset, unit, T)[0, 1]
-    pid = ic.equivalent_pid(preset, unit, T)
+    pid = ic.equivalent_pid_tf(preset, unit, T)
     assert pid.tf.dt == T
     for w in OMEGAS:
         a, b = ct.evalfr(c_y, _z(w)), ct.evalfr(pid.tf, _z(w))
@@ -181,7 +181,7 @@ def test_equivalent_pid_and_its_continuous_counterpart():
 # -- the loop and its margins ---------------------------------------------------------
 @pytest.mark.parametrize(("preset", "unit"), CASES)
 def test_loop_forms_agree(preset, unit):
-    ss, tf = ic.loop_transfer(preset, unit, T), ic.loop_tf(preset, unit, T)
+    ss, tf = ic.loop_ss(preset, unit, T), ic.loop_tf(preset, unit, T)
     assert ss.dt == tf.dt == T
     for w in OMEGAS:
         a = ct.evalfr(ss, _z(w))
@@ -209,7 +209,7 @@ def _gain_crossover(loop, w: float) -> complex | None:
 @pytest.mark.parametrize(("preset", "unit"), CASES)
 def test_margins_match_pythoncontrols_margin(preset, unit, reports):
     r = reports[preset][unit]
-    loop = ic.loop_transfer(preset, unit, T)  # the kernels' matrices, exact evalfr
+    loop = ic.loop_ss(preset, unit, T)  # the kernels' matrices, exact evalfr
     # the project's crossovers are crossovers in python-control's own evaluation
     v = _phase_crossover(loop, r.gain_margin_omega)
     assert v is not None
@@ -239,7 +239,7 @@ def test_margins_match_pythoncontrols_margin(preset, unit, reports):
 def test_margins_match_pythoncontrols_margin_on_its_frequency_response(preset, unit, reports):
     r = reports[preset][unit]
     omega = np.geomspace(1e-2, math.pi / T * (1 - 1e-6), 20000)
-    frd = ct.frd(ic.loop_transfer(preset, unit, T), omega)
+    frd = ct.frd(ic.loop_ss(preset, unit, T), omega)
     gm, pm, wg, wp = ct.margin(frd)
     assert 20 * math.log10(gm) == pytest.approx(r.gain_margin_db, rel=1e-6, abs=1e-6)
     assert pm == pytest.approx(r.phase_margin_deg, rel=1e-6, abs=1e-6)

@@ -13,11 +13,11 @@
   :func:`iadrc.analysis.controller_matrices`, read off the compiled kernels.
 * :func:`unit_plant`: the unit's plant at hover, ``y'' = b U`` with a
   zero-order hold at T (:func:`iadrc.analysis.plant_zoh`).
-* :func:`loop_transfer`: ``L = C_y P`` at hover, negative-feedback convention
+* :func:`loop_ss`: ``L = C_y P`` at hover, negative-feedback convention
   (``U = -C_y y`` + the reference path), the kernels' matrices in series;
   :func:`loop_tf`: the same loop as a transfer function from the closed form,
   for ``control.margin``.
-* :func:`equivalent_pid`: the closed-form filtered PID of the linear ADRC unit
+* :func:`equivalent_pid_tf`: the closed-form filtered PID of the linear ADRC unit
   (:func:`iadrc.analysis.loop.equivalent_pid`) as a ``control.tf``.
 
 What is linearised, and how: the NLPD of eq. (5) with ``alpha_i < 1`` has an
@@ -56,10 +56,10 @@ except ImportError:  # pragma: no cover - exercised with the extra hidden
 
 __all__ = [
     "PIDEquivalent",
-    "equivalent_pid",
+    "equivalent_pid_tf",
     "hover",
     "loop_tf",
-    "loop_transfer",
+    "loop_ss",
     "plant_nlsys",
     "unit_controller",
     "unit_plant",
@@ -196,7 +196,7 @@ def unit_plant(unit: str, T: float = defaults.T, plant: QuadrotorParams | None =
                  outputs=[f"{unit}_y"], name=f"{unit}_plant")
 
 
-def loop_transfer(
+def loop_ss(
     preset: PresetLike, unit: str, T: float = defaults.T, plant: QuadrotorParams | None = None
 ) -> Any:
     """Loop transfer ``L = C_y P`` of one unit at hover, as a discrete ``control.ss``.
@@ -236,7 +236,7 @@ def loop_tf(
 ) -> Any:
     """Loop transfer ``L = C_y P`` at hover as a discrete ``control.tf`` with exact poles at 1.
 
-    ``C_y`` is the closed form of :func:`equivalent_pid` (equal to the
+    ``C_y`` is the closed form of :func:`equivalent_pid_tf` (equal to the
     kernels' controller, ``tests/unit/test_interop_control.py``), ``P`` the
     ZOH plant ``b T^2 (z + 1) / (2 (z - 1)^2)`` of :func:`iadrc.analysis.plant_zoh`.
     ``control.margin(loop_tf(...))`` gives the gain margins ``iadrc stability``
@@ -245,14 +245,14 @@ def loop_tf(
     Parameters
     ----------
     preset, unit, T, plant
-        As for :func:`loop_transfer`.
+        As for :func:`loop_ss`.
 
     Returns
     -------
     control.TransferFunction
         Dimensionless, ``dt = T``.
     """
-    c_y = equivalent_pid(preset, unit, T).tf
+    c_y = equivalent_pid_tf(preset, unit, T).tf
     num, den = plant_transfer(*plant_zoh(plant_gain(unit, plant), T))
     p = ct.tf(w_to_z(num), w_to_z(den), float(T))
     return ct.tf(c_y * p, name=f"{unit}_loop")
@@ -273,7 +273,7 @@ class PIDEquivalent(NamedTuple):
     tf: Any
 
 
-def equivalent_pid(preset: PresetLike, unit: str, T: float = defaults.T) -> PIDEquivalent:
+def equivalent_pid_tf(preset: PresetLike, unit: str, T: float = defaults.T) -> PIDEquivalent:
     """The filtered PID equal to the feedback part of one linear ADRC unit.
 
     Parameters
