@@ -144,6 +144,10 @@ def _struct(mapping: Mapping[Any, Any]) -> dict[str, Any]:
 
 def _struct_array(items: Sequence[Mapping[Any, Any]]) -> np.ndarray:
     keys = list(dict.fromkeys(str(k) for item in items for k in item))
+    if not keys:      # mappings without fields: a cell of empty matrices (savemat refuses
+        arr = np.empty(len(items), dtype=object)        # a struct dtype with no fields)
+        arr[:] = [_EMPTY] * len(items)
+        return arr
     names = matlab_names(keys)
     arr = np.empty(len(items), dtype=[(n, object) for n in names])
     for i, item in enumerate(items):

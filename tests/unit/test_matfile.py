@@ -104,6 +104,14 @@ def test_values_round_trip(tmp_path):
     assert runs[1].extra == 7
 
 
+def test_mappings_without_fields_are_written(tmp_path):
+    """A list of empty mappings (a struct array with no fields, which savemat refuses)
+    becomes a cell of empty matrices, not a TypeError."""
+    d = _load(save_mat(tmp_path / "e.mat", {"v": [{}, {}], "w": {}}))
+    assert len(d["v"]) == 2
+    assert all(np.size(x) == 0 for x in d["v"])
+
+
 def test_a_failed_write_leaves_no_file_and_no_temporary(tmp_path, monkeypatch):
     def broken(fh, *a, **k):
         fh.write(b"MATLAB 5.0 MAT-file, half")
