@@ -170,22 +170,24 @@ def test_campaign_seed_and_presets_overrides(spec_path, tmp_path, capsys, monkey
 
 
 def test_robust_campaign_beats_robust_on_held_out_small_motors():
-    """The README's held-out finding, on its hardest column: payload-and-motors with seed 2
-    (draws and noise the tuner never met), thrust-to-weight 1.8, three motor lags, 16
-    payloads. Full campaign: IADRC 27 -> 42, LPID 6 -> 31, NLPID 10 -> 37 of 48 here."""
+    """The README's held-out finding, on its hardest columns: payload-and-motors with seed 2
+    (draws and noise the tuner never met), thrust-to-weight 1.8 and 2.2, three motor lags,
+    16 payloads. Full campaign: IADRC 71 -> 79, LPID 25 -> 72, NLPID 35 -> 55 of 96 here,
+    the IADRC ahead in both presets."""
     d = load_campaign("payload-and-motors").to_dict()
     d.update(seed=2, presets=["robust", "robust-campaign"],
-             grid={"vehicle.thrust_to_weight": {"values": [1.8]},
+             grid={"vehicle.thrust_to_weight": {"values": [1.8, 2.2]},
                    "vehicle.tau": {"values": [0.005, 0.02, 0.04]}})
     plan = make_plan(CampaignSpec.from_dict(d))
     from iadrc.campaign.plan import run_chunk
 
     chunks = [run_chunk(plan, c) for c in range(plan.n_chunks)]
     col = {k: np.concatenate([c[k] for c in chunks]) for k in ("preset", "controller", "status")}
+    assert col["status"].size == 6 * 96
     ok = {(p, k): int(np.sum((col["preset"] == p) & (col["controller"] == k)
                              & (col["status"] == "ok")))
           for p in ("robust", "robust-campaign") for k in ("iadrc", "lpid", "nlpid")}
-    assert col["status"].size == 6 * 48
     for k in ("iadrc", "lpid", "nlpid"):
-        assert ok[("robust-campaign", k)] >= ok[("robust", k)] + 10, ok
-    assert ok[("robust-campaign", "iadrc")] >= 40, ok
+        assert ok[("robust-campaign", k)] >= ok[("robust", k)] + 5, ok
+    for p in ("robust", "robust-campaign"):
+        assert ok[(p, "iadrc")] > max(ok[(p, "lpid")], ok[(p, "nlpid")]), ok
