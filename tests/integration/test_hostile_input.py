@@ -52,9 +52,9 @@ SHORT: dict[str, Any] = {
 
 #: a valid scenario whose x, y, z come from a [trajectory] (two waypoints)
 SHORT_TRAJ: dict[str, Any] = {
-    **SHORT, "reference": {},
-    "trajectory": {"type": "waypoints", "points": [[0.0, 0.0, 1.0], [0.5, 0.0, 1.0]],
-                   "max_speed": 1.0, "max_acceleration": 2.0},
+    **SHORT, "reference": {}, "position_loop": True, "case": [{"name": "path"}],
+    "trajectory": {"type": "waypoints", "points": [[0.0, 0.0, 1.0], [0.2, 0.0, 1.0]],
+                   "max_speed": 2.0, "max_acceleration": 4.0},
 }
 
 #: the packaged weights (valid)
