@@ -37,6 +37,14 @@ campaign_10k_realistic_s
     the metrics and the Parquet files (target: at most 30).
 campaign_runs_per_s
     Its runs per second.
+c_step_ns, c_step_float_ns
+    One control step of the exported C library (``iadrc export c``: the
+    ``tuned`` IADRC on the paper vehicle, all four units, mixer and rotor
+    limits), double and float, timed inside a compiled C loop of 10^6 steps on
+    a varying measurement, ns. Left out without a C compiler.
+numba_step_ns, c_vs_numba_step
+    The same step of the numba kernel ``quad_step`` in a compiled numba loop
+    (the baseline, measured in the same run), ns, and the ratio C / numba.
 campaign_dask_s, campaign_dask_overhead
     The same campaign on a two-worker ``distributed.LocalCluster`` (one
     thread each; the cluster's start-up not counted), s, and its ratio to the
@@ -150,6 +158,108 @@ def campaign_benchmark() -> dict[str, float]:
     return out
 
 
+N_C_STEPS = 1_000_000
+
+_C_BENCH = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "iadrc.h"
+int main(void) {
+    double x[12] = {0}, ref[6] = {0, 0, 1.0, 0.1, -0.1, 0.05}, w[4], acc = 0.0;
+    struct timespec a, b;
+    long k, n = %d;
+    void *s = malloc(iadrc_state_size());
+    iadrc_reset(s, x, ref);
+    clock_gettime(CLOCK_MONOTONIC, &a);
+    for (k = 0; k < n; ++k) {
+        x[6] = 1e-3 * (double)(k %% 100);
+        x[2] = -1e-3 * (double)(k %% 37);
+        iadrc_step(s, 0.01 * (double)k, x, ref, w);
+        acc += w[1];
+    }
+    clock_gettime(CLOCK_MONOTONIC, &b);
+    printf("%%.3f %%g\n", ((b.tv_sec - a.tv_sec) * 1e9 + (b.tv_nsec - a.tv_nsec)) / n, acc);
+    free(s);
+    return 0;
+}
+"""
+
+
+def c_step_benchmark() -> dict[str, float]:
+    """The exported C step (double, float) against the numba kernel in a compiled loop."""
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    from numba import njit
+
+    from iadrc.control import make_controller
+    from iadrc.control.cascade import quad_step
+    from iadrc.interop.c import CFLAGS, SOURCE, find_compiler, generate
+
+    cc = find_compiler()
+    if cc is None:
+        return {}
+    out: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for precision in ("double", "float"):
+            d = Path(tmp) / precision
+            d.mkdir()
+            for name, text in generate("iadrc", "tuned", T, "paper", False, precision).items():
+                (d / name).write_text(text)
+            (d / "bench.c").write_text(_C_BENCH % N_C_STEPS)
+            exe = d / "bench"
+            subprocess.run([cc, *CFLAGS, "-I", str(d), str(d / "bench.c"), str(d / SOURCE),
+                            "-lm", "-o", str(exe)], check=True)
+            runs = [float(subprocess.run([str(exe)], capture_output=True, text=True,
+                                         check=True).stdout.split()[0]) for _ in range(3)]
+            key = "c_step_ns" if precision == "double" else "c_step_float_ns"
+            out[key] = round(statistics.median(runs), 1)
+
+    ctl = make_controller("iadrc", "tuned", T=T, vehicle="paper")
+
+    @njit(cache=False)
+    def loop(n, x, ref, st, p, cmd, sig):  # pragma: no cover - compiled
+        acc = 0.0
+        for k in range(n):
+            x[6] = 1e-3 * (k % 100)
+            x[2] = -1e-3 * (k % 37)
+            quad_step(0.01 * k, x, ref, st, p, cmd, sig)
+            acc += cmd[1]
+        return acc
+
+    x = np.zeros(12)
+    ref = np.array([0, 0, 1.0, 0.1, -0.1, 0.05])
+    ctl.reset(x, ref)
+    st0 = ctl.state.copy() if ctl.state is not None else np.zeros(0)
+    cmd, sig = np.zeros(4), np.zeros(len(ctl.signal_names))
+    loop(10, x, ref, st0.copy(), ctl.params, cmd, sig)
+    times = [_time(lambda: loop(N_C_STEPS, x, ref, st0.copy(), ctl.params, cmd, sig), 1)[0]
+             for _ in range(3)]
+    out["numba_step_ns"] = round(statistics.median(times) / N_C_STEPS * 1e9, 1)
+    out["c_vs_numba_step"] = round(out["c_step_ns"] / out["numba_step_ns"], 3)
+    return out
+
+
+def _optional_figures(argv: list[str]) -> dict:
+    """The C step, campaign and tuning figures, unless ``--skip-c/-campaign/-tune``."""
+    figures: dict = {}
+    if "--skip-c" not in argv:
+        figures.update(c_step_benchmark())
+    if "--skip-campaign" not in argv:
+        figures.update(campaign_benchmark())
+    if "--skip-tune" not in argv:
+        try:
+            from iadrc.tune.bench import tune_benchmark
+        except ImportError:
+            pass
+        else:
+            figures.update(tune_benchmark())
+    return figures
+
+
 def main() -> None:
     ctrl = hover_controller()
     x0 = np.zeros(12)
@@ -204,15 +314,7 @@ def main() -> None:
         "python_loop_50s_ms": round(py_ms, 1),
         "speedup_single_vs_python": round(py_ms / single_ms, 1),
     }
-    if "--skip-campaign" not in sys.argv:
-        figures.update(campaign_benchmark())
-    if "--skip-tune" not in sys.argv:
-        try:
-            from iadrc.tune.bench import tune_benchmark
-        except ImportError:
-            pass
-        else:
-            figures.update(tune_benchmark())
+    figures.update(_optional_figures(sys.argv))
     for k, v in figures.items():
         print(f"{k:>28}: {v}", file=sys.stderr)
     print(json.dumps(figures))

@@ -731,6 +731,28 @@ ROWS: list[Row] = [
     R("campaign-replay-missing-args", "campaign replay @foreign", "replay", "DIR RUN"),
     R("campaign-bad-dist-console", "campaign @camp_bad_dist.toml --out @out",
       "vary.vehicle.m.dist", kind="campaign", sub=True),
+    # ---- export: the C library --------------------------------------------------------
+    R("export-unknown-target", "export py --controller iadrc --out @out", "target",
+      "invalid choice", "'c'"),
+    R("export-unknown-controller", "export c --controller pid --out @out", "--controller",
+      "invalid choice", "'iadrc', 'lpid', 'nlpid'"),
+    R("export-missing-out", "export c --controller iadrc", "--out", "required"),
+    R("export-precision", "export c --controller iadrc --precision half --out @out",
+      "--precision", "invalid choice", "'double', 'float'"),
+    R("export-period-negative", "export c --controller iadrc --T -0.01 --out @out", "--T",
+      "-0.01", "a positive control period"),
+    R("export-preset-unknown", "export c --controller iadrc --preset nosuch --out @out",
+      "preset = 'nosuch'", "packaged preset", kind="preset"),
+    R("export-preset-malformed", "export c --controller iadrc --preset @malformed.toml "
+      "--out @out", "preset", "valid TOML", kind="preset"),
+    R("export-preset-itd-R-1e12", "export c --controller iadrc --preset @r_huge.toml "
+      "--out @out", ".R", "RK4 sub-steps", "a smaller R or T", kind="preset"),
+    R("export-vehicle-unknown", "export c --controller lpid --vehicle nosuch --out @out",
+      "vehicle", "nosuch", kind="vehicle"),
+    R("export-out-is-file", "export c --controller iadrc --out @afile", "--out",
+      "existing file"),
+    R("export-out-foreign-folder", "export c --controller iadrc --out @foreign", "--out",
+      MANIFEST),
     # ---- the command line itself -------------------------------------------------------
     R("cli-unknown-command", "fly", "invalid choice"),
     R("cli-unknown-option", "presets --colour", "unrecognized arguments"),
@@ -773,7 +795,7 @@ def test_hostile_input_is_refused(row: Row, tmp_path, monkeypatch, capsys):
 def test_the_table_covers_every_command_and_file_type():
     commands = {r.argv[0] for r in ROWS}
     assert {"simulate", "reproduce", "stability", "tune", "presets", "scenarios",
-            "campaign"} <= commands
+            "campaign", "export"} <= commands
     kinds = {r.kind for r in ROWS}
     assert {"preset", "scenario", "weights", "bounds", "plant", "checkpoint", "campaign"} <= kinds
     assert len(ROWS) >= 60

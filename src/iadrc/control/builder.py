@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numba import njit
 
 from .. import defaults, validate
 from ..errors import config_error
@@ -45,7 +46,7 @@ from ..presets.schema import OPTION_NUMBERS
 from ..sim.controller import CompiledController
 from ..vocab import KINDS, OPTION_CHOICES, UNIT_CHANNELS, option_code
 from . import layout as L
-from .cascade import quad_step
+from .cascade import quad_reset, quad_step
 from .itd import itd_substeps_float
 from .leso import check_observer
 
@@ -319,23 +320,24 @@ def init_state(x0: np.ndarray, ref0: np.ndarray) -> np.ndarray:
     numpy.ndarray, shape (n, N_STATE)
         Per block (see :mod:`iadrc.control.layout`): r1 = r(0), r2 = 0,
         observer state [y(0), 0, 0], previous y = y(0), integral 0, previous
-        error = r(0) - y(0). Independent of the kind and the gains.
+        error = r(0) - y(0). Independent of the kind and the gains. Each row is
+        :func:`iadrc.control.cascade.quad_reset` (the kernel the generated C
+        library's ``iadrc_reset`` is translated from).
     """
     x0 = np.atleast_2d(np.asarray(x0, dtype=np.float64))
     ref0 = np.atleast_2d(np.asarray(ref0, dtype=np.float64))
     n = max(x0.shape[0], ref0.shape[0])
-    x0 = np.broadcast_to(x0, (n, 12))
-    ref0 = np.broadcast_to(ref0, (n, 6))
-    ys = [-x0[:, 2], x0[:, 6], x0[:, 7], x0[:, 8], x0[:, 0], x0[:, 1]]
-    rs = [ref0[:, 2], ref0[:, 3], ref0[:, 4], ref0[:, 5], ref0[:, 0], ref0[:, 1]]
-    out = np.zeros((n, L.N_STATE))
-    for b, (y, r) in enumerate(zip(ys, rs, strict=True)):
-        o = b * L.STATE_STRIDE
-        out[:, o + L.S_R1] = r
-        out[:, o + L.S_Z] = y
-        out[:, o + L.S_YPREV] = y
-        out[:, o + L.S_EPREV] = r - y
+    x0 = np.ascontiguousarray(np.broadcast_to(x0, (n, 12)))
+    ref0 = np.ascontiguousarray(np.broadcast_to(ref0, (n, 6)))
+    out = np.empty((n, L.N_STATE))
+    _reset_batch(x0, ref0, out)
     return out
+
+
+@njit(**L.KERNEL)
+def _reset_batch(x0, ref0, out):  # pragma: no cover - compiled
+    for i in range(out.shape[0]):
+        quad_reset(x0[i], ref0[i], out[i])
 
 
 def build_controller(

@@ -82,8 +82,10 @@ from .layout import (
     I_UMIN,
     I_WO,
     KERNEL,
+    N_BLOCKS,
     N_SIG_BASE,
     N_SIG_POS,
+    N_STATE,
     N_UNIT_SIG,
     O_AW,
     O_ITDSTART,
@@ -94,6 +96,10 @@ from .layout import (
     PLANT_OFF,
     POS_OFF,
     POS_TILT,
+    S_EPREV,
+    S_R1,
+    S_YPREV,
+    S_Z,
     STATE_STRIDE,
     UNIT_OFF,
     UNIT_STRIDE,
@@ -103,7 +109,7 @@ from .mixer import clip_rotors_kernel, desaturate_kernel
 from .pid import pid_step_aw
 from .position import position_step
 
-__all__ = ["quad_step"]
+__all__ = ["quad_step", "quad_reset"]
 
 
 @njit(**KERNEL)
@@ -281,3 +287,35 @@ def quad_step(t, x, ref, cstate, cparams, cmd, sig):  # pragma: no cover - compi
                           cparams[UNIT_OFF + c * UNIT_STRIDE:UNIT_OFF + (c + 1) * UNIT_STRIDE],
                           T, int(cparams[H_ITD]), obs, uo)
     cstate[A_STARTED] = 1.0
+
+
+@njit(**KERNEL)
+def quad_reset(x0, ref0, cstate):  # pragma: no cover - compiled
+    """The controller state at t = 0 (:func:`iadrc.control.init_state` for one run).
+
+    Parameters
+    ----------
+    x0 : float64[12]
+        Initial plant state (NED, as :func:`quad_step`'s ``x``).
+    ref0 : float64[6]
+        Initial references ``[x, y, altitude, phi, theta, psi]``, m and rad.
+    cstate : float64[N_STATE]
+        Overwritten: per block (z, phi, theta, psi, x, y) r1 = r(0), r2 = 0,
+        observer state [y(0), 0, 0], previous y = y(0), integral 0, previous
+        error = r(0) - y(0); the option block zero (``started`` = 0).
+    """
+    for i in range(N_STATE):
+        cstate[i] = 0.0
+    for blk in range(N_BLOCKS):
+        if blk == 0:
+            y = -x0[2]
+        elif blk < 4:
+            y = x0[5 + blk]
+        else:
+            y = x0[blk - 4]
+        r = ref0[2 + blk] if blk < 4 else ref0[blk - 4]
+        o = blk * STATE_STRIDE
+        cstate[o + S_R1] = r
+        cstate[o + S_Z] = y
+        cstate[o + S_YPREV] = y
+        cstate[o + S_EPREV] = r - y

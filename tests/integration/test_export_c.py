@@ -1,0 +1,346 @@
+"""The generated C library against the Python kernels: compiled, loaded, flown.
+
+The library is compiled with the system compiler under the issue's flags
+(``-std=c99 -Wall -Wextra -Werror -O2``) and loaded with ctypes. In every study
+case (and the two position-loop scenarios) the C controller flies the plant
+integrated by the project's simulator while a Python
+:class:`~iadrc.control.StepController` is stepped on the same measurements and
+references; every command of every step must agree to 1e-9 relative. Under the
+realistic world (noise, delay, rotor limits) the Python controller flies and
+the C library replays what it measured.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from iadrc.cli import main
+from iadrc.control import layout as L
+from iadrc.control import make_controller, param_layout
+from iadrc.control.builder import controller_plant
+from iadrc.interop.c import (
+    CFLAGS,
+    FLOAT_BOUND,
+    HEADER,
+    SOURCE,
+    CLibrary,
+    build_library,
+    find_compiler,
+    generate,
+)
+from iadrc.model import wrench_to_rotor_speeds
+from iadrc.outdir import MANIFEST
+from iadrc.scenarios import load_scenario
+from iadrc.sim import simulate
+
+CC = find_compiler()
+pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler on this machine (cc, gcc or "
+                                "clang); .ci/run installs one")
+
+STUDY = ("tracking", "disturbance", "mass", "decoupling")
+POSITION = ("trajectory", "figure-eight")
+KINDS = ("iadrc", "lpid", "nlpid")
+#: the issue's interface, verbatim
+INTERFACE = """\
+size_t iadrc_state_size(void);                 /* bytes of controller state */
+void iadrc_reset(void *state, const double x0[12], const double ref0[6]);
+void iadrc_step(void *state, double t, const double meas[12],
+                const double ref[6], double wrench[4]);   /* [f_t, tau_x, tau_y, tau_z] */
+void iadrc_rotor_speeds(const double wrench[4], double omega[4], int *saturated);
+"""
+
+_LIBS: dict[tuple, tuple[CLibrary, Path]] = {}
+
+
+@pytest.fixture(scope="module")
+def libdir(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("clibs")
+
+
+def _lib(root: Path, kind: str, preset: str, vehicle: str | None = None,
+         position_loop: bool = False, precision: str = "double") -> tuple[CLibrary, Path]:
+    key = (kind, preset, vehicle, position_loop, precision)
+    if key not in _LIBS:
+        d = root / "_".join(str(k) for k in key)
+        d.mkdir()
+        for name, text in generate(kind, preset, 0.01, vehicle, position_loop,
+                                   precision).items():
+            (d / name).write_text(text)
+        _LIBS[key] = (CLibrary(build_library(d), precision), d)
+    return _LIBS[key]
+
+
+def _lockstep(lib: CLibrary, ctl, scenario: str, case: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """Fly one case with the C library in the loop; return (C, Python) commands and the status."""
+    sc = load_scenario(scenario)
+    refs = sc.references()[case]
+    x0 = sc.initial_states()[case]
+    ctl.reset(x0, refs[0])
+    lib.reset(x0, refs[0])
+    out_c: list[np.ndarray] = []
+    out_p: list[np.ndarray] = []
+
+    def controller(t, x, ref):
+        w = lib.step(t, x, ref)
+        out_c.append(w)
+        out_p.append(ctl.step(x, ref))
+        return w
+
+    res = simulate(controller, duration=sc.duration, T=sc.T, h=sc.h, x0=x0,
+                   schedule=sc.schedules()[case], references=refs, record=False)
+    return np.array(out_c), np.array(out_p), int(res.status[0])
+
+
+def _rel(c: np.ndarray, p: np.ndarray) -> float:
+    """Largest |c - p| / |p| (0 where both are 0)."""
+    d = np.abs(c - p)
+    scale = np.abs(p)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(d == 0.0, 0.0, d / scale)
+    return float(np.max(r))
+
+
+def _cases(names):
+    return [(n, i) for n in names for i in range(load_scenario(n).n_cases)]
+
+
+# ---------------------------------------------------------------------------
+# the files
+# ---------------------------------------------------------------------------
+def test_the_header_declares_exactly_the_interface():
+    h = generate("iadrc", "tuned", date="2026-01-02T03:04:05Z")[HEADER]
+    assert INTERFACE in h
+    declared = re.findall(r"^\s*(?:[\w\s\*]+?)\b(iadrc_\w+)\s*\(", h, flags=re.M)
+    assert sorted(declared) == ["iadrc_reset", "iadrc_rotor_speeds", "iadrc_state_size",
+                                "iadrc_step"]
+    # provenance: preset, version, date
+    from iadrc import __version__
+    head = h.split("*/", 1)[0]
+    assert "preset 'tuned'" in head
+    assert f"iadrc {__version__}" in head
+    assert "2026-01-02T03:04:05Z" in head
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+@pytest.mark.parametrize("kind", KINDS)
+def test_the_generated_files_compile_without_warnings(kind, precision, tmp_path):
+    # the richest configuration: the robust preset's options, rotor limits, position loop
+    for name, text in generate(kind, "robust", 0.01, "hummingbird", True, precision).items():
+        (tmp_path / name).write_text(text)
+    proc = subprocess.run([CC, *CFLAGS, "-c", str(tmp_path / SOURCE), "-o",
+                           str(tmp_path / "iadrc.o")], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""     # not one warning
+
+
+def test_a_c_program_uses_the_header_and_the_named_parameters(tmp_path):
+    """The named struct fields sit on the row slots param_layout gives them."""
+    for name, text in generate("lpid", "tuned", 0.01, "paper", True).items():
+        (tmp_path / name).write_text(text)
+    lay = param_layout("lpid")
+    probes = "\n".join(
+        f'    printf("{n} %d\\n", (int)(offsetof(iadrc_params, named.{n.replace(".", "_")}) '
+        f'/ sizeof(iadrc_real)));' for n in lay)
+    (tmp_path / "main.c").write_text(f"""#include <stdio.h>
+#include <stdlib.h>
+#include <stddef.h>
+#include "iadrc.h"
+int main(void) {{
+    double x0[12] = {{0}}, ref[6] = {{0}}, w[4], om[4];
+    int sat = -1;
+    void *s = malloc(iadrc_state_size());
+    iadrc_reset(s, x0, ref);
+    ref[2] = 1.0;
+    iadrc_step(s, 0.0, x0, ref, w);
+    iadrc_rotor_speeds(w, om, &sat);
+    printf("wrench %.17g %.17g %.17g %.17g sat %d\\n", w[0], w[1], w[2], w[3], sat);
+{probes}
+    free(s);
+    return 0;
+}}
+""")
+    exe = tmp_path / "probe"
+    proc = subprocess.run([CC, *CFLAGS, "-o", str(exe), str(tmp_path / "main.c"),
+                           str(tmp_path / SOURCE), "-lm"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    lines = subprocess.run([str(exe)], capture_output=True, text=True,
+                           check=True).stdout.splitlines()
+    offsets = dict(line.split() for line in lines[1:])
+    assert {k: int(v) for k, v in offsets.items()} == lay
+    w = [float(v) for v in lines[0].split()[1:5]]
+    ctl = make_controller("lpid", "tuned", position_loop=True, vehicle="paper")
+    ctl.reset(np.zeros(12), np.zeros(6))
+    expect = ctl.step(np.zeros(12), np.array([0, 0, 1.0, 0, 0, 0]))
+    assert w == expect.tolist()
+    _, sat = wrench_to_rotor_speeds(expect, controller_plant(vehicle="paper"))
+    assert int(lines[0].split()[-1]) == int(sat.sum())
+
+
+def test_the_readme_c_example_builds_and_prints_the_kernels_commands(tmp_path):
+    example = Path(__file__).resolve().parents[2] / "examples" / "c" / "step.c"
+    assert main(["export", "c", "--preset", "tuned", "--controller", "iadrc", "--vehicle",
+                 "paper", "--out", str(tmp_path / "lib")]) == 0
+    exe = tmp_path / "step"
+    proc = subprocess.run([CC, *CFLAGS, "-I", str(tmp_path / "lib"), str(example),
+                           str(tmp_path / "lib" / SOURCE), "-lm", "-o", str(exe)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    rows = [line.split() for line in subprocess.run(
+        [str(exe)], capture_output=True, text=True, check=True).stdout.splitlines()]
+    ctl = make_controller("iadrc", "tuned", vehicle="paper")
+    ctl.reset(np.zeros(12), np.zeros(6))
+    plant = controller_plant(vehicle="paper")
+    assert len(rows) == 3
+    for k, row in enumerate(rows):
+        w = ctl.step(np.zeros(12), np.array([0, 0, 1.0, 0, 0, 0]))
+        om, sat = wrench_to_rotor_speeds(w, plant)
+        assert int(row[0]) == k
+        assert [float(v) for v in row[1:5]] == w.tolist()
+        assert [float(v) for v in row[5:9]] == om.tolist()
+        assert int(row[9]) == int(sat.sum())
+    assert int(rows[-1][9]) == 4    # the paper vehicle's rotors cap the climb
+
+
+# ---------------------------------------------------------------------------
+# closed loop: C flies, Python shadows
+# ---------------------------------------------------------------------------
+@pytest.mark.parametrize(("preset", "vehicle"), [("tuned", None), ("robust", "paper")])
+@pytest.mark.parametrize("kind", KINDS)
+def test_the_c_library_flies_every_study_case_as_the_kernels_do(kind, preset, vehicle, libdir):
+    lib, _ = _lib(libdir, kind, preset, vehicle)
+    worst = 0.0
+    for scenario, case in _cases(STUDY):
+        ctl = make_controller(kind, preset, vehicle=vehicle)
+        c, p, status = _lockstep(lib, ctl, scenario, case)
+        assert c.shape[0] >= 5000, (scenario, case, c.shape)
+        assert np.all(np.isfinite(c))
+        worst = max(worst, _rel(c, p))
+        assert status == 0, (scenario, case)
+    assert worst <= 1e-9
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_the_c_position_loop_flies_the_trajectories_as_the_kernels_do(kind, libdir):
+    lib, _ = _lib(libdir, kind, "tuned", None, True)
+    for scenario, case in _cases(POSITION):
+        ctl = make_controller(kind, "tuned", position_loop=True)
+        c, p, _ = _lockstep(lib, ctl, scenario, case)
+        assert c.shape[0] >= 5000
+        assert _rel(c, p) <= 1e-9, scenario
+        assert np.ptp(c[:, 1]) > 0.0   # the roll torque moves: the loop is exercised
+
+
+def test_the_c_library_replays_a_realistic_flight(libdir):
+    """Noise, delay, rotor limits, motor lag: the C step on what the Python controller measured."""
+    kind, preset = "iadrc", "robust-campaign"
+    lib, _ = _lib(libdir, kind, preset, "paper")
+    sc = load_scenario("disturbance-roll-pitch")
+    from iadrc.control import build_controller
+    ctrl = build_controller(kind, preset, vehicle="paper")
+    res = simulate(ctrl, duration=sc.duration, T=sc.T, h=sc.h, x0=sc.initial_states(),
+                   schedule=sc.schedules(), references=sc.references(), vehicle="paper",
+                   conditions="realistic", record=("states", "measurements", "commanded"))
+    assert res.status_name(0) == "ok"
+    meas, cmd, refs = res.measurements[0], res.commanded[0], sc.references()[0]
+    lib.reset(sc.initial_states()[0], refs[0])
+    n = res.n_valid[0]
+    out = np.array([lib.step(k * sc.T, meas[k], refs[k]) for k in range(n)])
+    assert n >= 5000
+    assert np.std(meas[:n, 6] - res.states[0, :n, 6]) > 1e-4     # the noise is there
+    assert _rel(out, cmd[:n]) <= 1e-9
+
+
+# ---------------------------------------------------------------------------
+# float
+# ---------------------------------------------------------------------------
+def _float_error(c: np.ndarray, p: np.ndarray) -> float:
+    peak = np.max(np.abs(p), axis=0)
+    return float(np.max(np.max(np.abs(c - p), axis=0) / np.where(peak > 0, peak, 1.0)))
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_the_float_library_stays_within_its_documented_bound(kind, libdir):
+    lib, _ = _lib(libdir, kind, "tuned", precision="float")
+    errs = []
+    for scenario, case in _cases(STUDY):
+        c, p, status = _lockstep(lib, make_controller(kind, "tuned"), scenario, case)
+        assert status == 0
+        errs.append(_float_error(c, p))
+    assert max(errs) <= FLOAT_BOUND
+    assert max(errs) > 1e-9   # it is float arithmetic, not a copy of the double library
+
+
+# ---------------------------------------------------------------------------
+# the rest of the interface
+# ---------------------------------------------------------------------------
+def test_rotor_speeds_are_the_inverse_of_eq_1_with_the_vehicles_limits(libdir):
+    lib, _ = _lib(libdir, "iadrc", "robust", "paper")
+    plant = controller_plant(vehicle="paper")
+    rng = np.random.default_rng(3)
+    hover = plant.hover_thrust
+    for _ in range(200):
+        w = np.array([hover, 0, 0, 0]) * rng.uniform(0, 3) + rng.normal(0, [0, .3, .3, .03])
+        om, n = lib.rotor_speeds(w)
+        om_py, sat = wrench_to_rotor_speeds(w, plant)
+        np.testing.assert_array_equal(om, om_py)
+        assert n == int(sat.sum())
+    assert np.isfinite(plant.omega_max)
+
+
+def test_a_non_finite_input_holds_the_last_command_as_the_step_api_does(libdir):
+    lib, _ = _lib(libdir, "iadrc", "tuned")
+    ctl = make_controller("iadrc", "tuned", on_nonfinite="hold")
+    x, ref = np.zeros(12), np.array([0, 0, 1.0, 0.1, 0, 0])
+    lib.reset(x, ref)
+    ctl.reset(x, ref)
+    rng = np.random.default_rng(1)
+    for k in range(50):
+        meas = rng.normal(0, 0.01, 12)
+        if k in (10, 11, 30):
+            meas[rng.integers(12)] = [np.nan, np.inf, -np.inf][k % 3]
+        np.testing.assert_array_equal(lib.step(k * 0.01, meas, ref), ctl.step(meas, ref))
+    assert ctl.n_held == 3
+
+
+def test_the_parameter_struct_retunes_the_library(libdir):
+    lib, _ = _lib(libdir, "lpid", "tuned")
+    slot = param_layout("lpid")["phi.kp"]
+    ctl = make_controller("lpid", "tuned")
+    np.testing.assert_array_equal(lib.params, ctl.params)
+    np.testing.assert_array_equal(lib.default_params, ctl.params)
+    x, ref = np.zeros(12), np.array([0, 0, 0, 0.2, 0, 0])
+    lib.reset(x, ref)
+    before = lib.step(0.0, x, ref)
+    lib.params[slot] *= 2.0
+    ctl.params[slot] *= 2.0
+    lib.reset(x, ref)
+    ctl.reset(x, ref)
+    a, b = lib.step(0.0, x, ref), ctl.step(x, ref)
+    lib.params[:] = lib.default_params
+    np.testing.assert_array_equal(a, b)
+    # tau_x = kp e + ki T e at the first step: doubling kp adds kp e
+    assert a[1] - before[1] == pytest.approx(0.2 * lib.default_params[slot], rel=1e-12)
+    assert lib.state_size >= 8 * (L.N_STATE + len(L.signal_names()))
+
+
+# ---------------------------------------------------------------------------
+# the command line
+# ---------------------------------------------------------------------------
+def test_export_c_writes_the_library_with_its_manifest(tmp_path, capsys):
+    out = tmp_path / "lib"
+    assert main(["export", "c", "--preset", "tuned", "--controller", "nlpid", "--vehicle",
+                 "hummingbird", "--precision", "float", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == sorted([MANIFEST, HEADER, SOURCE])
+    h = (out / HEADER).read_text()
+    assert "typedef float iadrc_real;" in h
+    assert "controller nlpid" in h
+    assert "vehicle hummingbird" in h
+    lib = CLibrary(build_library(out), "float")
+    ctl = make_controller("nlpid", "tuned", vehicle="hummingbird")
+    np.testing.assert_allclose(lib.params, ctl.params.astype(np.float32))
+    assert "wrote" in capsys.readouterr().out
