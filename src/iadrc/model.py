@@ -38,6 +38,7 @@ __all__ = [
     "mix_effective_kernel",
     "unmix_kernel",
     "derivatives_trig_kernel",
+    "ned_velocity",
     "shifted_sincos",
 ]
 
@@ -74,6 +75,27 @@ def derivatives_kernel(x, wrench, p, dist, out):  # pragma: no cover - compiled
     )
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def ned_velocity(u, v, w, sph, cph, sth, cth, sps, cps):  # pragma: no cover - compiled
+    """Eq. (2.a)-(2.c): the NED velocity of the body-frame velocity (Z-Y-X rotation).
+
+    Parameters
+    ----------
+    u, v, w : float
+        Body-frame velocity, m/s.
+    sph, cph, sth, cth, sps, cps : float
+        sin/cos of phi, theta, psi.
+
+    Returns
+    -------
+    (float, float, float)
+        ``(x', y', z')``, NED, m/s.
+    """
+    return (cps * cth * u + (cps * sph * sth - cph * sps) * v + (sph * sps + cph * cps * sth) * w,
+            cth * sps * u + (cph * cps + sph * sps * sth) * v + (cph * sps * sth - cps * sph) * w,
+            -sth * u + cth * sph * v + cph * cth * w)
+
+
 @njit(cache=True, error_model="numpy")
 def derivatives_trig_kernel(x, sph, cph, sth, cth, sps, cps, wrench, p, dist, out):  # noqa: E501  # pragma: no cover
     """Eq. (2) given the sines and cosines of the Euler angles of ``x``.
@@ -98,9 +120,10 @@ def derivatives_trig_kernel(x, sph, cph, sth, cth, sps, cps, wrench, p, dist, ou
     inv_m = 1.0 / m
     inv_cth = 1.0 / cth
     # (2.a)-(2.c): earth-frame position rates and body-frame accelerations
-    out[0] = cps * cth * u + (cps * sph * sth - cph * sps) * v + (sph * sps + cph * cps * sth) * w
-    out[1] = cth * sps * u + (cph * cps + sph * sps * sth) * v + (cph * sps * sth - cps * sph) * w
-    out[2] = -sth * u + cth * sph * v + cph * cth * w
+    xd, yd, zd = ned_velocity(u, v, w, sph, cph, sth, cth, sps, cps)
+    out[0] = xd
+    out[1] = yd
+    out[2] = zd
     out[3] = r * v - q * w - g * sth + dist[0] * inv_m
     out[4] = -r * u + pr * w + g * sph * cth + dist[1] * inv_m
     out[5] = q * u - pr * v + g * cth * cph + (dist[2] - wrench[0]) * inv_m

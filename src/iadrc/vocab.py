@@ -52,6 +52,8 @@ __all__ = [
     "ITD_START_OUTPUT",
     "AW_NONE",
     "AW_CLAMP",
+    "YAW_PLAIN",
+    "YAW_SHORTEST",
     "Status",
     "STATUS_NAMES",
 ]
@@ -116,6 +118,9 @@ OPTION_CHOICES: Final = MappingProxyType({
     "observer_input": ("commanded", "applied"),  # U fed to the LESO (IADRC)
     "itd_start": ("reference", "output"),     # ITD initial r1 (IADRC)
     "anti_windup": ("none", "clamp"),         # PID/NLPID integrator vs rotor saturation
+    # psi error: "plain" r - y (the paper's presets), "shortest" the angle on the
+    # circle, wrapped to (-pi, pi] (iadrc.control.cascade)
+    "yaw_error": ("plain", "shortest"),
 })
 
 
@@ -153,6 +158,8 @@ ITD_START_REFERENCE: Final = option_code("itd_start", "reference")
 ITD_START_OUTPUT: Final = option_code("itd_start", "output")
 AW_NONE: Final = option_code("anti_windup", "none")
 AW_CLAMP: Final = option_code("anti_windup", "clamp")
+YAW_PLAIN: Final = option_code("yaw_error", "plain")
+YAW_SHORTEST: Final = option_code("yaw_error", "shortest")
 
 
 # --- run statuses ------------------------------------------------------------------

@@ -14,7 +14,8 @@ The parameter row layout is documented in :mod:`iadrc.control.layout`;
 Names: ``"<channel>.<field>"`` for the unit gains of the kind (channel z, phi,
 theta, psi; fields as in :class:`iadrc.presets.IADRCUnit`, ``LPIDUnit`` or
 ``NLPIDUnit``), ``"x.<field>"``, ``"y.<field>"`` (NLPIDUnit fields) and
-``"position.tilt_max_rad"`` for the position loop, ``"plant.<name>"`` for the
+``"position.tilt_max_rad"``, ``"position.tilt_compensation"`` and
+``"position.feedforward"`` (0/1) for the position loop, ``"plant.<name>"`` for the
 controller's plant model and the header entries ``"kind"``, ``"T"``,
 ``"position_loop"``, ``"options.<name>"`` (codes: index into
 :data:`iadrc.vocab.OPTION_CHOICES`, booleans 0/1).
@@ -84,7 +85,9 @@ def param_layout(kind: str) -> dict[str, int]:
     -------
     dict
         E.g. ``{"kind": 0, "T": 1, ..., "plant.m": 8, ..., "phi.k11": 40, ...,
-        "x.k11": 82, ..., "position.tilt_max_rad": 114}``; rows have
+        "x.k11": 82, ..., "position.tilt_max_rad": 114, ...,
+        "position.tilt_compensation": 121, "position.feedforward": 122,
+        "options.yaw_error": 123}``; rows have
         :data:`iadrc.control.layout.N_PARAMS` entries.
     """
     _kind(kind)
@@ -100,6 +103,9 @@ def param_layout(kind: str) -> dict[str, int]:
     out["position.tilt_max_rad"] = L.POS_TILT
     for i, name in enumerate(L.OPTION_SLOT_NAMES):
         out[name] = L.OPT_OFF + i
+    out["position.tilt_compensation"] = L.POS_TILTCOMP
+    out["position.feedforward"] = L.POS_FF
+    out["options.yaw_error"] = L.O_YAWERR
     return out
 
 
@@ -201,6 +207,7 @@ def pack_params(
     row[L.O_AW] = option_code("anti_windup", opts.anti_windup)
     row[L.O_LPF] = opts.measurement_lowpass
     row[L.O_MTAU] = opts.observer_motor_tau
+    row[L.O_YAWERR] = option_code("yaw_error", opts.yaw_error)
     for c, ch in enumerate(UNIT_CHANNELS):
         unit = units[ch]
         if kind == "iadrc":
@@ -212,6 +219,8 @@ def pack_params(
             for j, f in enumerate(L.POSITION_FIELDS):
                 row[L.POS_OFF + a * L.UNIT_STRIDE + j] = getattr(ax, f)
         row[L.POS_TILT] = math.radians(pre.position.tilt_max_deg)
+        row[L.POS_TILTCOMP] = 1.0 if pre.position.tilt_compensation else 0.0
+        row[L.POS_FF] = 1.0 if pre.position.feedforward else 0.0
     return row
 
 
@@ -301,6 +310,8 @@ def unpack_params(
             for f in L.POSITION_FIELDS:
                 vals[f"{axis}.{f}"] = float(row[lay[f"{axis}.{f}"]])
         vals["position.tilt_max_rad"] = float(row[lay["position.tilt_max_rad"]])
+        for flag in ("tilt_compensation", "feedforward"):
+            vals[f"position.{flag}"] = bool(row[lay[f"position.{flag}"]] != 0.0)
     return preset_with(pre, kind, vals, name=name)
 
 

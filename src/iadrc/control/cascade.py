@@ -7,10 +7,19 @@ and dispatches on the kind code in ``cparams[0]`` (0 IADRC, 1 LPID, 2 NLPID;
 
 1. if ``cparams[2]`` (position loop) is set, the x-y NLPIDs turn the position
    error into phi_d, theta_d and overwrite ref[3], ref[4]
-   (:mod:`iadrc.control.position`);
+   (:mod:`iadrc.control.position`; with ``[position] feedforward`` the
+   reference's velocity and acceleration are fed forward);
 2. four units on the outputs y = (-x[2], phi, theta, psi) with references
-   (ref[2] altitude, ref[3], ref[4], ref[5]);
-3. the wrench: f_t = U_z; for IADRC tau_x = b l U_phi, tau_y = b l U_theta,
+   (ref[2] altitude, ref[3], ref[4], ref[5]); with ``yaw_error = "shortest"``
+   the measured psi is first unwrapped against the last step's
+   (y = y_f + wrap(psi - y_f), wrap to (-pi, pi], :func:`iadrc.control.angle.
+   wrap_pi`) and the psi reference is replaced by its equivalent nearest to
+   it, ref[5] = y + wrap(ref[5] - y) (so recorded), which makes the psi error
+   the shortest angle;
+3. the wrench: f_t = U_z, times the bounded 1/(cos phi cos theta) of the
+   measured angles with ``[position] tilt_compensation`` (position loop on;
+   :func:`iadrc.control.position.tilt_compensation`); for IADRC
+   tau_x = b l U_phi, tau_y = b l U_theta,
    tau_z = d U_psi (U in rotor speeds squared, docs/readings.md#control-signal-units); for
    LPID/NLPID the unit outputs already are the torques in N m.
 
@@ -30,7 +39,8 @@ With the actuator and sensor options of the preset (``[options]``,
 5.  only then the IADRC observers and ITDs advance (:func:`iadrc.control.
     iadrc.iadrc_advance`), each LESO with the unit's U (``observer_input =
     "commanded"``) or the applied wrench mapped back to U (``"applied"``:
-    U_z = f_t, U_phi = tau_x/(b l), U_theta = tau_y/(b l), U_psi = tau_z/d,
+    U_z = f_t (divided by the tilt-compensation factor when it is on),
+    U_phi = tau_x/(b l), U_theta = tau_y/(b l), U_psi = tau_z/d,
     clipped to the unit's u_min/u_max), then through the motor lag
     ``observer_motor_tau`` (u_f += (1 - exp(-T/tau)) (u - u_f)). So the
     prediction for instant k + 1 uses the input the plant received over
@@ -61,10 +71,13 @@ from ..vocab import (
     MIXER_PRIORITY,
     OBSERVER_EULER,
     OBSIN_APPLIED,
+    YAW_SHORTEST,
 )
+from .angle import wrap_pi
 from .iadrc import iadrc_advance, iadrc_control
 from .layout import (
     A_MIXFLAGS,
+    A_POSHOLD,
     A_SAT,
     A_STARTED,
     A_UF,
@@ -91,9 +104,12 @@ from .layout import (
     O_MIXER,
     O_MTAU,
     O_OBSIN,
+    O_YAWERR,
     PLANT_OFF,
+    POS_FF,
     POS_OFF,
     POS_TILT,
+    POS_TILTCOMP,
     STATE_STRIDE,
     UNIT_OFF,
     UNIT_STRIDE,
@@ -101,7 +117,7 @@ from .layout import (
 from .leso import EULER_LIMIT
 from .mixer import clip_rotors_kernel, desaturate_kernel
 from .pid import pid_step_aw
-from .position import position_step
+from .position import POS_AUX_STRIDE, position_step, tilt_compensation
 
 __all__ = ["quad_step"]
 
@@ -127,13 +143,18 @@ def _row_ok(kind, obs, T, cparams):  # pragma: no cover - compiled
 
 
 @njit(**KERNEL, inline="always")
-def _measure(c, x, cstate, T, w, started):  # pragma: no cover - compiled
+def _measure(c, x, cstate, T, w, started, unwrap):  # pragma: no cover - compiled
     """Output y of unit c (altitude -x[2], phi, theta, psi), low-passed when w > 0.
 
+    With ``unwrap`` (after the first step) y is first moved by a multiple of
+    2 pi to within pi of the last step's output, y = y_f + wrap(y - y_f), so a
+    measured angle that wraps at +-180 degrees stays continuous. Then
     y_f(k) = y_f(k-1) + (1 - exp(-w T)) (y(k) - y_f(k-1)) (the exact ZOH pole
     exp(-w T)), y_f = y at the first step; stored in cstate[A_YF + c].
     """
     y = -x[2] if c == 0 else x[5 + c]
+    if unwrap and started:
+        y = cstate[A_YF + c] + wrap_pi(y - cstate[A_YF + c])
     if w > 0.0 and started:
         yf = cstate[A_YF + c]
         y = yf + (1.0 - math.exp(-w * T)) * (y - yf)
@@ -156,7 +177,7 @@ def _unit(c, kind, r, y, uff, s, p, T, law, obs, dmode, hold, itd_init, sig):  #
         sig[o + 3] = z2
         sig[o + 4] = z3
     else:
-        u0, u = pid_step_aw(kind == KIND_NLPID, r, y, s, p, T, dmode, uff, hold)
+        u0, u = pid_step_aw(kind == KIND_NLPID, r, y, s, p, T, dmode, uff, hold, 0.0)
         sig[o] = r
         sig[o + 1] = 0.0
         sig[o + 2] = 0.0
@@ -238,15 +259,20 @@ def quad_step(t, x, ref, cstate, cparams, cmd, sig):  # pragma: no cover - compi
     aw = int(cparams[O_AW]) == AW_CLAMP
     started = cstate[A_STARTED] != 0.0
     itd_init = int(cparams[O_ITDSTART]) == ITD_START_OUTPUT and not started
+    pos = cparams[H_POS] != 0.0
+    yaw_sh = int(cparams[O_YAWERR]) == YAW_SHORTEST
+    tcomp = pos and cparams[POS_TILTCOMP] != 0.0
+    kt = tilt_compensation(x[6], x[7], cparams[POS_TILT]) if tcomp else 1.0
 
-    if cparams[H_POS] != 0.0:
+    if pos:
         s4 = 4 * STATE_STRIDE
         ax, ay, phd, thd = position_step(
             x, ref,
             cstate[s4:s4 + STATE_STRIDE], cstate[s4 + STATE_STRIDE:s4 + 2 * STATE_STRIDE],
             cparams[POS_OFF:POS_OFF + UNIT_STRIDE],
             cparams[POS_OFF + UNIT_STRIDE:POS_OFF + 2 * UNIT_STRIDE],
-            T, g, cparams[POS_TILT],
+            T, g, cparams[POS_TILT], cparams[POS_FF] != 0.0,
+            cstate[A_POSHOLD:A_POSHOLD + POS_AUX_STRIDE],
         )
         if sig.shape[0] >= N_SIG_POS:
             sig[N_SIG_BASE] = ax
@@ -256,13 +282,17 @@ def quad_step(t, x, ref, cstate, cparams, cmd, sig):  # pragma: no cover - compi
 
     uff_z = m * g if cparams[H_HOVER] != 0.0 else 0.0
     for c in range(4):
-        y = _measure(c, x, cstate, T, cparams[O_LPF], started)
+        y = _measure(c, x, cstate, T, cparams[O_LPF], started, yaw_sh and c == 3)
+        if yaw_sh and c == 3:
+            ref[5] = y + wrap_pi(ref[5] - y)
         u = _unit(c, kind, ref[2 + c], y, uff_z if c == 0 else 0.0,
                   cstate[c * STATE_STRIDE:(c + 1) * STATE_STRIDE],
                   cparams[UNIT_OFF + c * UNIT_STRIDE:UNIT_OFF + (c + 1) * UNIT_STRIDE],
                   T, int(cparams[H_LAW]), obs, int(cparams[H_DMODE]),
                   cstate[A_SAT + c] if aw else 0.0, itd_init, sig)
-        if c == 0 or kind != KIND_IADRC:
+        if c == 0:
+            cmd[c] = kt * u if tcomp else u
+        elif kind != KIND_IADRC:
             cmd[c] = u
         else:
             cmd[c] = (dd if c == 3 else bl) * u
@@ -274,7 +304,7 @@ def quad_step(t, x, ref, cstate, cparams, cmd, sig):  # pragma: no cover - compi
         for c in range(4):
             up = cparams[UNIT_OFF + c * UNIT_STRIDE:UNIT_OFF + (c + 1) * UNIT_STRIDE]
             uo = _observer_input(c, sig[c * N_UNIT_SIG + 6], uff_z if c == 0 else 0.0, up,
-                                 cstate, applied, 1.0 if c == 0 else (dd if c == 3 else bl),
+                                 cstate, applied, kt if c == 0 else (dd if c == 3 else bl),
                                  T, cparams[O_MTAU])
             iadrc_advance(ref[2 + c], cstate[A_YF + c],
                           cstate[c * STATE_STRIDE:(c + 1) * STATE_STRIDE],

@@ -18,6 +18,10 @@ kind, so a tuner can write many candidate rows into one array::
     [115:121] actuator and sensor options (codes: iadrc.vocab; numbers in SI):
               mixer, observer_input, itd_start, anti_windup,
               measurement_lowpass (rad/s), observer_motor_tau (s)
+    [121]     position.tilt_compensation (0/1): f_t / (cos phi cos theta), bounded
+    [122]     position.feedforward (0/1): the reference's velocity and
+              acceleration fed forward in the x-y loop
+    [123]     options.yaw_error (code): the psi error on the line or the circle
 
 :func:`iadrc.control.param_layout` turns this into names such as
 ``"phi.k11"`` (unit gains), ``"x.k11"`` (position loop), ``"T"`` and
@@ -43,6 +47,13 @@ for the actuator and sensor options, slots relative to it:
               wrench channel was reduced from above, -1 raised from below, 0 not
     [17]      mixer flags of the last step: 1 roll/pitch, 2 collective, 4 yaw
               reduced (bit sum; ``mixer = "priority"``)
+    [18:20]   tilt saturation direction of the x and y loops at the last step
+              (+1 the axis' acceleration was reduced from above by the tilt
+              limit, -1 raised from below, 0 not): their integrators hold
+    [20:24]   the x-y references of the two previous steps, x(k-1), x(k-2),
+              y(k-1), y(k-2), m (``position.feedforward``)
+    [24]      number of x-y reference samples seen, capped at 2
+              (``position.feedforward``)
 
 The slot constants below are module-level integers that numba freezes into the
 compiled kernels (the package's cache stamp, :mod:`iadrc._jitcache`, recompiles
@@ -97,7 +108,10 @@ O_ITDSTART = OPT_OFF + 2
 O_AW = OPT_OFF + 3
 O_LPF = OPT_OFF + 4
 O_MTAU = OPT_OFF + 5
-N_PARAMS = OPT_OFF + 6
+POS_TILTCOMP = OPT_OFF + 6
+POS_FF = OPT_OFF + 7
+O_YAWERR = OPT_OFF + 8
+N_PARAMS = OPT_OFF + 9
 
 #: Names of the option slots O_MIXER .. O_MTAU (param_layout: "options.<name>").
 OPTION_SLOT_NAMES = ("options.mixer", "options.observer_input", "options.itd_start",
@@ -158,7 +172,10 @@ A_UF = AUX_OFF + 5
 A_WAPP = AUX_OFF + 9
 A_SAT = AUX_OFF + 13
 A_MIXFLAGS = AUX_OFF + 17
-AUX_STRIDE = 18
+A_POSHOLD = AUX_OFF + 18
+A_REFHIST = AUX_OFF + 20
+A_NREF = AUX_OFF + 24
+AUX_STRIDE = 25
 N_STATE = AUX_OFF + AUX_STRIDE
 #: Channels with a state block, in order (x, y: the position loop).
 STATE_BLOCKS = UNIT_CHANNELS + POSITION_CHANNELS

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from ..vocab import DERIV_ERROR
+from ..vocab import DERIV_ERROR, OPTION_CHOICES
 from .layout import (
     KERNEL,
     N_A1,
@@ -58,7 +58,11 @@ from .layout import (
 )
 from .nlpd import nl_gain
 
-__all__ = ["pid_law", "pid_step", "pid_step_aw"]
+__all__ = ["pid_law", "pid_step", "pid_step_aw", "DERIV_GIVEN"]
+
+#: ``dmode`` of :func:`pid_step_aw` with the error rate given by the caller (not
+#: a preset choice: the position loop's feedforward uses it).
+DERIV_GIVEN = len(OPTION_CHOICES["pid_derivative"])
 
 
 @njit(**KERNEL)
@@ -100,7 +104,8 @@ def pid_step(nonlinear, r, y, s, p, T, dmode, u_ff):  # pragma: no cover - compi
     T : float
         Period, s.
     dmode : int
-        ``DERIV_MEASUREMENT`` (0) or ``DERIV_ERROR`` (1).
+        ``DERIV_MEASUREMENT`` (0) or ``DERIV_ERROR`` (1) (:func:`pid_step_aw`
+        also takes :data:`DERIV_GIVEN`).
     u_ff : float
         Feed-forward added to the output before the limits (hover thrust).
 
@@ -110,11 +115,11 @@ def pid_step(nonlinear, r, y, s, p, T, dmode, u_ff):  # pragma: no cover - compi
         ``(u0, U)``: the PID output before feed-forward and limits, and the
         output after both.
     """
-    return pid_step_aw(nonlinear, r, y, s, p, T, dmode, u_ff, 0.0)
+    return pid_step_aw(nonlinear, r, y, s, p, T, dmode, u_ff, 0.0, 0.0)
 
 
 @njit(**KERNEL, inline="always")
-def pid_step_aw(nonlinear, r, y, s, p, T, dmode, u_ff, hold):  # pragma: no cover - compiled
+def pid_step_aw(nonlinear, r, y, s, p, T, dmode, u_ff, hold, ed_given):  # pragma: no cover
     """:func:`pid_step` with a downstream saturation direction ``hold``.
 
     Parameters
@@ -122,9 +127,14 @@ def pid_step_aw(nonlinear, r, y, s, p, T, dmode, u_ff, hold):  # pragma: no cove
     nonlinear, r, y, s, p, T, dmode, u_ff
         As :func:`pid_step`.
     hold : float
-        +1: the channel was reduced from above downstream (mixer or rotor
-        clipping) at the last step; -1: raised from below; 0: not saturated.
-        The integral keeps its value when ``hold * e > 0``.
+        +1: the channel was reduced from above downstream (mixer, rotor
+        clipping or the position loop's tilt limit) at the last step; -1:
+        raised from below; 0: not saturated. The integral keeps its value
+        when ``hold * e > 0``.
+    ed_given : float
+        The error rate e_d itself (units of y per s) when ``dmode`` is
+        :data:`DERIV_GIVEN` (the position loop's feedforward: v_ref - v with
+        the measured velocity); unused otherwise.
 
     Returns
     -------
@@ -142,6 +152,8 @@ def pid_step_aw(nonlinear, r, y, s, p, T, dmode, u_ff, hold):  # pragma: no cove
     e = r - y
     if dmode == DERIV_ERROR:
         ed = (e - s[S_EPREV]) / T
+    elif dmode == DERIV_GIVEN:
+        ed = ed_given
     else:
         ed = -(y - s[S_YPREV]) / T
     ie = s[S_INT] + T * e

@@ -17,6 +17,43 @@ Inverting the small-angle form (rotate by psi)::
 (at psi = 0: pitch nose-down, theta < 0, accelerates towards +x; roll right,
 phi > 0, towards +y). Both are clipped to +-tilt_max. The measured yaw x[8] is
 used. The derived references overwrite ref[3] (phi) and ref[4] (theta).
+
+Anti-windup at the tilt limit: the tilt the clipping removed, mapped back
+through the small-angle model (:func:`tilt_saturation`), gives each axis a
+saturation direction (+1 its acceleration was reduced from above, -1 raised
+from below, 0 not clipped); at the next period the axis' integrator holds
+while that direction and its error have the same sign (the ``hold`` of
+:func:`iadrc.control.pid.pid_step_aw`), on top of the conditional
+integration on its own u_min/u_max. It is always on: it only changes the
+integral, so a loop whose integral gains are 0 (the shipped presets) gives
+the same commands.
+
+Feedforward (``[position] feedforward = true``)::
+
+    a_x = g1(e_x) + g2(v_ref,x - v_x) + g3(int e_x) + a_ref,x
+
+limited to [u_min, u_max], the same for y; v_x, v_y are the measured NED
+velocity (the measured body velocity x[3:6] rotated by the measured Euler
+angles, eq. (2.a)-(2.b), :func:`iadrc.model.ned_velocity`), not a difference
+of the measured position, and v_ref, a_ref come from
+:func:`reference_rates`. Without it the derivative acts on the error,
+e_d = (e(k) - e(k-1))/T (which carries the reference's velocity, differenced
+at first order, but no acceleration).
+
+Why the reference's derivatives are differenced from its samples inside the
+controller, rather than handed in by the simulator beside ``ref``: the
+controller contract ``step(t, x, ref, cstate, cparams, cmd, sig)`` with
+``ref`` float64[6] is shared by the compiled loop, the realistic-world loop,
+the step-by-step API, the C translation and every caller that builds
+references (study, campaign, tuner), and the reference array is all they
+pass. The reference samples are exact (what the scenario evaluates from the
+trajectory, no sensor noise), so second-order backward differences of them
+give the trajectory's velocity at O(T^2) and its acceleration at O(T) --
+exactly for a ramp and for a parabola's velocity and acceleration -- and no
+noisy error is differenced. What they cannot do is anticipate a step: a
+reference step gives a one- or two-period spike (bounded by u_min/u_max and
+the tilt limit), so the option is meant for smooth references
+(``[trajectory]``, ramps, sines).
 """
 
 from __future__ import annotations
@@ -25,11 +62,37 @@ import math
 
 from numba import njit
 
+from ..model import ned_velocity
 from ..vocab import DERIV_ERROR
+from . import layout as _L
 from .layout import KERNEL
-from .pid import pid_step
+from .pid import DERIV_GIVEN, pid_step_aw
 
-__all__ = ["tilt_from_acceleration", "position_step"]
+__all__ = ["tilt_from_acceleration", "tilt_saturation", "tilt_compensation",
+           "reference_rates", "position_step", "POS_AUX_STRIDE"]
+
+#: Slots of the position loop's block of the controller state (the ``aux``
+#: argument of :func:`position_step`; ``A_POSHOLD`` .. ``A_NREF`` of
+#: :mod:`iadrc.control.layout`): tilt saturation directions of x and y, the
+#: x references at k-1, k-2, the y references at k-1, k-2, samples seen.
+_HX, _HY, _X1, _X2, _Y1, _Y2, _NREF = 0, 1, 2, 3, 4, 5, 6
+POS_AUX_STRIDE = 7
+if (_L.A_REFHIST - _L.A_POSHOLD != _X1 or _L.A_NREF - _L.A_POSHOLD != _NREF
+        or _L.AUX_OFF + _L.AUX_STRIDE < _L.A_POSHOLD + POS_AUX_STRIDE):
+    raise RuntimeError("position-loop state slots do not match iadrc.control.layout")
+
+
+@njit(**KERNEL, inline="always")
+def _tilt_raw(ax, ay, psi, g):  # pragma: no cover - compiled
+    """(phi_d, theta_d) of the small-angle inversion, before the tilt limit."""
+    c = math.cos(psi)
+    s = math.sin(psi)
+    return (ay * c - ax * s) / g, -(ax * c + ay * s) / g
+
+
+@njit(**KERNEL, inline="always")
+def _clip(v, lim):  # pragma: no cover - compiled
+    return min(max(v, -lim), lim)
 
 
 @njit(**KERNEL)
@@ -52,17 +115,105 @@ def tilt_from_acceleration(ax, ay, psi, g, tilt_max):  # pragma: no cover - comp
     (float, float)
         ``(phi_d, theta_d)`` in rad.
     """
-    c = math.cos(psi)
-    s = math.sin(psi)
-    theta_d = -(ax * c + ay * s) / g
-    phi_d = (ay * c - ax * s) / g
-    phi_d = min(max(phi_d, -tilt_max), tilt_max)
-    theta_d = min(max(theta_d, -tilt_max), tilt_max)
-    return phi_d, theta_d
+    phi_d, theta_d = _tilt_raw(ax, ay, psi, g)
+    return _clip(phi_d, tilt_max), _clip(theta_d, tilt_max)
 
 
 @njit(**KERNEL)
-def position_step(x, ref, sx, sy, px, py, T, g, tilt_max):  # pragma: no cover - compiled
+def tilt_saturation(ax, ay, psi, g, tilt_max):  # pragma: no cover - compiled
+    """Direction in which the tilt limit clipped each axis' acceleration.
+
+    The tilt the limit removed, (dphi, dtheta) = raw - clipped, mapped back
+    through the small-angle model (module docstring):
+    da_x = -g (dtheta cos psi + dphi sin psi), da_y = g (dphi cos psi - dtheta sin psi).
+
+    Parameters
+    ----------
+    ax, ay, psi, g, tilt_max : float
+        As :func:`tilt_from_acceleration` (m/s^2, m/s^2, rad, m/s^2, rad).
+
+    Returns
+    -------
+    (float, float)
+        ``(s_x, s_y)``, each +1.0 (the axis' acceleration was reduced from
+        above), -1.0 (raised from below) or 0.0 (not clipped: the removed
+        tilt is then exactly 0).
+    """
+    phr, thr = _tilt_raw(ax, ay, psi, g)
+    dphi = phr - _clip(phr, tilt_max)
+    dth = thr - _clip(thr, tilt_max)
+    c = math.cos(psi)
+    s = math.sin(psi)
+    dax = -g * (dth * c + dphi * s)
+    day = g * (dphi * c - dth * s)
+    sx = 1.0 if dax > 0.0 else (-1.0 if dax < 0.0 else 0.0)
+    sy = 1.0 if day > 0.0 else (-1.0 if day < 0.0 else 0.0)
+    return sx, sy
+
+
+@njit(**KERNEL)
+def tilt_compensation(phi, theta, tilt_max):  # pragma: no cover - compiled
+    """Thrust tilt-compensation factor 1/(cos phi cos theta), bounded.
+
+    Parameters
+    ----------
+    phi, theta : float
+        Measured roll and pitch, rad.
+    tilt_max : float
+        The position loop's tilt limit, rad, in (0, pi/2).
+
+    Returns
+    -------
+    float
+        ``min(1/(cos phi cos theta), 1/cos(tilt_max)^2)``, >= 1. The bound is
+        the factor with both angles at the tilt limit, the steepest attitude
+        the position loop commands: a transient beyond it (towards 90
+        degrees, where the factor diverges) asks for no more thrust, and
+        cos phi cos theta <= 0 (upside down) gives the bound.
+    """
+    cmax = math.cos(tilt_max)
+    kmax = 1.0 / (cmax * cmax)
+    cc = math.cos(phi) * math.cos(theta)
+    if cc * kmax <= 1.0:
+        return kmax
+    return 1.0 / cc
+
+
+@njit(**KERNEL)
+def reference_rates(r, r1, r2, n, T):  # pragma: no cover - compiled
+    """Velocity and acceleration of a reference from its last three samples.
+
+    Second-order backward differences: the velocity is exact at kT for a
+    polynomial of degree 2, the acceleration is a(kT - T) (exact for degree 2)::
+
+        v = (3 r - 4 r1 + r2) / (2 T),   a = (r - 2 r1 + r2) / T^2
+
+    With fewer samples (the first periods of a run): n = 0 gives (0, 0) and
+    n = 1 gives ((r - r1)/T, 0).
+
+    Parameters
+    ----------
+    r, r1, r2 : float
+        The reference at the instants kT, (k-1)T, (k-2)T, m.
+    n : int
+        Number of earlier samples available (0, 1 or 2; more counts as 2).
+    T : float
+        Period, s.
+
+    Returns
+    -------
+    (float, float)
+        ``(v_ref, a_ref)`` in m/s and m/s^2.
+    """
+    if n <= 0:
+        return 0.0, 0.0
+    if n == 1:
+        return (r - r1) / T, 0.0
+    return (3.0 * r - 4.0 * r1 + r2) / (2.0 * T), (r - 2.0 * r1 + r2) / (T * T)
+
+
+@njit(**KERNEL)
+def position_step(x, ref, sx, sy, px, py, T, g, tilt_max, ff, aux):  # noqa: E501  # pragma: no cover - compiled
     """One period of the position loop; writes phi_d, theta_d into ref[3], ref[4].
 
     Parameters
@@ -81,18 +232,46 @@ def position_step(x, ref, sx, sy, px, py, T, g, tilt_max):  # pragma: no cover -
         Gravity, m/s^2.
     tilt_max : float
         Tilt limit, rad.
+    ff : bool
+        Feed the reference's velocity and acceleration forward (module
+        docstring).
+    aux : float64[7]
+        The loop's block of the controller state (:data:`POS_AUX_STRIDE`
+        slots: tilt saturation directions of x and y at the last period; x
+        references at k-1, k-2; y references at k-1, k-2; samples seen),
+        updated in place.
 
     Returns
     -------
     (float, float, float, float)
         ``(a_x, a_y, phi_d, theta_d)``.
     """
-    # the derivative acts on the error (not the measurement, whatever the
-    # attitude PIDs' ``pid_derivative``), so that a moving position reference
-    # feeds its velocity forward
-    _, ax = pid_step(True, ref[0], x[0], sx, px, T, DERIV_ERROR, 0.0)
-    _, ay = pid_step(True, ref[1], x[1], sy, py, T, DERIV_ERROR, 0.0)
+    if ff:
+        n = int(aux[_NREF])
+        vx, axf = reference_rates(ref[0], aux[_X1], aux[_X2], n, T)
+        vy, ayf = reference_rates(ref[1], aux[_Y1], aux[_Y2], n, T)
+        aux[_X2] = aux[_X1]
+        aux[_X1] = ref[0]
+        aux[_Y2] = aux[_Y1]
+        aux[_Y1] = ref[1]
+        aux[_NREF] = float(min(n + 1, 2))
+        ux, uy, _ = ned_velocity(x[3], x[4], x[5], math.sin(x[6]), math.cos(x[6]),
+                                 math.sin(x[7]), math.cos(x[7]), math.sin(x[8]),
+                                 math.cos(x[8]))
+        _, ax = pid_step_aw(True, ref[0], x[0], sx, px, T, DERIV_GIVEN, axf,
+                            aux[_HX], vx - ux)
+        _, ay = pid_step_aw(True, ref[1], x[1], sy, py, T, DERIV_GIVEN, ayf,
+                            aux[_HY], vy - uy)
+    else:
+        # the derivative acts on the error (not the measurement, whatever the
+        # attitude PIDs' ``pid_derivative``), so that a moving position
+        # reference feeds its velocity forward
+        _, ax = pid_step_aw(True, ref[0], x[0], sx, px, T, DERIV_ERROR, 0.0, aux[_HX], 0.0)
+        _, ay = pid_step_aw(True, ref[1], x[1], sy, py, T, DERIV_ERROR, 0.0, aux[_HY], 0.0)
     phi_d, theta_d = tilt_from_acceleration(ax, ay, x[8], g, tilt_max)
+    hx, hy = tilt_saturation(ax, ay, x[8], g, tilt_max)
+    aux[_HX] = hx
+    aux[_HY] = hy
     ref[3] = phi_d
     ref[4] = theta_d
     return ax, ay, phi_d, theta_d

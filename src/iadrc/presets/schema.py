@@ -46,6 +46,10 @@ any other file is loaded by path. Schema::
                                  # y_f = y at the first step
     observer_motor_tau = 0.0     # s, >= 0, 0 = off: IADRC: the U fed to each LESO passes
                                  # through u_f += (1 - exp(-T/tau)) (U - u_f) (motor lag)
+    yaw_error = "plain"          # psi unit: "plain" (the reference as given, error r - y) or
+                                 # "shortest" (the measured psi unwrapped step to step and
+                                 # the reference moved by 2 pi k to the nearest equivalent:
+                                 # error wrapped to (-pi, pi], no jump at +-180 degrees)
 
     [iadrc.z]                    # and [iadrc.phi], [iadrc.theta], [iadrc.psi]
     omega_o = 300.0              # LESO bandwidth, rad/s (Table 1)
@@ -74,7 +78,14 @@ any other file is loaded by path. Schema::
     ...                          # (+ optional int_limit, u_min, u_max as for lpid)
 
     [position]                   # x-y outer loop (NLPIDs without observer)
-    tilt_max_deg = 20.0          # limit on the derived |phi_d|, |theta_d|, degrees, in (0, 90)
+    tilt_max_deg = 20.0          # limit on the derived |phi_d|, |theta_d|, degrees, in (0, 90);
+                                 # the x-y integrators hold while it clips their axis
+    tilt_compensation = false    # optional: f_t / (cos phi cos theta) (measured angles),
+                                 # the factor bounded by 1/cos(tilt_max)^2
+    feedforward = false          # optional: the x-y references' velocity and acceleration
+                                 # (second-order backward differences of the reference
+                                 # samples) fed forward; the derivative term then acts on
+                                 # v_ref - v, v the measured NED velocity
     [position.x]                 # and [position.y]: NLPID keys as above; output an
     k11 = ...                    # acceleration in m/s^2 (u_min/u_max limit it)
 
@@ -375,18 +386,35 @@ class PositionLoop:
         Position NLPIDs (no observer); errors in m, outputs the desired NED
         accelerations a_x, a_y in m/s^2 (``u_min``/``u_max`` limit them).
     tilt_max_deg : float
-        Limit on the derived |phi_d| and |theta_d|, degrees, in (0, 90).
+        Limit on the derived |phi_d| and |theta_d|, degrees, in (0, 90). While
+        it clips an axis' acceleration, that axis' integrator holds
+        (:mod:`iadrc.control.position`).
+    tilt_compensation : bool
+        Scale the thrust f_t by 1/(cos phi cos theta) of the measured angles,
+        bounded by 1/cos(tilt_max)^2 (the factor with both angles at the tilt
+        limit), so the vertical thrust stays U_z when the vehicle tilts.
+        Default False.
+    feedforward : bool
+        Feed the x-y references' velocity and acceleration forward
+        (:func:`iadrc.control.position.reference_rates`); the derivative term
+        then acts on v_ref - v, v the measured NED velocity. Default False
+        (derivative on the differenced error).
     """
 
     x: NLPIDUnit
     y: NLPIDUnit
     tilt_max_deg: float
+    tilt_compensation: bool = False
+    feedforward: bool = False
 
     def __post_init__(self) -> None:
         v = self.tilt_max_deg
         if isinstance(v, bool) or not isinstance(v, int | float) or not 0 < v < 90:
             raise config_error("tilt_max_deg", v, "an angle in (0, 90) degrees")
         object.__setattr__(self, "tilt_max_deg", float(v))
+        for name in _POSITION_FLAGS:
+            if not isinstance(getattr(self, name), bool):
+                raise config_error(name, getattr(self, name), "true or false")
 
     @classmethod
     def from_dict(cls, data: Any, where: str = "position") -> PositionLoop:
@@ -404,26 +432,37 @@ class PositionLoop:
         ConfigError
             On a missing or unknown key or an invalid value, naming its path.
         """
+        known = ["tilt_max_deg", "x", "y", *_POSITION_FLAGS]
         if not isinstance(data, dict):
-            raise config_error(where, data, "a table with keys tilt_max_deg, x, y")
+            raise config_error(where, data, f"a table with keys {known}")
         for key in data:
-            if key not in ("x", "y", "tilt_max_deg"):
-                raise config_error(
-                    f"{where}.{key}", data[key], "a key among ['tilt_max_deg', 'x', 'y']"
-                )
+            if key not in known:
+                raise config_error(f"{where}.{key}", data[key], f"a key among {known}")
         for key in ("x", "y", "tilt_max_deg"):
             if key not in data:
                 raise config_error(f"{where}.{key}", "<missing>", "a required key")
         x = NLPIDUnit.from_dict(data["x"], f"{where}.x")
         y = NLPIDUnit.from_dict(data["y"], f"{where}.y")
+        flags = {k: data[k] for k in _POSITION_FLAGS if k in data}
         try:
-            return cls(x, y, data["tilt_max_deg"])
+            return cls(x, y, data["tilt_max_deg"], **flags)
         except ConfigError as exc:
             raise ConfigError(f"{where}.{exc}") from None
 
     def to_dict(self) -> dict[str, Any]:
-        """The ``[position]`` table (inverse of :meth:`from_dict`); tilt in degrees."""
-        return {"tilt_max_deg": self.tilt_max_deg, "x": self.x.to_dict(), "y": self.y.to_dict()}
+        """The ``[position]`` table (inverse of :meth:`from_dict`); tilt in degrees.
+
+        The optional flags are written only when set (a preset without them
+        reads back the same).
+        """
+        out: dict[str, Any] = {"tilt_max_deg": self.tilt_max_deg}
+        out.update({k: True for k in _POSITION_FLAGS if getattr(self, k)})
+        out.update({"x": self.x.to_dict(), "y": self.y.to_dict()})
+        return out
+
+
+#: The optional boolean keys of ``[position]`` (all default False).
+_POSITION_FLAGS = ("tilt_compensation", "feedforward")
 
 
 #: The numeric options (rad/s or s, each >= 0, 0 = off) and their units.
@@ -472,6 +511,13 @@ class Options:
     observer_motor_tau : float
         Time constant, s, of a first-order lag on the U fed to each IADRC LESO
         (0, the default, is off): u_f += (1 - exp(-T/tau)) (u - u_f).
+    yaw_error : {"plain", "shortest"}
+        The psi unit's error: the reference as given, e = r - y (default, the
+        paper's presets), or on the circle: the measured psi unwrapped from
+        step to step and the reference moved by a multiple of 2 pi to within
+        pi of it, so e is wrapped to (-pi, pi] and neither a reference nor a
+        measurement crossing +-180 degrees makes a jump
+        (:mod:`iadrc.control.cascade`).
     """
 
     itd_form: str = OPTION_CHOICES["itd_form"][0]
@@ -485,6 +531,7 @@ class Options:
     anti_windup: str = OPTION_CHOICES["anti_windup"][0]
     measurement_lowpass: float = 0.0
     observer_motor_tau: float = 0.0
+    yaw_error: str = OPTION_CHOICES["yaw_error"][0]
 
     def __post_init__(self) -> None:
         for name, allowed in OPTION_CHOICES.items():
