@@ -15,7 +15,8 @@ and dispatches on the kind code in ``cparams[0]`` (0 IADRC, 1 LPID, 2 NLPID;
    (y = y_f + wrap(psi - y_f), wrap to (-pi, pi], :func:`iadrc.control.angle.
    wrap_pi`) and the psi reference is replaced by its equivalent nearest to
    it, ref[5] = y + wrap(ref[5] - y) (so recorded), which makes the psi error
-   the shortest angle;
+   the shortest angle; the ITD's r1 (IADRC) or the previous error (PIDs) is
+   kept on the same turn (:func:`_yaw_on_circle`);
 3. the wrench: f_t = U_z, times the bounded 1/(cos phi cos theta) of the
    measured angles with ``[position] tilt_compensation`` (position loop on;
    :func:`iadrc.control.position.tilt_compensation`); for IADRC
@@ -110,6 +111,8 @@ from .layout import (
     POS_OFF,
     POS_TILT,
     POS_TILTCOMP,
+    S_EPREV,
+    S_R1,
     STATE_STRIDE,
     UNIT_OFF,
     UNIT_STRIDE,
@@ -160,6 +163,24 @@ def _measure(c, x, cstate, T, w, started, unwrap):  # pragma: no cover - compile
         y = yf + (1.0 - math.exp(-w * T)) * (y - yf)
     cstate[A_YF + c] = y
     return y
+
+
+@njit(**KERNEL, inline="always")
+def _yaw_on_circle(kind, y, ref, s):  # pragma: no cover - compiled
+    """``yaw_error = "shortest"``: ref[5] and the psi unit's state on the circle.
+
+    ref[5] becomes y + wrap(ref[5] - y), the equivalent reference nearest to
+    the (unwrapped) measured psi. The state that remembers a reference --
+    the ITD's r1 (IADRC) or the previous error (PID/NLPID), both set from the
+    raw reference at t = 0 -- is moved by a multiple of 2 pi to within pi of
+    its current counterpart when it is further (only then, so a state already
+    on the right turn keeps its bits).
+    """
+    ref[5] = y + wrap_pi(ref[5] - y)
+    j = S_R1 if kind == KIND_IADRC else S_EPREV
+    target = ref[5] if kind == KIND_IADRC else ref[5] - y
+    if abs(s[j] - target) > math.pi:
+        s[j] = target + wrap_pi(s[j] - target)
 
 
 @njit(**KERNEL, inline="always")
@@ -284,7 +305,7 @@ def quad_step(t, x, ref, cstate, cparams, cmd, sig):  # pragma: no cover - compi
     for c in range(4):
         y = _measure(c, x, cstate, T, cparams[O_LPF], started, yaw_sh and c == 3)
         if yaw_sh and c == 3:
-            ref[5] = y + wrap_pi(ref[5] - y)
+            _yaw_on_circle(kind, y, ref, cstate[3 * STATE_STRIDE:4 * STATE_STRIDE])
         u = _unit(c, kind, ref[2 + c], y, uff_z if c == 0 else 0.0,
                   cstate[c * STATE_STRIDE:(c + 1) * STATE_STRIDE],
                   cparams[UNIT_OFF + c * UNIT_STRIDE:UNIT_OFF + (c + 1) * UNIT_STRIDE],

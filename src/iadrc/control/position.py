@@ -77,6 +77,8 @@ __all__ = ["tilt_from_acceleration", "tilt_saturation", "tilt_compensation",
 #: x references at k-1, k-2, the y references at k-1, k-2, samples seen.
 _HX, _HY, _X1, _X2, _Y1, _Y2, _NREF = 0, 1, 2, 3, 4, 5, 6
 POS_AUX_STRIDE = 7
+#: Share of the removed acceleration below which an axis counts as not clipped.
+_SAT_TOL = 1e-9
 if (_L.A_REFHIST - _L.A_POSHOLD != _X1 or _L.A_NREF - _L.A_POSHOLD != _NREF
         or _L.AUX_OFF + _L.AUX_STRIDE < _L.A_POSHOLD + POS_AUX_STRIDE):
     raise RuntimeError("position-loop state slots do not match iadrc.control.layout")
@@ -137,7 +139,8 @@ def tilt_saturation(ax, ay, psi, g, tilt_max):  # pragma: no cover - compiled
     (float, float)
         ``(s_x, s_y)``, each +1.0 (the axis' acceleration was reduced from
         above), -1.0 (raised from below) or 0.0 (not clipped: the removed
-        tilt is then exactly 0).
+        tilt is then exactly 0; or an axis' share below ``_SAT_TOL`` = 1e-9
+        of the removed acceleration, the rounding of cos(pi/2) != 0).
     """
     phr, thr = _tilt_raw(ax, ay, psi, g)
     dphi = phr - _clip(phr, tilt_max)
@@ -146,8 +149,9 @@ def tilt_saturation(ax, ay, psi, g, tilt_max):  # pragma: no cover - compiled
     s = math.sin(psi)
     dax = -g * (dth * c + dphi * s)
     day = g * (dphi * c - dth * s)
-    sx = 1.0 if dax > 0.0 else (-1.0 if dax < 0.0 else 0.0)
-    sy = 1.0 if day > 0.0 else (-1.0 if day < 0.0 else 0.0)
+    tol = _SAT_TOL * (abs(dax) + abs(day))
+    sx = 1.0 if dax > tol else (-1.0 if dax < -tol else 0.0)
+    sy = 1.0 if day > tol else (-1.0 if day < -tol else 0.0)
     return sx, sy
 
 
