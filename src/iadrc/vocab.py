@@ -54,6 +54,8 @@ __all__ = [
     "AW_CLAMP",
     "YAW_PLAIN",
     "YAW_SHORTEST",
+    "ITDFF_NONE",
+    "ITDFF_REFERENCE",
     "Status",
     "STATUS_NAMES",
 ]
@@ -121,6 +123,9 @@ OPTION_CHOICES: Final = MappingProxyType({
     # psi error: "plain" r - y (the paper's presets), "shortest" the angle on the
     # circle, wrapped to (-pi, pi] (iadrc.control.cascade)
     "yaw_error": ("plain", "shortest"),
+    # IADRC ITD: "none" eq. (3) as it is, "reference" the reference's rate fed
+    # forward (differenced from its samples; iadrc.control.itd)
+    "itd_feedforward": ("none", "reference"),
 })
 
 
@@ -160,6 +165,8 @@ AW_NONE: Final = option_code("anti_windup", "none")
 AW_CLAMP: Final = option_code("anti_windup", "clamp")
 YAW_PLAIN: Final = option_code("yaw_error", "plain")
 YAW_SHORTEST: Final = option_code("yaw_error", "shortest")
+ITDFF_NONE: Final = option_code("itd_feedforward", "none")
+ITDFF_REFERENCE: Final = option_code("itd_feedforward", "reference")
 
 
 # --- run statuses ------------------------------------------------------------------

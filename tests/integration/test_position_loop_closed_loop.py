@@ -131,3 +131,24 @@ def test_yaw_setpoint_across_180_turns_two_degrees(kind):
     assert psi["shortest"].max() < 183.0      # the 2 deg step and its overshoot (up to 27 %)
     assert psi["shortest"][-1] == pytest.approx(181.0, abs=0.1)
     assert psi["plain"].min() < 90.0                   # the long way round
+
+
+def test_itd_feedforward_removes_the_iadrcs_altitude_ramp_lag():
+    """Altitude ramp 0.1 m/s (the helix's climb): the IADRC lags by the ITD's closed form
+    (gamma/beta) atanh(v/R) + v T/2 without the rate feedforward, by ~0 with it."""
+    duration, v = 20.0, 0.1
+    t = np.arange(int(round(duration / T)) + 1) * T
+    ref = _hover_refs(duration)
+    ref[:, 2] = 1.0 + v * t
+    z = load_preset(BASE).iadrc.z
+    lag = z.gamma / z.beta * math.atanh(v / z.R) + v * T / 2
+    err = {}
+    for ff in ("none", "reference"):
+        pre = preset_with(BASE, "iadrc", {"options.itd_feedforward": ff})
+        res = simulate(build_controller("iadrc", pre, T=T), duration=duration, T=T, x0=_x0(),
+                       references=ref)
+        assert res.status[0] == 0
+        err[ff] = ref[-200:, 2] + res.states[0, -200:, 2]       # altitude error, last 2 s
+    np.testing.assert_allclose(err["none"], lag, rtol=0.03)
+    assert lag > 0.02
+    np.testing.assert_allclose(err["reference"], 0.0, atol=5e-4)

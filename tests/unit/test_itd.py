@@ -103,3 +103,30 @@ def test_substeps_keep_a_stiff_itd_stable_and_accurate():
     exact = np.array([expm(A * k * T) @ x0 for k in range(K)])
     assert np.all(np.isfinite(out))
     np.testing.assert_allclose(out[:, 0] - a, exact[:, 0], atol=1e-5 * a)
+
+
+@pytest.mark.parametrize("v", [0.1, 0.5, 2.0])
+def test_rate_feedforward_removes_the_ramp_lag(v):
+    """With the reference's rate fed forward, r1 = r and r2 = v on a ramp (issue 11 item 2).
+
+    Closed form: r1 = v t, r2 = v solves r2' = -R^2 tanh(beta (r1 - r)/gamma) - R (r2 - v)
+    with r extrapolated over the period, so the steady-state lag is 0 (against the
+    (gamma/beta) atanh(v/R) + v T/2 of the plain ITD above).
+    """
+    K = 600
+    t = np.arange(K) * T
+    plain = run_itd(v * t, T, R, ALPHA, BETA, GAMMA, ITD_ERROR)
+    ff = run_itd(v * t, T, R, ALPHA, BETA, GAMMA, ITD_ERROR, v=np.full(K, v))
+    tail = slice(K - 100, K)
+    np.testing.assert_allclose(v * t[tail] - ff[tail, 0], 0.0, atol=1e-9 * max(v, 1.0))
+    np.testing.assert_allclose(ff[tail, 1], v, rtol=1e-9)
+    lag = GAMMA / BETA * math.atanh(v / R) + v * T / 2
+    np.testing.assert_allclose(v * t[tail] - plain[tail, 0], lag, rtol=1e-2)
+
+
+def test_rate_feedforward_of_zero_is_the_plain_itd_bit_for_bit():
+    K = 300
+    r = np.where(np.arange(K) < 50, 0.0, 1.5)
+    a = run_itd(r, T, R, ALPHA, BETA, GAMMA, ITD_ERROR)
+    b = run_itd(r, T, R, ALPHA, BETA, GAMMA, ITD_ERROR, v=np.zeros(K))
+    assert a.tobytes() == b.tobytes()

@@ -251,16 +251,18 @@ def test_feedforward_on_a_tracked_parabola_is_its_acceleration():
 
 def test_new_keys_default_off_and_pack_to_zero():
     assert Options().yaw_error == "plain"
+    assert Options().itd_feedforward == "none"
     pos = load_preset("paper").position
     assert pos is not None
     assert not pos.tilt_compensation
     assert not pos.feedforward
     lay = param_layout("lpid")
     row = pack_params("lpid", "paper", position_loop=True)
-    for key in ("position.tilt_compensation", "position.feedforward", "options.yaw_error"):
+    keys = ("position.tilt_compensation", "position.feedforward", "options.yaw_error",
+            "options.itd_feedforward")
+    for key in keys:
         assert row[lay[key]] == 0.0
-    assert max(lay[k] for k in ("position.tilt_compensation", "position.feedforward",
-                                "options.yaw_error")) == L.N_PARAMS - 1
+    assert max(lay[k] for k in keys) == L.N_PARAMS - 1
 
 
 def test_new_keys_round_trip_through_a_row():

@@ -87,7 +87,7 @@ def param_layout(kind: str) -> dict[str, int]:
         E.g. ``{"kind": 0, "T": 1, ..., "plant.m": 8, ..., "phi.k11": 40, ...,
         "x.k11": 82, ..., "position.tilt_max_rad": 114, ...,
         "position.tilt_compensation": 121, "position.feedforward": 122,
-        "options.yaw_error": 123}``; rows have
+        "options.yaw_error": 123, "options.itd_feedforward": 124}``; rows have
         :data:`iadrc.control.layout.N_PARAMS` entries.
     """
     _kind(kind)
@@ -106,6 +106,7 @@ def param_layout(kind: str) -> dict[str, int]:
     out["position.tilt_compensation"] = L.POS_TILTCOMP
     out["position.feedforward"] = L.POS_FF
     out["options.yaw_error"] = L.O_YAWERR
+    out["options.itd_feedforward"] = L.O_ITDFF
     return out
 
 
@@ -208,6 +209,7 @@ def pack_params(
     row[L.O_LPF] = opts.measurement_lowpass
     row[L.O_MTAU] = opts.observer_motor_tau
     row[L.O_YAWERR] = option_code("yaw_error", opts.yaw_error)
+    row[L.O_ITDFF] = option_code("itd_feedforward", opts.itd_feedforward)
     for c, ch in enumerate(UNIT_CHANNELS):
         unit = units[ch]
         if kind == "iadrc":

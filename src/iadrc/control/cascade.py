@@ -45,7 +45,11 @@ With the actuator and sensor options of the preset (``[options]``,
     clipped to the unit's u_min/u_max), then through the motor lag
     ``observer_motor_tau`` (u_f += (1 - exp(-T/tau)) (u - u_f)). So the
     prediction for instant k + 1 uses the input the plant received over
-    [kT, (k+1)T).
+    [kT, (k+1)T). With ``itd_feedforward = "reference"`` each ITD whose
+    reference is the scenario's (z and psi; phi and theta too without the
+    position loop, whose derived attitude references are not differenced)
+    advances with the reference's rate from
+    :func:`iadrc.control.position.reference_rates` (:mod:`iadrc.control.itd`).
 
 With every option at its default this is exactly the arithmetic of
 :func:`iadrc.control.iadrc.iadrc_step` and :func:`iadrc.control.pid.pid_step`
@@ -66,6 +70,7 @@ from numba import njit
 from ..vocab import (
     AW_CLAMP,
     ITD_START_OUTPUT,
+    ITDFF_REFERENCE,
     KIND_IADRC,
     KIND_LPID,
     KIND_NLPID,
@@ -78,10 +83,12 @@ from .angle import wrap_pi
 from .iadrc import iadrc_advance, iadrc_control
 from .layout import (
     A_MIXFLAGS,
+    A_NUREF,
     A_POSHOLD,
     A_SAT,
     A_STARTED,
     A_UF,
+    A_UREFHIST,
     A_WAPP,
     A_YF,
     H_DMODE,
@@ -100,6 +107,7 @@ from .layout import (
     N_SIG_POS,
     N_UNIT_SIG,
     O_AW,
+    O_ITDFF,
     O_ITDSTART,
     O_LPF,
     O_MIXER,
@@ -120,7 +128,7 @@ from .layout import (
 from .leso import EULER_LIMIT
 from .mixer import clip_rotors_kernel, desaturate_kernel
 from .pid import pid_step_aw
-from .position import POS_AUX_STRIDE, position_step, tilt_compensation
+from .position import POS_AUX_STRIDE, position_step, reference_rates, tilt_compensation
 
 __all__ = ["quad_step"]
 
@@ -243,6 +251,29 @@ def _observer_input(c, u, uff, p, cstate, applied, scale, T, tau):  # pragma: no
     return uo
 
 
+@njit(**KERNEL, inline="always")
+def _advance_iadrc(ref, cstate, cparams, sig, T, obs, pos, applied, uff_z, kt, bl, dd):  # noqa: E501  # pragma: no cover
+    """Step 5 of the module docstring: every IADRC unit's LESO and ITD to instant k + 1."""
+    itdff = int(cparams[O_ITDFF]) == ITDFF_REFERENCE
+    nu = int(cstate[A_NUREF])
+    for c in range(4):
+        v = 0.0
+        if itdff and not (pos and (c == 1 or c == 2)):
+            hb = A_UREFHIST + 2 * c
+            v, _ = reference_rates(ref[2 + c], cstate[hb], cstate[hb + 1], nu, T)
+            cstate[hb + 1] = cstate[hb]
+            cstate[hb] = ref[2 + c]
+        up = cparams[UNIT_OFF + c * UNIT_STRIDE:UNIT_OFF + (c + 1) * UNIT_STRIDE]
+        uo = _observer_input(c, sig[c * N_UNIT_SIG + 6], uff_z if c == 0 else 0.0, up,
+                             cstate, applied, kt if c == 0 else (dd if c == 3 else bl),
+                             T, cparams[O_MTAU])
+        iadrc_advance(ref[2 + c], cstate[A_YF + c],
+                      cstate[c * STATE_STRIDE:(c + 1) * STATE_STRIDE],
+                      up, T, int(cparams[H_ITD]), obs, uo, v)
+    if itdff:
+        cstate[A_NUREF] = float(min(nu + 1, 2))
+
+
 @njit(**KERNEL)
 def quad_step(t, x, ref, cstate, cparams, cmd, sig):  # pragma: no cover - compiled
     """Quadrotor controller step (controller contract of :mod:`iadrc.sim.controller`).
@@ -322,13 +353,5 @@ def quad_step(t, x, ref, cstate, cparams, cmd, sig):  # pragma: no cover - compi
         _actuate(cmd, cstate, cparams, mixer)
 
     if kind == KIND_IADRC:
-        for c in range(4):
-            up = cparams[UNIT_OFF + c * UNIT_STRIDE:UNIT_OFF + (c + 1) * UNIT_STRIDE]
-            uo = _observer_input(c, sig[c * N_UNIT_SIG + 6], uff_z if c == 0 else 0.0, up,
-                                 cstate, applied, kt if c == 0 else (dd if c == 3 else bl),
-                                 T, cparams[O_MTAU])
-            iadrc_advance(ref[2 + c], cstate[A_YF + c],
-                          cstate[c * STATE_STRIDE:(c + 1) * STATE_STRIDE],
-                          cparams[UNIT_OFF + c * UNIT_STRIDE:UNIT_OFF + (c + 1) * UNIT_STRIDE],
-                          T, int(cparams[H_ITD]), obs, uo)
+        _advance_iadrc(ref, cstate, cparams, sig, T, obs, pos, applied, uff_z, kt, bl, dd)
     cstate[A_STARTED] = 1.0

@@ -104,7 +104,7 @@ def iadrc_control(r, y, s, p, T, law, obs_mode, u_ff):  # pragma: no cover - com
 
 
 @njit(**KERNEL, inline="always")
-def iadrc_advance(r, y, s, p, T, itd_form, obs_mode, u_obs):  # pragma: no cover - compiled
+def iadrc_advance(r, y, s, p, T, itd_form, obs_mode, u_obs, v):  # pragma: no cover - compiled
     """Second half of :func:`iadrc_step`: advance the LESO and the ITD to instant k + 1.
 
     Parameters
@@ -123,10 +123,13 @@ def iadrc_advance(r, y, s, p, T, itd_form, obs_mode, u_obs):  # pragma: no cover
     u_obs : float
         The input the LESO models as b0 u over [kT, (k+1)T): U(k) - U_ff (or
         the applied and lagged input, :mod:`iadrc.control.cascade`).
+    v : float
+        The reference's rate for the ITD's feedforward (units of r per s,
+        :func:`iadrc.control.itd.itd_step`); 0 for the plain eq. (3).
     """
     zs = s[S_Z:S_Z + 3]
     leso_advance(zs, zs[0], zs[1], zs[2], y, u_obs, p[I_WO], T, p[I_B0], obs_mode)
-    itd_step(s[S_R1:S_R2 + 1], r, T, p[I_R], p[I_ALPHA], p[I_BETA], p[I_GAMMA], itd_form)
+    itd_step(s[S_R1:S_R2 + 1], r, T, p[I_R], p[I_ALPHA], p[I_BETA], p[I_GAMMA], itd_form, v)
 
 
 @njit(**KERNEL)
@@ -158,5 +161,5 @@ def iadrc_step(r, y, s, p, T, itd_form, law, obs_mode, u_ff):  # pragma: no cove
         the unit's output U after limits.
     """
     r1, r2, z1, z2, z3, u0, u = iadrc_control(r, y, s, p, T, law, obs_mode, u_ff)
-    iadrc_advance(r, y, s, p, T, itd_form, obs_mode, u - u_ff)
+    iadrc_advance(r, y, s, p, T, itd_form, obs_mode, u - u_ff, 0.0)
     return r1, r2, z1, z2, z3, u0, u

@@ -24,6 +24,20 @@ try stays stable, and with Table 2 at T = 0.01 s one sub-step suffices
 (T |lambda| = 0.265). The sub-step count is computed in the kernel from the
 parameters so a parameter row written directly by a tuner stays consistent.
 The tanh slope is largest at m = 0, so the linear bound covers the nonlinear ODE.
+
+Reference-rate feedforward (``itd_feedforward = "reference"``, issue 11 item
+2): given the reference's rate v (held over the period, as r), the ITD
+integrates::
+
+    r1' = r2
+    r2' = -R^2 tanh(m / gamma) - R (r2 - v),   m = beta (r1 - r(t)),
+    r(t) = r(kT) + v (t - kT)
+
+(the reference extrapolated over the period with its rate). A ramp r = v t is
+then an exact solution, r1 = r, r2 = v: no lag (against
+(gamma/beta) atanh(v/R) + about v T/2 without it). With v = 0 (a constant or
+piecewise-constant reference, and the default) the arithmetic is the one
+above, bit for bit.
 """
 
 from __future__ import annotations
@@ -44,8 +58,8 @@ ITD_H_LAMBDA = 0.5
 
 
 @njit(**KERNEL)
-def itd_rhs(r1, r2, r, R, alpha, beta, gamma, form):  # pragma: no cover - compiled
-    """Right-hand side of eq. (3).
+def itd_rhs(r1, r2, r, R, alpha, beta, gamma, form, v):  # pragma: no cover - compiled
+    """Right-hand side of eq. (3) (with the reference-rate feedforward when v != 0).
 
     Parameters
     ----------
@@ -57,6 +71,8 @@ def itd_rhs(r1, r2, r, R, alpha, beta, gamma, form):  # pragma: no cover - compi
         Table 2 parameters (R in 1/s).
     form : int
         :data:`ITD_ERROR` or :data:`ITD_LITERAL`.
+    v : float
+        Rate of the reference (units of r per s); 0 for the plain eq. (3).
 
     Returns
     -------
@@ -67,6 +83,8 @@ def itd_rhs(r1, r2, r, R, alpha, beta, gamma, form):  # pragma: no cover - compi
         m = beta * r1 - (1.0 - alpha) * r
     else:
         m = beta * (r1 - r)
+    if v != 0.0:
+        return r2, -R * R * math.tanh(m / gamma) - R * (r2 - v)
     return r2, -R * R * math.tanh(m / gamma) - R * r2
 
 
@@ -89,7 +107,7 @@ def itd_substeps(T, R, beta, gamma):  # pragma: no cover - compiled
 
 
 @njit(**KERNEL)
-def itd_step(s, r, T, R, alpha, beta, gamma, form):  # pragma: no cover - compiled
+def itd_step(s, r, T, R, alpha, beta, gamma, form, v):  # pragma: no cover - compiled
     """Advance the ITD state ``s = [r1, r2]`` (float64[2], in place) by T s, r held.
 
     Parameters
@@ -104,16 +122,27 @@ def itd_step(s, r, T, R, alpha, beta, gamma, form):  # pragma: no cover - compil
         Table 2 parameters.
     form : int
         :data:`ITD_ERROR` or :data:`ITD_LITERAL`.
+    v : float
+        Rate of the reference over the period (units of r per s): with v != 0
+        the reference is r + v (t - kT) within the period and the damping
+        acts on r2 - v (module docstring); 0 holds r (plain eq. 3).
     """
     n = itd_substeps(T, R, beta, gamma)
     h = T / n
     r1 = s[0]
     r2 = s[1]
-    for _ in range(n):
-        a1, b1 = itd_rhs(r1, r2, r, R, alpha, beta, gamma, form)
-        a2, b2 = itd_rhs(r1 + 0.5 * h * a1, r2 + 0.5 * h * b1, r, R, alpha, beta, gamma, form)
-        a3, b3 = itd_rhs(r1 + 0.5 * h * a2, r2 + 0.5 * h * b2, r, R, alpha, beta, gamma, form)
-        a4, b4 = itd_rhs(r1 + h * a3, r2 + h * b3, r, R, alpha, beta, gamma, form)
+    ra = r
+    rb = r
+    rc = r
+    for i in range(n):
+        if v != 0.0:
+            ra = r + v * (i * h)
+            rb = r + v * ((i + 0.5) * h)
+            rc = r + v * ((i + 1.0) * h)
+        a1, b1 = itd_rhs(r1, r2, ra, R, alpha, beta, gamma, form, v)
+        a2, b2 = itd_rhs(r1 + 0.5 * h * a1, r2 + 0.5 * h * b1, rb, R, alpha, beta, gamma, form, v)
+        a3, b3 = itd_rhs(r1 + 0.5 * h * a2, r2 + 0.5 * h * b2, rb, R, alpha, beta, gamma, form, v)
+        a4, b4 = itd_rhs(r1 + h * a3, r2 + h * b3, rc, R, alpha, beta, gamma, form, v)
         r1 += h / 6.0 * (a1 + 2.0 * (a2 + a3) + a4)
         r2 += h / 6.0 * (b1 + 2.0 * (b2 + b3) + b4)
     s[0] = r1
@@ -121,12 +150,12 @@ def itd_step(s, r, T, R, alpha, beta, gamma, form):  # pragma: no cover - compil
 
 
 @njit(**KERNEL)
-def _run_itd(r, T, R, alpha, beta, gamma, form, r10, r20, out):  # pragma: no cover - compiled
+def _run_itd(r, T, R, alpha, beta, gamma, form, r10, r20, v, out):  # pragma: no cover - compiled
     s = np.array([r10, r20])
     for k in range(r.shape[0]):
         out[k, 0] = s[0]
         out[k, 1] = s[1]
-        itd_step(s, r[k], T, R, alpha, beta, gamma, form)
+        itd_step(s, r[k], T, R, alpha, beta, gamma, form, v[k])
 
 
 def run_itd(
@@ -139,6 +168,7 @@ def run_itd(
     form: int = ITD_ERROR,
     r10: float = 0.0,
     r20: float = 0.0,
+    v: np.ndarray | None = None,
 ) -> np.ndarray:
     """Run the discrete ITD over a sampled reference (a test and analysis helper).
 
@@ -154,6 +184,9 @@ def run_itd(
         :data:`ITD_ERROR` (default) or :data:`ITD_LITERAL`.
     r10, r20 : float
         Initial r1 and r2.
+    v : array_like, shape (K,), optional
+        The reference's rate at each instant (the feedforward of
+        :func:`itd_step`); zero (plain eq. 3) by default.
 
     Returns
     -------
@@ -161,7 +194,10 @@ def run_itd(
         ``[r1, r2]`` at each instant k T (before the step of that period).
     """
     r = np.ascontiguousarray(r, dtype=np.float64)
+    rates = np.zeros_like(r) if v is None else np.ascontiguousarray(v, dtype=np.float64)
+    if rates.shape != r.shape:
+        raise ValueError(f"v must have the shape of r, {r.shape}; got {rates.shape}")
     out = np.empty((r.shape[0], 2))
     _run_itd(r, float(T), float(R), float(alpha), float(beta), float(gamma), int(form),
-             float(r10), float(r20), out)
+             float(r10), float(r20), rates, out)
     return out

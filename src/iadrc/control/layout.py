@@ -22,6 +22,7 @@ kind, so a tuner can write many candidate rows into one array::
     [122]     position.feedforward (0/1): the reference's velocity and
               acceleration fed forward in the x-y loop
     [123]     options.yaw_error (code): the psi error on the line or the circle
+    [124]     options.itd_feedforward (code): the IADRC ITDs' reference-rate feedforward
 
 :func:`iadrc.control.param_layout` turns this into names such as
 ``"phi.k11"`` (unit gains), ``"x.k11"`` (position loop), ``"T"`` and
@@ -54,6 +55,10 @@ for the actuator and sensor options, slots relative to it:
               y(k-1), y(k-2), m (``position.feedforward``)
     [24]      number of x-y reference samples seen, capped at 2
               (``position.feedforward``)
+    [25:33]   the four units' references of the two previous steps, r(k-1),
+              r(k-2) per unit z, phi, theta, psi (``itd_feedforward``)
+    [33]      number of unit reference samples seen, capped at 2
+              (``itd_feedforward``)
 
 The slot constants below are module-level integers that numba freezes into the
 compiled kernels (the package's cache stamp, :mod:`iadrc._jitcache`, recompiles
@@ -111,7 +116,8 @@ O_MTAU = OPT_OFF + 5
 POS_TILTCOMP = OPT_OFF + 6
 POS_FF = OPT_OFF + 7
 O_YAWERR = OPT_OFF + 8
-N_PARAMS = OPT_OFF + 9
+O_ITDFF = OPT_OFF + 9
+N_PARAMS = OPT_OFF + 10
 
 #: Names of the option slots O_MIXER .. O_MTAU (param_layout: "options.<name>").
 OPTION_SLOT_NAMES = ("options.mixer", "options.observer_input", "options.itd_start",
@@ -175,7 +181,9 @@ A_MIXFLAGS = AUX_OFF + 17
 A_POSHOLD = AUX_OFF + 18
 A_REFHIST = AUX_OFF + 20
 A_NREF = AUX_OFF + 24
-AUX_STRIDE = 25
+A_UREFHIST = AUX_OFF + 25
+A_NUREF = AUX_OFF + 33
+AUX_STRIDE = 34
 N_STATE = AUX_OFF + AUX_STRIDE
 #: Channels with a state block, in order (x, y: the position loop).
 STATE_BLOCKS = UNIT_CHANNELS + POSITION_CHANNELS

@@ -50,6 +50,11 @@ any other file is loaded by path. Schema::
                                  # "shortest" (the measured psi unwrapped step to step and
                                  # the reference moved by 2 pi k to the nearest equivalent:
                                  # error wrapped to (-pi, pi], no jump at +-180 degrees)
+    itd_feedforward = "none"     # IADRC: "none" (eq. 3 as is: on a ramp r1 lags r by
+                                 # (gamma/beta) atanh(v/R)) or "reference" (the reference's
+                                 # rate, differenced from its samples, fed into the ITD: no
+                                 # ramp lag; for z and psi, and phi, theta without the
+                                 # position loop; meant for smooth references: a step kicks)
 
     [iadrc.z]                    # and [iadrc.phi], [iadrc.theta], [iadrc.psi]
     omega_o = 300.0              # LESO bandwidth, rad/s (Table 1)
@@ -518,6 +523,14 @@ class Options:
         pi of it, so e is wrapped to (-pi, pi] and neither a reference nor a
         measurement crossing +-180 degrees makes a jump
         (:mod:`iadrc.control.cascade`).
+    itd_feedforward : {"none", "reference"}
+        IADRC: the ITD of eq. (3) as it is (default; it lags a ramp of slope v
+        by (gamma/beta) atanh(v/R)), or with the reference's rate v fed
+        forward (:mod:`iadrc.control.itd`; v from second-order backward
+        differences of the reference samples, for the units whose reference
+        is the scenario's: z and psi, and phi and theta without the position
+        loop): no lag on a ramp. For smooth references: a reference step
+        makes a one- or two-period rate spike that kicks the ITD.
     """
 
     itd_form: str = OPTION_CHOICES["itd_form"][0]
@@ -532,6 +545,7 @@ class Options:
     measurement_lowpass: float = 0.0
     observer_motor_tau: float = 0.0
     yaw_error: str = OPTION_CHOICES["yaw_error"][0]
+    itd_feedforward: str = OPTION_CHOICES["itd_feedforward"][0]
 
     def __post_init__(self) -> None:
         for name, allowed in OPTION_CHOICES.items():
