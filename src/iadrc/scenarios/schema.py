@@ -75,8 +75,10 @@ relative CSV ``file`` is read from the scenario file's folder.
 Derivatives
 -----------
 :meth:`Scenario.reference_derivatives` gives the references of x, y, z, psi
-and their time derivatives up to the snap at the control instants, for a
-feedforward (none of the controllers uses them yet): exact for a trajectory
+and their time derivatives up to the snap at the control instants, for
+analysis (the controllers' feedforwards, ``[position] feedforward`` and
+``itd_feedforward``, difference the reference samples they are given,
+:mod:`iadrc.control.position`): exact for a trajectory
 (:meth:`iadrc.trajectory.Trajectory.evaluate`) and for the signals (a ramp's
 slope, a sine's derivatives); a step's impulses are not represented (the
 derivatives of steps are 0).
@@ -647,7 +649,8 @@ class Scenario:
     def reference_derivatives(self, max_order: int = MAX_ORDER) -> np.ndarray:
         """x, y, z, psi references and their derivatives at the control instants.
 
-        For a feedforward (no controller uses them yet); see
+        For analysis (the controllers difference the reference samples
+        instead, :mod:`iadrc.control.position`); see
         :meth:`Case.reference_derivatives`.
 
         Parameters

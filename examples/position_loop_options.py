@@ -1,0 +1,67 @@
+"""The x-y loop's options on the helix and the figure-eight (README, "Flying a path").
+
+Runs the packaged ``trajectory`` (climbing helix in a steady wind) and
+``figure-eight`` scenarios with IADRC, LPID and NLPID on a preset as shipped
+and with the position loop's options switched on step by step (feedforward;
+then tilt compensation and an x-y integral k31 = 0.5; then the IADRC ITDs'
+reference-rate feedforward and the yaw error on the circle), and prints each
+run's status, x-y RMS error and LPID-normalised OPI.
+
+Run::
+
+    python examples/position_loop_options.py                     # ideal world, tuned
+    python examples/position_loop_options.py --preset robust --conditions realistic
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+
+from iadrc.control import preset_with
+from iadrc.presets import Preset, as_preset
+from iadrc.study import metric_rows, run_study
+
+STEPS: tuple[tuple[str, dict[str, object]], ...] = (
+    ("feedforward", {"position.feedforward": True}),
+    ("+ tilt comp. + integral", {"position.tilt_compensation": True,
+                                 "x.k31": 0.5, "y.k31": 0.5}),
+    ("+ ITD feedforward, yaw on the circle", {"options.itd_feedforward": "reference",
+                                              "options.yaw_error": "shortest"}),
+)
+
+
+def variants(base: str) -> list[Preset]:
+    """The preset as shipped and with the options of :data:`STEPS` added one by one."""
+    out = [as_preset(base)]
+    values: dict[str, object] = {}
+    for label, more in STEPS:
+        values.update(more)
+        # the position keys and options do not depend on the kind the short names use
+        out.append(preset_with(base, "lpid", values, name=f"{base} {label}"))
+    return out
+
+
+def main() -> None:
+    """Run the study and print one line per run."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--preset", default="tuned")
+    ap.add_argument("--conditions", default="ideal")
+    args = ap.parse_args()
+    st = run_study(["trajectory", "figure-eight"], variants(args.preset),
+                   conditions=[args.conditions])
+    opi = {(r["preset"], r["scenario"], r["controller"]): (r["opi"], r["status"])
+           for r in metric_rows(st)}
+    for (p, s, k), res in st.results.items():
+        n = res.n_valid[0]
+        e = res.refs[0, :n, :2] - res.states[0, :n, :2]
+        o, status = opi[(p, s, k)]
+        rms = math.sqrt(np.mean((e**2).sum(1)))
+        print(f"{s:13s} {p:52s} {k:6s} {status:8s} rms_xy = {rms:.3f} m"
+              f"  OPI = {'-' if o is None else f'{o:.3g}'}")
+
+
+if __name__ == "__main__":
+    main()
