@@ -4,7 +4,8 @@ Runs the packaged ``trajectory`` (climbing helix in a steady wind) and
 ``figure-eight`` scenarios with IADRC, LPID and NLPID on a preset as shipped
 and with the position loop's options switched on step by step (feedforward;
 then tilt compensation and an x-y integral k31 = 0.5; then the IADRC ITDs'
-reference-rate feedforward and the yaw error on the circle), and prints each
+reference-rate feedforward and the yaw error on the circle; then that
+feedforward for the derived attitude references too), and prints each
 run's status, x-y RMS error and LPID-normalised OPI.
 
 Run::
@@ -30,6 +31,7 @@ STEPS: tuple[tuple[str, dict[str, object]], ...] = (
                                  "x.k31": 0.5, "y.k31": 0.5}),
     ("+ ITD feedforward, yaw on the circle", {"options.itd_feedforward": "reference",
                                               "options.yaw_error": "shortest"}),
+    ("+ ITD feedforward of phi_d, theta_d", {"options.itd_feedforward": "all"}),
 )
 
 

@@ -56,6 +56,7 @@ __all__ = [
     "YAW_SHORTEST",
     "ITDFF_NONE",
     "ITDFF_REFERENCE",
+    "ITDFF_ALL",
     "Status",
     "STATUS_NAMES",
 ]
@@ -124,8 +125,9 @@ OPTION_CHOICES: Final = MappingProxyType({
     # circle, wrapped to (-pi, pi] (iadrc.control.cascade)
     "yaw_error": ("plain", "shortest"),
     # IADRC ITD: "none" eq. (3) as it is, "reference" the reference's rate fed
-    # forward (differenced from its samples; iadrc.control.itd)
-    "itd_feedforward": ("none", "reference"),
+    # forward (differenced from its samples; iadrc.control.itd) for the units whose
+    # reference is the scenario's, "all" for the derived phi_d, theta_d too
+    "itd_feedforward": ("none", "reference", "all"),
 })
 
 
@@ -167,6 +169,7 @@ YAW_PLAIN: Final = option_code("yaw_error", "plain")
 YAW_SHORTEST: Final = option_code("yaw_error", "shortest")
 ITDFF_NONE: Final = option_code("itd_feedforward", "none")
 ITDFF_REFERENCE: Final = option_code("itd_feedforward", "reference")
+ITDFF_ALL: Final = option_code("itd_feedforward", "all")
 
 
 # --- run statuses ------------------------------------------------------------------

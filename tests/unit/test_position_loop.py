@@ -297,3 +297,25 @@ def test_unknown_position_key_and_bad_yaw_error_are_named():
     with pytest.raises(ConfigError, match="options.yaw_error") as exc:
         Options.from_dict({"yaw_error": "wrapped"})
     assert "shortest" in str(exc.value)
+
+
+def test_itd_feedforward_reference_leaves_the_derived_attitude_alone():
+    """Position loop on, constant altitude and yaw, moving x: "reference" differences no
+    reference that moves (phi_d, theta_d are derived), so it commands as "none", bit for bit;
+    "all" feeds the derived attitude's rate forward and commands differently."""
+    x = np.zeros(12)
+    x[2] = -1.0
+    cmds = {}
+    for ff in ("none", "reference", "all"):
+        ctl = make_controller("iadrc", preset_with("tuned", "iadrc",
+                                                   {"options.itd_feedforward": ff}),
+                              T=T, position_loop=True)
+        ref = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+        ctl.reset(x, ref)
+        out = []
+        for k in range(20):
+            ref[0] = 0.5 * k * T                # a ramp in x: phi_d, theta_d move
+            out.append(ctl.step(x, ref.copy()))
+        cmds[ff] = np.array(out)
+    assert cmds["reference"].tobytes() == cmds["none"].tobytes()
+    assert np.abs(cmds["all"][:, 2] - cmds["none"][:, 2]).max() > 1e-6   # pitch torque

@@ -49,7 +49,8 @@ With the actuator and sensor options of the preset (``[options]``,
     reference is the scenario's (z and psi; phi and theta too without the
     position loop, whose derived attitude references are not differenced)
     advances with the reference's rate from
-    :func:`iadrc.control.position.reference_rates` (:mod:`iadrc.control.itd`).
+    :func:`iadrc.control.position.reference_rates` (:mod:`iadrc.control.itd`);
+    with ``"all"`` every ITD does, the derived phi_d, theta_d included.
 
 With every option at its default this is exactly the arithmetic of
 :func:`iadrc.control.iadrc.iadrc_step` and :func:`iadrc.control.pid.pid_step`
@@ -70,6 +71,8 @@ from numba import njit
 from ..vocab import (
     AW_CLAMP,
     ITD_START_OUTPUT,
+    ITDFF_ALL,
+    ITDFF_NONE,
     ITDFF_REFERENCE,
     KIND_IADRC,
     KIND_LPID,
@@ -254,11 +257,11 @@ def _observer_input(c, u, uff, p, cstate, applied, scale, T, tau):  # pragma: no
 @njit(**KERNEL, inline="always")
 def _advance_iadrc(ref, cstate, cparams, sig, T, obs, pos, applied, uff_z, kt, bl, dd):  # noqa: E501  # pragma: no cover
     """Step 5 of the module docstring: every IADRC unit's LESO and ITD to instant k + 1."""
-    itdff = int(cparams[O_ITDFF]) == ITDFF_REFERENCE
+    itdff = int(cparams[O_ITDFF])
     nu = int(cstate[A_NUREF])
     for c in range(4):
         v = 0.0
-        if itdff and not (pos and (c == 1 or c == 2)):
+        if itdff == ITDFF_ALL or (itdff == ITDFF_REFERENCE and not (pos and (c == 1 or c == 2))):
             hb = A_UREFHIST + 2 * c
             v, _ = reference_rates(ref[2 + c], cstate[hb], cstate[hb + 1], nu, T)
             cstate[hb + 1] = cstate[hb]
@@ -270,7 +273,7 @@ def _advance_iadrc(ref, cstate, cparams, sig, T, obs, pos, applied, uff_z, kt, b
         iadrc_advance(ref[2 + c], cstate[A_YF + c],
                       cstate[c * STATE_STRIDE:(c + 1) * STATE_STRIDE],
                       up, T, int(cparams[H_ITD]), obs, uo, v)
-    if itdff:
+    if itdff != ITDFF_NONE:
         cstate[A_NUREF] = float(min(nu + 1, 2))
 
 

@@ -55,6 +55,7 @@ any other file is loaded by path. Schema::
                                  # rate, differenced from its samples, fed into the ITD: no
                                  # ramp lag; for z and psi, and phi, theta without the
                                  # position loop; meant for smooth references: a step kicks)
+                                 # or "all" (also the phi_d, theta_d the position loop derives)
 
     [iadrc.z]                    # and [iadrc.phi], [iadrc.theta], [iadrc.psi]
     omega_o = 300.0              # LESO bandwidth, rad/s (Table 1)
@@ -523,14 +524,16 @@ class Options:
         pi of it, so e is wrapped to (-pi, pi] and neither a reference nor a
         measurement crossing +-180 degrees makes a jump
         (:mod:`iadrc.control.cascade`).
-    itd_feedforward : {"none", "reference"}
+    itd_feedforward : {"none", "reference", "all"}
         IADRC: the ITD of eq. (3) as it is (default; it lags a ramp of slope v
         by (gamma/beta) atanh(v/R)), or with the reference's rate v fed
         forward (:mod:`iadrc.control.itd`; v from second-order backward
         differences of the reference samples, for the units whose reference
         is the scenario's: z and psi, and phi and theta without the position
-        loop): no lag on a ramp. For smooth references: a reference step
-        makes a one- or two-period rate spike that kicks the ITD.
+        loop): no lag on a ramp; ``"all"`` also differences the phi_d,
+        theta_d the position loop derives (from the measurements, so with
+        their noise). For smooth references: a reference step makes a one- or
+        two-period rate spike that kicks the ITD.
     """
 
     itd_form: str = OPTION_CHOICES["itd_form"][0]
