@@ -52,6 +52,11 @@ __all__ = [
     "ITD_START_OUTPUT",
     "AW_NONE",
     "AW_CLAMP",
+    "YAW_PLAIN",
+    "YAW_SHORTEST",
+    "ITDFF_NONE",
+    "ITDFF_REFERENCE",
+    "ITDFF_ALL",
     "Status",
     "STATUS_NAMES",
 ]
@@ -116,6 +121,13 @@ OPTION_CHOICES: Final = MappingProxyType({
     "observer_input": ("commanded", "applied"),  # U fed to the LESO (IADRC)
     "itd_start": ("reference", "output"),     # ITD initial r1 (IADRC)
     "anti_windup": ("none", "clamp"),         # PID/NLPID integrator vs rotor saturation
+    # psi error: "plain" r - y (the paper's presets), "shortest" the angle on the
+    # circle, wrapped to (-pi, pi] (iadrc.control.cascade)
+    "yaw_error": ("plain", "shortest"),
+    # IADRC ITD: "none" eq. (3) as it is, "reference" the reference's rate fed
+    # forward (differenced from its samples; iadrc.control.itd) for the units whose
+    # reference is the scenario's, "all" for the derived phi_d, theta_d too
+    "itd_feedforward": ("none", "reference", "all"),
 })
 
 
@@ -153,6 +165,11 @@ ITD_START_REFERENCE: Final = option_code("itd_start", "reference")
 ITD_START_OUTPUT: Final = option_code("itd_start", "output")
 AW_NONE: Final = option_code("anti_windup", "none")
 AW_CLAMP: Final = option_code("anti_windup", "clamp")
+YAW_PLAIN: Final = option_code("yaw_error", "plain")
+YAW_SHORTEST: Final = option_code("yaw_error", "shortest")
+ITDFF_NONE: Final = option_code("itd_feedforward", "none")
+ITDFF_REFERENCE: Final = option_code("itd_feedforward", "reference")
+ITDFF_ALL: Final = option_code("itd_feedforward", "all")
 
 
 # --- run statuses ------------------------------------------------------------------

@@ -7,10 +7,20 @@ and dispatches on the kind code in ``cparams[0]`` (0 IADRC, 1 LPID, 2 NLPID;
 
 1. if ``cparams[2]`` (position loop) is set, the x-y NLPIDs turn the position
    error into phi_d, theta_d and overwrite ref[3], ref[4]
-   (:mod:`iadrc.control.position`);
+   (:mod:`iadrc.control.position`; with ``[position] feedforward`` the
+   reference's velocity and acceleration are fed forward);
 2. four units on the outputs y = (-x[2], phi, theta, psi) with references
-   (ref[2] altitude, ref[3], ref[4], ref[5]);
-3. the wrench: f_t = U_z; for IADRC tau_x = b l U_phi, tau_y = b l U_theta,
+   (ref[2] altitude, ref[3], ref[4], ref[5]); with ``yaw_error = "shortest"``
+   the measured psi is first unwrapped against the last step's
+   (y = y_f + wrap(psi - y_f), wrap to (-pi, pi], :func:`iadrc.control.angle.
+   wrap_pi`) and the psi reference is replaced by its equivalent nearest to
+   it, ref[5] = y + wrap(ref[5] - y) (so recorded), which makes the psi error
+   the shortest angle; the ITD's r1 (IADRC) or the previous error (PIDs) is
+   kept on the same turn (:func:`_yaw_on_circle`);
+3. the wrench: f_t = U_z, times the bounded 1/(cos phi cos theta) of the
+   measured angles with ``[position] tilt_compensation`` (position loop on;
+   :func:`iadrc.control.position.tilt_compensation`); for IADRC
+   tau_x = b l U_phi, tau_y = b l U_theta,
    tau_z = d U_psi (U in rotor speeds squared, docs/readings.md#control-signal-units); for
    LPID/NLPID the unit outputs already are the torques in N m.
 
@@ -30,11 +40,17 @@ With the actuator and sensor options of the preset (``[options]``,
 5.  only then the IADRC observers and ITDs advance (:func:`iadrc.control.
     iadrc.iadrc_advance`), each LESO with the unit's U (``observer_input =
     "commanded"``) or the applied wrench mapped back to U (``"applied"``:
-    U_z = f_t, U_phi = tau_x/(b l), U_theta = tau_y/(b l), U_psi = tau_z/d,
+    U_z = f_t (divided by the tilt-compensation factor when it is on),
+    U_phi = tau_x/(b l), U_theta = tau_y/(b l), U_psi = tau_z/d,
     clipped to the unit's u_min/u_max), then through the motor lag
     ``observer_motor_tau`` (u_f += (1 - exp(-T/tau)) (u - u_f)). So the
     prediction for instant k + 1 uses the input the plant received over
-    [kT, (k+1)T).
+    [kT, (k+1)T). With ``itd_feedforward = "reference"`` each ITD whose
+    reference is the scenario's (z and psi; phi and theta too without the
+    position loop, whose derived attitude references are not differenced)
+    advances with the reference's rate from
+    :func:`iadrc.control.position.reference_rates` (:mod:`iadrc.control.itd`);
+    with ``"all"`` every ITD does, the derived phi_d, theta_d included.
 
 With every option at its default this is exactly the arithmetic of
 :func:`iadrc.control.iadrc.iadrc_step` and :func:`iadrc.control.pid.pid_step`
@@ -55,19 +71,27 @@ from numba import njit
 from ..vocab import (
     AW_CLAMP,
     ITD_START_OUTPUT,
+    ITDFF_ALL,
+    ITDFF_NONE,
+    ITDFF_REFERENCE,
     KIND_IADRC,
     KIND_LPID,
     KIND_NLPID,
     MIXER_PRIORITY,
     OBSERVER_EULER,
     OBSIN_APPLIED,
+    YAW_SHORTEST,
 )
+from .angle import wrap_pi
 from .iadrc import iadrc_advance, iadrc_control
 from .layout import (
     A_MIXFLAGS,
+    A_NUREF,
+    A_POSHOLD,
     A_SAT,
     A_STARTED,
     A_UF,
+    A_UREFHIST,
     A_WAPP,
     A_YF,
     H_DMODE,
@@ -88,14 +112,18 @@ from .layout import (
     N_STATE,
     N_UNIT_SIG,
     O_AW,
+    O_ITDFF,
     O_ITDSTART,
     O_LPF,
     O_MIXER,
     O_MTAU,
     O_OBSIN,
+    O_YAWERR,
     PLANT_OFF,
+    POS_FF,
     POS_OFF,
     POS_TILT,
+    POS_TILTCOMP,
     S_EPREV,
     S_R1,
     S_YPREV,
@@ -107,7 +135,7 @@ from .layout import (
 from .leso import EULER_LIMIT
 from .mixer import clip_rotors_kernel, desaturate_kernel
 from .pid import pid_step_aw
-from .position import position_step
+from .position import POS_AUX_STRIDE, position_step, reference_rates, tilt_compensation
 
 __all__ = ["quad_step", "quad_reset"]
 
@@ -133,18 +161,41 @@ def _row_ok(kind, obs, T, cparams):  # pragma: no cover - compiled
 
 
 @njit(**KERNEL, inline="always")
-def _measure(c, x, cstate, T, w, started):  # pragma: no cover - compiled
+def _measure(c, x, cstate, T, w, started, unwrap):  # pragma: no cover - compiled
     """Output y of unit c (altitude -x[2], phi, theta, psi), low-passed when w > 0.
 
+    With ``unwrap`` (after the first step) y is first moved by a multiple of
+    2 pi to within pi of the last step's output, y = y_f + wrap(y - y_f), so a
+    measured angle that wraps at +-180 degrees stays continuous. Then
     y_f(k) = y_f(k-1) + (1 - exp(-w T)) (y(k) - y_f(k-1)) (the exact ZOH pole
     exp(-w T)), y_f = y at the first step; stored in cstate[A_YF + c].
     """
     y = -x[2] if c == 0 else x[5 + c]
+    if unwrap and started:
+        y = cstate[A_YF + c] + wrap_pi(y - cstate[A_YF + c])
     if w > 0.0 and started:
         yf = cstate[A_YF + c]
         y = yf + (1.0 - math.exp(-w * T)) * (y - yf)
     cstate[A_YF + c] = y
     return y
+
+
+@njit(**KERNEL, inline="always")
+def _yaw_on_circle(kind, y, ref, s):  # pragma: no cover - compiled
+    """``yaw_error = "shortest"``: ref[5] and the psi unit's state on the circle.
+
+    ref[5] becomes y + wrap(ref[5] - y), the equivalent reference nearest to
+    the (unwrapped) measured psi. The state that remembers a reference --
+    the ITD's r1 (IADRC) or the previous error (PID/NLPID), both set from the
+    raw reference at t = 0 -- is moved by a multiple of 2 pi to within pi of
+    its current counterpart when it is further (only then, so a state already
+    on the right turn keeps its bits).
+    """
+    ref[5] = y + wrap_pi(ref[5] - y)
+    j = S_R1 if kind == KIND_IADRC else S_EPREV
+    target = ref[5] if kind == KIND_IADRC else ref[5] - y
+    if abs(s[j] - target) > math.pi:
+        s[j] = target + wrap_pi(s[j] - target)
 
 
 @njit(**KERNEL, inline="always")
@@ -162,7 +213,7 @@ def _unit(c, kind, r, y, uff, s, p, T, law, obs, dmode, hold, itd_init, sig):  #
         sig[o + 3] = z2
         sig[o + 4] = z3
     else:
-        u0, u = pid_step_aw(kind == KIND_NLPID, r, y, s, p, T, dmode, uff, hold)
+        u0, u = pid_step_aw(kind == KIND_NLPID, r, y, s, p, T, dmode, uff, hold, 0.0)
         sig[o] = r
         sig[o + 1] = 0.0
         sig[o + 2] = 0.0
@@ -207,6 +258,29 @@ def _observer_input(c, u, uff, p, cstate, applied, scale, T, tau):  # pragma: no
     return uo
 
 
+@njit(**KERNEL, inline="always")
+def _advance_iadrc(ref, cstate, cparams, sig, T, obs, pos, applied, uff_z, kt, bl, dd):  # noqa: E501  # pragma: no cover
+    """Step 5 of the module docstring: every IADRC unit's LESO and ITD to instant k + 1."""
+    itdff = int(cparams[O_ITDFF])
+    nu = int(cstate[A_NUREF])
+    for c in range(4):
+        v = 0.0
+        if itdff == ITDFF_ALL or (itdff == ITDFF_REFERENCE and not (pos and (c == 1 or c == 2))):
+            hb = A_UREFHIST + 2 * c
+            v, _ = reference_rates(ref[2 + c], cstate[hb], cstate[hb + 1], nu, T)
+            cstate[hb + 1] = cstate[hb]
+            cstate[hb] = ref[2 + c]
+        up = cparams[UNIT_OFF + c * UNIT_STRIDE:UNIT_OFF + (c + 1) * UNIT_STRIDE]
+        uo = _observer_input(c, sig[c * N_UNIT_SIG + 6], uff_z if c == 0 else 0.0, up,
+                             cstate, applied, kt if c == 0 else (dd if c == 3 else bl),
+                             T, cparams[O_MTAU])
+        iadrc_advance(ref[2 + c], cstate[A_YF + c],
+                      cstate[c * STATE_STRIDE:(c + 1) * STATE_STRIDE],
+                      up, T, int(cparams[H_ITD]), obs, uo, v)
+    if itdff != ITDFF_NONE:
+        cstate[A_NUREF] = float(min(nu + 1, 2))
+
+
 @njit(**KERNEL)
 def quad_step(t, x, ref, cstate, cparams, cmd, sig):  # pragma: no cover - compiled
     """Quadrotor controller step (controller contract of :mod:`iadrc.sim.controller`).
@@ -244,15 +318,20 @@ def quad_step(t, x, ref, cstate, cparams, cmd, sig):  # pragma: no cover - compi
     aw = int(cparams[O_AW]) == AW_CLAMP
     started = cstate[A_STARTED] != 0.0
     itd_init = int(cparams[O_ITDSTART]) == ITD_START_OUTPUT and not started
+    pos = cparams[H_POS] != 0.0
+    yaw_sh = int(cparams[O_YAWERR]) == YAW_SHORTEST
+    tcomp = pos and cparams[POS_TILTCOMP] != 0.0
+    kt = tilt_compensation(x[6], x[7], cparams[POS_TILT]) if tcomp else 1.0
 
-    if cparams[H_POS] != 0.0:
+    if pos:
         s4 = 4 * STATE_STRIDE
         ax, ay, phd, thd = position_step(
             x, ref,
             cstate[s4:s4 + STATE_STRIDE], cstate[s4 + STATE_STRIDE:s4 + 2 * STATE_STRIDE],
             cparams[POS_OFF:POS_OFF + UNIT_STRIDE],
             cparams[POS_OFF + UNIT_STRIDE:POS_OFF + 2 * UNIT_STRIDE],
-            T, g, cparams[POS_TILT],
+            T, g, cparams[POS_TILT], cparams[POS_FF] != 0.0,
+            cstate[A_POSHOLD:A_POSHOLD + POS_AUX_STRIDE],
         )
         if sig.shape[0] >= N_SIG_POS:
             sig[N_SIG_BASE] = ax
@@ -262,13 +341,17 @@ def quad_step(t, x, ref, cstate, cparams, cmd, sig):  # pragma: no cover - compi
 
     uff_z = m * g if cparams[H_HOVER] != 0.0 else 0.0
     for c in range(4):
-        y = _measure(c, x, cstate, T, cparams[O_LPF], started)
+        y = _measure(c, x, cstate, T, cparams[O_LPF], started, yaw_sh and c == 3)
+        if yaw_sh and c == 3:
+            _yaw_on_circle(kind, y, ref, cstate[3 * STATE_STRIDE:4 * STATE_STRIDE])
         u = _unit(c, kind, ref[2 + c], y, uff_z if c == 0 else 0.0,
                   cstate[c * STATE_STRIDE:(c + 1) * STATE_STRIDE],
                   cparams[UNIT_OFF + c * UNIT_STRIDE:UNIT_OFF + (c + 1) * UNIT_STRIDE],
                   T, int(cparams[H_LAW]), obs, int(cparams[H_DMODE]),
                   cstate[A_SAT + c] if aw else 0.0, itd_init, sig)
-        if c == 0 or kind != KIND_IADRC:
+        if c == 0:
+            cmd[c] = kt * u if tcomp else u
+        elif kind != KIND_IADRC:
             cmd[c] = u
         else:
             cmd[c] = (dd if c == 3 else bl) * u
@@ -277,15 +360,7 @@ def quad_step(t, x, ref, cstate, cparams, cmd, sig):  # pragma: no cover - compi
         _actuate(cmd, cstate, cparams, mixer)
 
     if kind == KIND_IADRC:
-        for c in range(4):
-            up = cparams[UNIT_OFF + c * UNIT_STRIDE:UNIT_OFF + (c + 1) * UNIT_STRIDE]
-            uo = _observer_input(c, sig[c * N_UNIT_SIG + 6], uff_z if c == 0 else 0.0, up,
-                                 cstate, applied, 1.0 if c == 0 else (dd if c == 3 else bl),
-                                 T, cparams[O_MTAU])
-            iadrc_advance(ref[2 + c], cstate[A_YF + c],
-                          cstate[c * STATE_STRIDE:(c + 1) * STATE_STRIDE],
-                          cparams[UNIT_OFF + c * UNIT_STRIDE:UNIT_OFF + (c + 1) * UNIT_STRIDE],
-                          T, int(cparams[H_ITD]), obs, uo)
+        _advance_iadrc(ref, cstate, cparams, sig, T, obs, pos, applied, uff_z, kt, bl, dd)
     cstate[A_STARTED] = 1.0
 
 
