@@ -21,7 +21,7 @@ import pytest
 
 from iadrc.cli import main
 from iadrc.control import layout as L
-from iadrc.control import make_controller, param_layout
+from iadrc.control import make_controller, param_layout, preset_with
 from iadrc.control.builder import controller_plant
 from iadrc.interop.c import (
     CFLAGS,
@@ -62,11 +62,11 @@ def libdir(tmp_path_factory) -> Path:
     return tmp_path_factory.mktemp("clibs")
 
 
-def _lib(root: Path, kind: str, preset: str, vehicle: str | None = None,
+def _lib(root: Path, kind: str, preset, vehicle: str | None = None,
          position_loop: bool = False, precision: str = "double") -> tuple[CLibrary, Path]:
-    key = (kind, preset, vehicle, position_loop, precision)
+    key = (kind, getattr(preset, "name", preset), vehicle, position_loop, precision)
     if key not in _LIBS:
-        d = root / "_".join(str(k) for k in key)
+        d = root / "_".join(str(k).replace(" ", "-") for k in key)
         d.mkdir()
         for name, text in generate(kind, preset, 0.01, vehicle, position_loop,
                                    precision).items():
@@ -233,6 +233,24 @@ def test_the_c_position_loop_flies_the_trajectories_as_the_kernels_do(kind, libd
         assert c.shape[0] >= 5000
         assert _rel(c, p) <= 1e-9, scenario
         assert np.ptp(c[:, 1]) > 0.0   # the roll torque moves: the loop is exercised
+
+
+#: every option of the position loop and of the x-y feedforward switched on
+ALL_OPTIONS = {"position.feedforward": True, "position.tilt_compensation": True,
+               "x.k31": 0.5, "y.k31": 0.5, "options.itd_feedforward": "all",
+               "options.yaw_error": "shortest"}
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_the_c_position_loop_with_every_option_flies_as_the_kernels_do(kind, libdir):
+    pre = preset_with("tuned", "lpid", ALL_OPTIONS, name="tuned all options")
+    lib, _ = _lib(libdir, kind, pre, None, True)
+    for scenario, case in _cases(POSITION):
+        ctl = make_controller(kind, pre, position_loop=True)
+        c, p, status = _lockstep(lib, ctl, scenario, case)
+        assert status == 0
+        assert c.shape[0] >= 5000
+        assert _rel(c, p) <= 1e-9, scenario
 
 
 def test_the_c_library_replays_a_realistic_flight(libdir):
