@@ -46,6 +46,7 @@ def test_scenario_run_prints_metrics_and_writes_files(tmp_path, capsys):
     assert 0.05 < peak < 0.3  # the LPID sags by some 14 cm before its integral catches up
     assert rows[0]["opi"] is None  # the OPI needs the LPID and another controller
     assert (tmp_path / "mass_x2.png").stat().st_size > 1000
+    assert not (tmp_path / "mass_x2_path.png").exists()   # no position loop, no 3-D path
 
 
 def test_scenario_iadrc_plot_has_observer_figure(tmp_path, capsys):

@@ -215,13 +215,14 @@ def test_report_names_every_scenario_and_controller(mini_report):
     doc = (out / "report.html").read_text()
     for name in ("mini_steps", "mini_helix", PRESET, "IADRC", "LPID", "NLPID"):
         assert name in doc
-    assert doc.count("data:image/png;base64,") == 6  # 3 cases x (outputs + observer)
+    # 3 cases x (outputs + observer), and the helix's 3-D path (position loop)
+    assert doc.count("data:image/png;base64,") == 7
     assert "Claims of the paper" in doc
     assert "not checked" in doc
     assert sorted(p.name for p in (out / "figures").iterdir()) == sorted(
-        f"{PRESET}__{s}__{c}{x}.png" for s, c in (("mini_steps", "one"), ("mini_steps", "two"),
-                                                   ("mini_helix", "helix"))
-        for x in ("", "_observer"))
+        [f"{PRESET}__{s}__{c}{x}.png" for s, c in (("mini_steps", "one"), ("mini_steps", "two"),
+                                                    ("mini_helix", "helix"))
+         for x in ("", "_observer")] + [f"{PRESET}__mini_helix__helix_path.png"])
     assert not list(out.rglob("*.part"))
 
 

@@ -7,7 +7,8 @@ runs every case of a scenario (a packaged name, see ``iadrc scenarios``, or a
 one struct per run in the struct array ``runs``, see :mod:`iadrc.matfile`),
 ``result.npz`` (:class:`iadrc.sim.SimResult` files, run i = case i),
 ``metrics.json`` and, with ``--plot``, one figure per case (plus the observer
-figure for the IADRC).
+figure for the IADRC, and with the position loop ``<case>_path.png``: the 3-D
+path, top view and position error).
 
 The demos ``hover`` and ``open-loop`` need no controller preset and take
 ``--duration``, ``--T`` and ``--h``.
@@ -67,7 +68,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Run every case of SCENARIO (a packaged scenario, see 'iadrc scenarios', "
         "or a .toml file) with one controller and preset, print the metrics and write "
         "result.csv (or result.mat with --format mat), result.npz, metrics.json (and case "
-        "figures with --plot) into --out. "
+        "figures with --plot; with the position loop also the 3-D path) into --out. "
         "Exit 0 when every run ended ok, 1 when one stopped (tilt, bounds, non-finite), 2 for "
         "bad input. Demos (no preset): " + "; ".join(f"{k}: {v}" for k, v in DEMOS.items()),
     )
@@ -77,7 +78,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--controller", choices=KINDS, default="iadrc",
                    help="controller kind (default iadrc)")
     p.add_argument("--preset", default="paper", help="preset name or .toml path (default paper)")
-    p.add_argument("--plot", action="store_true", help="also write one figure per case")
+    p.add_argument("--plot", action="store_true",
+                   help="also write one figure per case (and its 3-D path with the position loop)")
     p.add_argument("--format", choices=FORMATS, default="csv",
                    help="format of the time series: csv (result.csv, the default) or mat "
                    "(result.mat for MATLAB: the struct array runs, one struct per run with "
@@ -195,13 +197,23 @@ def _scenario(args: argparse.Namespace, folder: OutputFolder) -> int:
                                                           if isinstance(v, str | int | float)},
                                                  "rows": rows})]
     if args.plot:
-        from ..report.figures import case_figure, figure_png, observer_figure, save_png
+        from ..report.figures import (
+            case_figure,
+            figure_png,
+            observer_figure,
+            path_figure,
+            save_png,
+        )
 
         for i, c in enumerate(sc.cases):
             title = f"{args.controller} / preset {pre.name} — {sc.name} / {c.name}"
             written.append(save_png(figure_png(case_figure(sc, i, {args.controller: res},
                                                            title)),
                                     folder.path(f"{safe_name(c.name)}.png")))
+            path = path_figure(sc, i, {args.controller: res}, title)
+            if path is not None:
+                written.append(save_png(figure_png(path),
+                                        folder.path(f"{safe_name(c.name)}_path.png")))
             fig = observer_figure(sc, i, res, pre, title) if args.controller == "iadrc" else None
             if fig is not None:
                 written.append(save_png(figure_png(fig),

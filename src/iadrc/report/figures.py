@@ -4,7 +4,9 @@ Per study case: :func:`case_figure` draws, for each scored channel, the
 reference and the three controllers' outputs (left) and their control effort
 (right); :func:`observer_figure` draws the IADRC observers' estimate ``z3`` of
 the total disturbance against the true one
-(:func:`iadrc.sim.signals.total_disturbance`). Only the valid samples of a stopped
+(:func:`iadrc.sim.signals.total_disturbance`); for a scenario with the x-y
+position loop, :func:`path_figure` draws the 3-D path, the top view and the
+position error against time. Only the valid samples of a stopped
 run are drawn (never NaN lines) and the stop is marked with a cross and a
 note in the legend. Colours are fixed per controller (:data:`COLORS`).
 """
@@ -32,7 +34,8 @@ from ..sim import SimResult  # noqa: E402
 from ..sim.signals import effort, output, reference, to_display, total_disturbance  # noqa: E402
 from ..vocab import UNIT_CHANNELS  # noqa: E402
 
-__all__ = ["COLORS", "STYLES", "LABELS", "case_figure", "observer_figure", "figure_png", "save_png"]
+__all__ = ["COLORS", "STYLES", "LABELS", "case_figure", "observer_figure", "path_figure",
+           "figure_png", "save_png"]
 
 #: One colour per controller, the same in every figure.
 COLORS: dict[str, str] = {"iadrc": "#1f77b4", "lpid": "#d62728", "nlpid": "#2ca02c"}
@@ -270,6 +273,100 @@ def observer_figure(
                  + " — total disturbance: true vs observer" + note, fontsize=10)
     fig.tight_layout()
     return fig
+
+
+def path_figure(
+    scenario: Scenario,
+    case_index: int,
+    results: Mapping[str, SimResult],
+    title: str = "",
+) -> Figure | None:
+    """The 3-D flight of a position-loop case: path, top view and position error.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A scenario with the x-y position loop (None is returned otherwise).
+    case_index : int
+        Index of the case; it is the run index in every result.
+    results : mapping of kind to SimResult
+        One result per controller (runs = the scenario's cases).
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure or None
+        Left: the 3-D path (north x, east y, altitude up, m) of the reference
+        (black, dashed) and of each controller; middle: the top view (east
+        across, north up); right: the position error ``|p - p_ref|`` (m, the
+        Euclidean norm over x, y and altitude) against time. A stopped run is
+        drawn up to its stop, which is marked.
+    """
+    if not scenario.position_loop:
+        return None
+    run = case_index
+    t_full = scenario.time_grid()
+    case = scenario.cases[case_index]
+    ref = {ch: np.asarray(case.reference(ch, t_full)) for ch in ("x", "y", "z")}
+    fig = plt.figure(figsize=(14.0, 4.8))
+    grid = fig.add_gridspec(1, 3, width_ratios=(1.35, 1.0, 1.0))
+    ax3 = fig.add_subplot(grid[0], projection="3d")
+    ax_top = fig.add_subplot(grid[1])
+    ax_err = fig.add_subplot(grid[2])
+    drawn = [ref]
+    ax3.plot(ref["x"], ref["y"], ref["z"], color="k", ls="--", lw=1.0, label="reference")
+    ax_top.plot(ref["y"], ref["x"], color="k", ls="--", lw=1.0)
+    for kind, res in results.items():
+        sl = res.valid(run)
+        t = res.t[sl]
+        col = COLORS.get(kind, "k")
+        ls = STYLES.get(kind, "-")
+        p = {ch: output(res, ch)[run, sl] for ch in ("x", "y", "z")}
+        r = {ch: reference(res, ch)[run, sl] for ch in ("x", "y", "z")}
+        err = np.sqrt(sum((p[ch] - r[ch]) ** 2 for ch in ("x", "y", "z")))
+        if res.status[run] == 0:
+            drawn.append(p)
+        ax3.plot(p["x"], p["y"], p["z"], color=col, ls=ls, lw=1.1, label=_label(kind, res, run))
+        ax_top.plot(p["y"], p["x"], color=col, ls=ls, lw=1.1)
+        ax_err.plot(t, err, color=col, ls=ls, lw=1.1)
+        if res.status[run] != 0 and t.size:
+            ax_top.plot(p["y"][-1], p["x"][-1], marker="x", color=col, ms=9, mew=2)
+        _mark_stop(ax_err, res, run, t, err, col)
+    _equal_3d(ax3, drawn)
+    ax3.set_xlabel("north x (m)")
+    ax3.set_ylabel("east y (m)")
+    ax3.set_zlabel("altitude (m)")
+    ax_top.set_xlabel("east y (m)")
+    ax_top.set_ylabel("north x (m)")
+    ax_top.set_aspect("equal", adjustable="datalim")
+    ax_top.set_title("top view", fontsize=9)
+    ax_err.set_xlabel("time (s)")
+    ax_err.set_ylabel("position error |p − p_ref| (m)")
+    ax_err.set_xlim(0.0, scenario.duration)
+    ax_err.set_title("position error", fontsize=9)
+    for ax in (ax_top, ax_err):
+        ax.grid(True, alpha=0.3)
+    fig.suptitle(title or f"{scenario.name} / {case.name}", fontsize=10, y=0.99)
+    handles, labels = ax3.get_legend_handles_labels()
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.92))
+    fig.legend(handles, labels, loc="upper center", ncol=len(labels), fontsize=8,
+               bbox_to_anchor=(0.5, 0.955), frameon=False)
+    return fig
+
+
+def _equal_3d(ax: Any, paths: Sequence[Mapping[str, np.ndarray]]) -> None:
+    """One scale on the three axes (at least 1 m across), so a path keeps its shape."""
+    lo, hi = [], []
+    for ch in ("x", "y", "z"):
+        v = _finite([p[ch] for p in paths])
+        lo.append(float(v.min()) if v.size else 0.0)
+        hi.append(float(v.max()) if v.size else 0.0)
+    half = max(max(h - lo_ for lo_, h in zip(lo, hi, strict=True)), 1.0) / 2 * 1.05
+    for setter, lo_, h in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), lo, hi, strict=True):
+        mid = (lo_ + h) / 2
+        setter(mid - half, mid + half)
+    ax.set_box_aspect((1.0, 1.0, 1.0))
 
 
 def figure_png(fig: Figure) -> bytes:

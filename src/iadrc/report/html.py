@@ -105,7 +105,7 @@ def render_report(
         column per ``preset`` label, in order), then the notes, then what was
         measured (:func:`iadrc.report.grid.details_html`).
     figures : mapping
-        ``(preset, scenario, case, "case" | "observer")`` to PNG bytes.
+        ``(preset, scenario, case, "case" | "path" | "observer")`` to PNG bytes.
     notes : sequence of str
         Extra paragraphs (plain text) after the claims.
 
@@ -149,7 +149,7 @@ def render_report(
             out.append(_status_table(p, sname, sc, kinds, rows))
             for c in sc.cases:
                 out.append(f"<h4>{_e(sname)} / {_e(c.name)}: {_e(c.description)}</h4>")
-                for kind in ("case", "observer"):
+                for kind in ("case", "path", "observer"):
                     png = figures.get((p, sname, c.name, kind))
                     if png:
                         out.append(_img(png, f"{p} {sname} {c.name} {kind}"))

@@ -50,7 +50,7 @@ from ..study import (
 )
 from ..vocab import RESULT_FORMATS
 from .data import write_json, write_metrics_csv, write_series_csv
-from .figures import case_figure, figure_png, observer_figure, save_png
+from .figures import case_figure, figure_png, observer_figure, path_figure, save_png
 from .html import render_report, write_report
 
 __all__ = ["DEFAULT_SCENARIOS", "DEFAULT_CONDITIONS", "FORMATS", "Reproduction",
@@ -298,6 +298,11 @@ def reproduce(
                     png = figure_png(case_figure(sc, i, results, title, rotor_limits=limits))
                     figs[(label, sc.name, c.name, "case")] = png
                     files.append(save_png(png, folder.path("figures", f"{stem}.png")))
+                    path = path_figure(sc, i, results, title)
+                    if path is not None:
+                        png = figure_png(path)
+                        figs[(label, sc.name, c.name, "path")] = png
+                        files.append(save_png(png, folder.path("figures", f"{stem}_path.png")))
                     if "iadrc" in results:
                         fig = observer_figure(sc, i, results["iadrc"], p, title)
                         if fig is not None:
