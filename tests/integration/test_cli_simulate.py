@@ -83,3 +83,27 @@ def test_scenarios_lists_and_validates(tmp_path, capsys):
                    '[[case]]\nname = "a"\nreference = { zz = 1.0 }\n')
     assert main(["scenarios", str(bad)]) == 2
     assert "bad.toml: case[0].reference.zz" in capsys.readouterr().err
+
+
+def test_a_position_loop_scenario_plot_has_its_3d_path(tmp_path, capsys):
+    sc = tmp_path / "circle.toml"
+    sc.write_text("""
+description = "a short circle"
+duration = 2.0
+T = 0.01
+h = 0.001
+position_loop = true
+[initial]
+x = 1.0
+z = 1.0
+[reference]
+x = { type = "sine", amplitude = 1.0, period = 4.0, phase = 90.0 }
+y = { type = "sine", amplitude = 1.0, period = 4.0 }
+z = 1.0
+[[case]]
+name = "circle"
+""")
+    assert main(["simulate", str(sc), "--controller", "lpid", "--preset", "tuned",
+                 "--out", str(tmp_path / "out"), "--plot"]) == 0
+    assert (tmp_path / "out" / "circle_path.png").stat().st_size > 1000
+    assert "circle_path.png" in capsys.readouterr().out

@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 
 from iadrc.cli import main
+from iadrc.control import build_controller, make_controller, param_layout, preset_with
 from iadrc.control import layout as L
-from iadrc.control import make_controller, param_layout, preset_with
 from iadrc.control.builder import controller_plant
 from iadrc.interop.c import (
     CFLAGS,
@@ -258,7 +258,6 @@ def test_the_c_library_replays_a_realistic_flight(libdir):
     kind, preset = "iadrc", "robust-campaign"
     lib, _ = _lib(libdir, kind, preset, "paper")
     sc = load_scenario("disturbance-roll-pitch")
-    from iadrc.control import build_controller
     ctrl = build_controller(kind, preset, vehicle="paper")
     res = simulate(ctrl, duration=sc.duration, T=sc.T, h=sc.h, x0=sc.initial_states(),
                    schedule=sc.schedules(), references=sc.references(), vehicle="paper",
@@ -276,21 +275,37 @@ def test_the_c_library_replays_a_realistic_flight(libdir):
 # ---------------------------------------------------------------------------
 # float
 # ---------------------------------------------------------------------------
-def _float_error(c: np.ndarray, p: np.ndarray) -> float:
-    peak = np.max(np.abs(p), axis=0)
-    return float(np.max(np.max(np.abs(c - p), axis=0) / np.where(peak > 0, peak, 1.0)))
+def _fly_both(lib: CLibrary, kind: str, scenario: str, case: int, position_loop: bool
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """The C library and the compiled double kernels, each flying the case's plant."""
+    sc = load_scenario(scenario)
+    refs, x0 = sc.references()[case], sc.initial_states()[case]
+    lib.reset(x0, refs[0])
+    out: list[np.ndarray] = []
+
+    def controller(t, x, ref):
+        out.append(lib.step(t, x, ref))
+        return out[-1]
+
+    kw = {"duration": sc.duration, "T": sc.T, "h": sc.h, "x0": x0,
+          "schedule": sc.schedules()[case], "references": refs}
+    assert simulate(controller, record=False, **kw).status[0] == 0
+    res = simulate(build_controller(kind, "tuned", position_loop=position_loop), **kw)
+    assert res.status[0] == 0
+    return np.array(out), res.commands[0, :len(out)]
 
 
 @pytest.mark.parametrize("kind", KINDS)
 def test_the_float_library_stays_within_its_documented_bound(kind, libdir):
-    lib, _ = _lib(libdir, kind, "tuned", precision="float")
     errs = []
-    for scenario, case in _cases(STUDY):
-        c, p, status = _lockstep(lib, make_controller(kind, "tuned"), scenario, case)
-        assert status == 0
-        errs.append(_float_error(c, p))
+    for position_loop, names in ((False, STUDY), (True, POSITION)):
+        lib, _ = _lib(libdir, kind, "tuned", None, position_loop, precision="float")
+        for scenario, case in _cases(names):
+            c, p = _fly_both(lib, kind, scenario, case, position_loop)
+            peak = np.max(np.abs(p), axis=0)
+            errs.append(np.max(np.max(np.abs(c - p), axis=0) / np.where(peak > 0, peak, 1.0)))
     assert max(errs) <= FLOAT_BOUND
-    assert max(errs) > 1e-9   # it is float arithmetic, not a copy of the double library
+    assert max(errs) > 1e-7   # it is float arithmetic, not a copy of the double library
 
 
 # ---------------------------------------------------------------------------
@@ -317,12 +332,15 @@ def test_a_non_finite_input_holds_the_last_command_as_the_step_api_does(libdir):
     lib.reset(x, ref)
     ctl.reset(x, ref)
     rng = np.random.default_rng(1)
-    for k in range(50):
+    for k in range(60):
         meas = rng.normal(0, 0.01, 12)
+        r = ref.copy()
         if k in (10, 11, 30):
             meas[rng.integers(12)] = [np.nan, np.inf, -np.inf][k % 3]
-        np.testing.assert_array_equal(lib.step(k * 0.01, meas, ref), ctl.step(meas, ref))
-    assert ctl.n_held == 3
+        if k in (40, 41, 50):
+            r[rng.integers(6)] = [np.nan, np.inf, -np.inf][k % 3]
+        np.testing.assert_array_equal(lib.step(k * 0.01, meas, r), ctl.step(meas, r))
+    assert ctl.n_held == 6
 
 
 def test_the_parameter_struct_retunes_the_library(libdir):
@@ -349,6 +367,31 @@ def test_the_parameter_struct_retunes_the_library(libdir):
 # ---------------------------------------------------------------------------
 # the command line
 # ---------------------------------------------------------------------------
+def test_a_huge_itd_r_is_refused_and_the_kernel_caps_its_work():
+    from iadrc.control.itd import ITD_MAX_SUBSTEPS, itd_substeps, itd_substeps_float
+    from iadrc.errors import ConfigError
+    pre = preset_with("tuned", "iadrc", {"phi.R": 1e250}, name="huge R")
+    with pytest.raises(ConfigError, match="RK4 sub-steps"):
+        generate("iadrc", pre)
+    assert itd_substeps_float(0.01, 1e250, 2.0, 16.0) == pytest.approx(0.02 * 1e250)
+    assert itd_substeps_float(0.01, float("nan"), 2.0, 16.0) == np.inf
+    assert itd_substeps(0.01, 1e250, 2.0, 16.0) == int(ITD_MAX_SUBSTEPS)
+    assert itd_substeps(0.01, 26.5, 2.793, 16.772) == 1            # Table 2: one sub-step
+
+
+def test_headers_of_another_export_refuse_to_compile(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    for d, kind in ((a, "iadrc"), (b, "lpid")):
+        d.mkdir()
+        for name, text in generate(kind, "tuned").items():
+            (d / name).write_text(text)
+    (a / HEADER).write_text((b / HEADER).read_text())
+    proc = subprocess.run([CC, *CFLAGS, "-c", str(a / SOURCE), "-o", str(a / "x.o")],
+                          capture_output=True, text=True)
+    assert proc.returncode != 0
+    assert "different exports" in proc.stderr
+
+
 def test_export_c_writes_the_library_with_its_manifest(tmp_path, capsys):
     out = tmp_path / "lib"
     assert main(["export", "c", "--preset", "tuned", "--controller", "nlpid", "--vehicle",

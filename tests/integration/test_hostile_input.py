@@ -741,6 +741,8 @@ ROWS: list[Row] = [
       "--precision", "invalid choice", "'double', 'float'"),
     R("export-period-negative", "export c --controller iadrc --T -0.01 --out @out", "--T",
       "-0.01", "a positive control period"),
+    R("export-period-tiny", "export c --controller iadrc --T 1e-300 --out @out", "T = 1e-300",
+      "[1e-05, 1] s"),
     R("export-preset-unknown", "export c --controller iadrc --preset nosuch --out @out",
       "preset = 'nosuch'", "packaged preset", kind="preset"),
     R("export-preset-malformed", "export c --controller iadrc --preset @malformed.toml "

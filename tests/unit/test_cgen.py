@@ -122,6 +122,33 @@ def test_min_and_max_keep_pythons_choice_on_ties_and_nan(tmp_path):
                 (min if name == "t_min" else max)(a, b)), (name, a, b)
 
 
+@njit(error_model="numpy")
+def _len_of(b):
+    return b.shape[0]
+
+
+@njit(error_model="numpy")
+def k_names(a, n):
+    """A local named like a module constant, an alias of a parameter array, ceil."""
+    LIMIT = 100   # noqa: N806 - shadows the module constant on purpose
+    b = a
+    return LIMIT + SCALE + _len_of(b) + n + math.ceil(a[0]) + math.floor(-a[0])
+
+
+@needs_cc
+def test_names_aliases_and_integer_ceil_match_numba(tmp_path):
+    lib, _ = _build(tmp_path, [Entry(k_names, ("a", "i"))],
+                    "double t_names(double *a, int64_t len, int64_t n) {\n"
+                    "    return ik_k_names(a, len, n);\n}\n", "names")
+    f = lib.t_names
+    f.restype = ctypes.c_double
+    dp = ctypes.POINTER(ctypes.c_double)
+    f.argtypes = [dp, ctypes.c_int64, ctypes.c_int64]
+    for a0 in (0.5, -0.5, 2.0, -3.7):
+        a = np.array([a0, 1.0, 2.0])
+        assert f(a.ctypes.data_as(dp), 3, 4) == k_names(a, 4)
+
+
 @needs_cc
 def test_array_kernel_matches_numba(tmp_path):
     lib, tr = _build(tmp_path, [Entry(k_arrays, ("a", "a"))],
@@ -165,7 +192,38 @@ def bad_negative_index(a):
     return a[-1]
 
 
+@njit
+def bad_invert(n):
+    return ~n
+
+
+@njit
+def bad_loop_assign(n):
+    acc = 0
+    for i in range(n):
+        i = i + 1  # noqa: PLW2901 - the construct under test
+        acc += i
+    return acc
+
+
+@njit
+def bad_loop_after(n):
+    for i in range(n):  # noqa: B007 - the construct under test
+        pass
+    return i
+
+
+@njit
+def bad_negative_slice(a):
+    b = a[-2:]
+    return b[0]
+
+
 @pytest.mark.parametrize(("kernel", "types", "words"), [
+    (bad_invert, ("i",), "~"),
+    (bad_loop_assign, ("i",), "assigns its variable"),
+    (bad_loop_after, ("i",), "outside its loop"),
+    (bad_negative_slice, ("a",), "negative slice"),
     (bad_while, ("d",), "While"),
     (bad_floordiv, ("i",), "//"),
     (bad_numpy, ("d",), "np.zeros"),

@@ -51,6 +51,15 @@ def test_the_path_figure_draws_the_flight(flown):
                       + (-st[:, 2] - refs[:, 2]) ** 2)
         np.testing.assert_allclose(line.get_ydata(), err, rtol=1e-12, atol=1e-15)
         np.testing.assert_allclose(line.get_xdata(), results[kind].t)
+    # the 3-D lines: east, north, altitude up (-z NED), a right-handed frame
+    ref3 = ax3.get_lines()[0].get_data_3d()
+    np.testing.assert_allclose(ref3[0], refs[:, 1])
+    np.testing.assert_allclose(ref3[1], refs[:, 0])
+    np.testing.assert_allclose(ref3[2], refs[:, 2])
+    st = results["iadrc"].states[0]
+    got = ax3.get_lines()[1].get_data_3d()
+    np.testing.assert_allclose(got[2], -st[:, 2])
+    np.testing.assert_allclose(got[0], st[:, 1])
     top = ax_top.get_lines()
     np.testing.assert_allclose(top[0].get_xdata(), refs[:, 1])   # east across, north up
     np.testing.assert_allclose(top[0].get_ydata(), refs[:, 0])

@@ -50,11 +50,14 @@ from numba import njit
 from ..vocab import ITD_ERROR, ITD_LITERAL
 from .layout import KERNEL
 
-__all__ = ["ITD_H_LAMBDA", "itd_rhs", "itd_substeps", "itd_substeps_float", "itd_step",
+__all__ = ["ITD_H_LAMBDA", "ITD_MAX_SUBSTEPS", "itd_rhs", "itd_substeps", "itd_substeps_float",
+           "itd_step",
            "run_itd"]
 
 #: Largest h |lambda| of an ITD RK4 sub-step.
 ITD_H_LAMBDA = 0.5
+#: Most RK4 sub-steps one control period may take (far above anything a check accepts).
+ITD_MAX_SUBSTEPS = 1e9
 
 
 @njit(**KERNEL)
@@ -97,13 +100,24 @@ def itd_substeps_float(T, R, beta, gamma):  # pragma: no cover - compiled
     estimates a run's work from it before any kernel runs.
     """
     lam = R * max(1.0, math.sqrt(beta / gamma))
-    return max(math.ceil(T * lam / ITD_H_LAMBDA), 1.0)
+    q = T * lam / ITD_H_LAMBDA
+    if q < 1e18:
+        return max(math.ceil(q), 1.0)
+    # beyond int64 range (math.ceil returns an integer) or NaN: no conversion; NaN counts
+    # as unbounded work, so every check refuses it
+    return math.inf if q != q else q
 
 
 @njit(**KERNEL)
 def itd_substeps(T, R, beta, gamma):  # pragma: no cover - compiled
-    """Number of RK4 sub-steps per control period T (s), at least 1."""
-    return int(itd_substeps_float(T, R, beta, gamma))
+    """Number of RK4 sub-steps per control period T (s), at least 1, at most ITD_MAX_SUBSTEPS.
+
+    The cap keeps one step's work bounded (and the integer conversion defined) for
+    any row, even one written past every check (a retuned C library); rows that
+    reach it are refused before a run (:data:`iadrc.defaults.MAX_STEP_SUBSTEPS`,
+    :mod:`iadrc.budget`).
+    """
+    return int(min(itd_substeps_float(T, R, beta, gamma), ITD_MAX_SUBSTEPS))
 
 
 @njit(**KERNEL)

@@ -167,7 +167,7 @@ def _check_step_work(row: np.ndarray) -> None:
         u = L.UNIT_OFF + c * L.UNIT_STRIDE
         R = float(row[u + L.I_R])
         n = itd_substeps_float(T, R, row[u + L.I_BETA], row[u + L.I_GAMMA])
-        if n > defaults.MAX_STEP_SUBSTEPS:
+        if not n <= defaults.MAX_STEP_SUBSTEPS:
             raise config_error(
                 f"iadrc.{ch}.R", R, f"an ITD R whose control step needs at most "
                 f"{defaults.MAX_STEP_SUBSTEPS:g} RK4 sub-steps (at T = {T:g} s this one needs "

@@ -28,9 +28,10 @@ NaN or an infinity returns the last command and leaves the state untouched
 (``StepController(on_nonfinite="hold")``).
 
 Precision ``"float"`` computes and stores everything in ``float`` behind the
-same double interface, for microcontrollers with a single-precision FPU; its
-commands differ from the double library's by at most :data:`FLOAT_BOUND` of
-each channel's peak over the study cases (measured by the tests).
+same double interface, for microcontrollers with a single-precision FPU; flown
+through the same case as the double kernels, its commands differ from theirs by at
+most :data:`FLOAT_BOUND` of each channel's peak (the study cases and the
+position-loop scenarios, measured by the tests).
 
 :func:`build_library` compiles a generated folder with the system compiler and
 :class:`CLibrary` loads it with :mod:`ctypes` (for checks from Python).
@@ -64,18 +65,20 @@ if TYPE_CHECKING:
     from ..conditions import Vehicle
     from ..presets import Preset
 
-__all__ = ["PRECISIONS", "FLOAT_BOUND", "CFLAGS", "HEADER", "SOURCE", "generate",
-           "find_compiler", "build_library", "CLibrary"]
+__all__ = ["PRECISIONS", "FLOAT_BOUND", "T_RANGE", "CFLAGS", "HEADER", "SOURCE",
+           "generate", "find_compiler", "build_library", "CLibrary"]
 
 #: Precisions of the generated arithmetic.
 PRECISIONS = ("double", "float")
 #: Largest difference of a float library's command from the double kernels', as a
-#: fraction of that channel's peak |command| over a run, in the study cases with the
-#: ``tuned`` preset (tests/integration/test_export_c.py). Measured: IADRC 7.3e-3
-#: (roll, in a 10 degree step: the eq. (5) law |e|^alpha with alpha < 1 has an
-#: unbounded slope at e = 0, so float rounding of a near-zero error is amplified);
-#: LPID and NLPID below 6e-5.
-FLOAT_BOUND = 1e-2
+#: fraction of that channel's peak |command| over a run, each flying its own plant
+#: through the same case (tests/integration/test_export_c.py: every study case and
+#: both position-loop scenarios, ``tuned``, the three kinds). Measured: at most
+#: 7.0e-4 on the study cases (IADRC), 5.2e-3 (IADRC) and 1.85e-2 (NLPID pitch torque,
+#: whose peak is small) on the figure-eight.
+FLOAT_BOUND = 2e-2
+#: Shortest and longest control period accepted, s.
+T_RANGE = (1e-5, 1.0)
 #: The flags the generated files compile cleanly with.
 CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2")
 #: File names of a generated library.
@@ -158,6 +161,8 @@ def generate(
         raise config_error("controller", kind, f"one of {list(KINDS)}")
     if precision not in PRECISIONS:
         raise config_error("precision", precision, f"one of {list(PRECISIONS)}")
+    if not T_RANGE[0] <= T <= T_RANGE[1]:
+        raise config_error("T", T, f"a control period in [{T_RANGE[0]:g}, {T_RANGE[1]:g}] s")
     pre = as_preset(preset)
     row = pack_params(kind, pre, T, None, position_loop, vehicle)
     _check_step_work(row)
@@ -184,8 +189,9 @@ def generate(
         "Translated from the kernels " + ", ".join(q.rsplit(".", 1)[-1] for q in tr.sources)
         + ".",
     ]
-    header = _header(kind, row, precision, prov, n_sig)
-    source = _source(row, precision, prov, tr.code, step, reset, unmix, n_sig, needs)
+    gen_id = int(hashlib.sha256(f"{digest} {when} {precision}".encode()).hexdigest()[:7], 16)
+    header = _header(kind, row, precision, prov, n_sig, gen_id)
+    source = _source(row, precision, prov, tr.code, step, reset, unmix, n_sig, needs, gen_id)
     return {HEADER: header, SOURCE: source}
 
 
@@ -201,7 +207,8 @@ def _comment(lines: list[str]) -> str:
     return "\n".join(out) + "\n */"
 
 
-def _header(kind: str, row: np.ndarray, precision: str, prov: list[str], n_sig: int) -> str:
+def _header(kind: str, row: np.ndarray, precision: str, prov: list[str], n_sig: int,
+            gen_id: int) -> str:
     names = _field_names(kind)
     fields = "\n".join(f"        iadrc_real {n};{' ' * max(1, 28 - len(n))}/* [{i}] "
                        f"= {float(row[i])!r} */" for i, n in enumerate(names))
@@ -222,12 +229,17 @@ typedef {precision} iadrc_real;
 /* Number of parameter slots. */
 #define IADRC_N_PARAMS {L.N_PARAMS}
 
+/* This export's identity: iadrc.c refuses to compile with another export's header. */
+#define IADRC_GENERATION {gen_id:#x}
+
 /*
  * The controller's parameters: the flat row the step indexes, and the same slots
  * by name (<channel>_<field> for the units z, phi, theta, psi; x_, y_ for the
  * position loop; plant_ for the controller's plant model; options_ codes).
  * Edit a field (iadrc_parameters.named.phi_k11 = 2.0;) to retune: the next call
- * uses it. iadrc_parameters_default keeps the preset's values.
+ * uses it. iadrc_parameters_default keeps the preset's values. One set serves
+ * every controller state of the program, and an edit is not checked: keep kind,
+ * T and the option codes as exported, and gains where `iadrc presets` accepts them.
  */
 typedef union iadrc_params {{
     iadrc_real row[IADRC_N_PARAMS];
@@ -244,10 +256,13 @@ extern const iadrc_params iadrc_parameters_default;
  * double), set by iadrc_reset before the first step. x0, meas: state
  * [x, y, z, u, v, w, phi, theta, psi, p, q, r] (NED; m, m/s, rad, rad/s);
  * ref0, ref: [x, y, altitude (up), phi, theta, psi] (m, rad); t in s; one step
- * per control period T. A step with a NaN or infinite input returns the last
- * command and leaves the state as it was. omega: rotor speeds, rad/s;
- * *saturated: the number of rotors clipped to the plant model's limits (may be
- * NULL).
+ * per control period T. A step with a NaN or infinite input (after conversion to
+ * iadrc_real) returns the last command and leaves the state as it was (nothing
+ * counts these holds); iadrc_reset takes x0 and ref0 as given, so give it finite
+ * values. omega: rotor speeds, rad/s; *saturated: the number of rotors clipped to
+ * the plant model's limits (may be NULL). Results equal the simulator's to the
+ * last bit when compiled without floating-point contraction (gcc -std=c99 does
+ * not contract; with clang, or gnu modes on FMA hardware, add -ffp-contract=off).
  */
 {_PROTOTYPES}
 #ifdef __cplusplus
@@ -259,7 +274,7 @@ extern const iadrc_params iadrc_parameters_default;
 
 
 def _source(row: np.ndarray, precision: str, prov: list[str], code: str, step: str,
-            reset: str, unmix: str, n_sig: int, needs: tuple[str, ...]) -> str:
+            reset: str, unmix: str, n_sig: int, needs: tuple[str, ...], gen_id: int) -> str:
     values = ",\n    ".join(_c_literal(float(v), precision) for v in row)
     sig_len = ", IK_N_SIG" if needs else ""
     title = "iadrc.c: the controller step, its reset and the rotor-speed inverse."
@@ -269,6 +284,10 @@ def _source(row: np.ndarray, precision: str, prov: list[str], code: str, step: s
 #include <stdint.h>
 
 #include "iadrc.h"
+
+#if !defined(IADRC_GENERATION) || IADRC_GENERATION != {gen_id:#x}
+#error "iadrc.h and iadrc.c come from different exports: export both again"
+#endif
 
 typedef iadrc_real ik_real;
 
@@ -323,12 +342,12 @@ void iadrc_step(void *state, double t, const double meas[12],
     int i;
     int bad = 0;
     for (i = 0; i < 12; ++i) {{
-        bad |= !isfinite(meas[i]);
         x[i] = (ik_real)meas[i];
+        bad |= !isfinite(x[i]);
     }}
     for (i = 0; i < 6; ++i) {{
-        bad |= !isfinite(ref[i]);
         r[i] = (ik_real)ref[i];
+        bad |= !isfinite(r[i]);
     }}
     if (!bad) {{
         {step}((ik_real)t, x, r, s->cstate, iadrc_parameters.row, cmd, s->sig{sig_len});

@@ -199,9 +199,8 @@ class _Translator:
         key = (id(f.py.__globals__), name)
         if key in self.const_of:
             return self.const_of[key]
-        cname = name.lstrip("_") or "K"
-        if cname.lower() in _C_KEYWORDS or cname in _MATH:
-            cname = cname + "_"
+        # a prefix of their own: no clash with a local, a C keyword or a libc macro
+        cname = "IKC_" + (name.lstrip("_") or "K")
         typ = "b" if isinstance(value, bool) else ("i" if isinstance(value, int) else "d")
         lit = self.literal(value)
         base, k = cname, 1
@@ -299,6 +298,8 @@ class _Translator:
     def target_types(self, f: _Fn, t: ast.expr, vt: str, value: ast.expr,
                      env: dict[str, str]) -> None:
         if isinstance(t, ast.Name):
+            if vt in ("a", "ia") and isinstance(value, ast.Name) and value.id in f.params:
+                f.needs_len.add(value.id)   # an alias carries the parameter's length
             self.bind(f, env, t.id, vt, t)
         elif isinstance(t, ast.Subscript):
             base = self.ty(f, t.value, env)
@@ -322,6 +323,9 @@ class _Translator:
 
     def for_types(self, f: _Fn, s: ast.For, env: dict[str, str]) -> None:
         it = s.iter
+        for t in ([s.target] if isinstance(s.target, ast.Name) else
+                  [e for e in getattr(s.target, "elts", ()) if isinstance(e, ast.Name)]):
+            _check_loop_variable(f, s, t.id)
         if isinstance(it, ast.Call) and isinstance(it.func, ast.Name) and it.func.id == "range":
             if not isinstance(s.target, ast.Name) or not 1 <= len(it.args) <= 3:
                 raise UnsupportedKernel(f"{f.where(s)}: for NAME in range(...) only")
@@ -420,6 +424,8 @@ class _Translator:
         t = self.ty(f, e.operand, env)
         if isinstance(e.op, ast.Not):
             return "b"
+        if isinstance(e.op, ast.Invert):
+            raise UnsupportedKernel(f"{w}: ~ is not supported")
         if t not in ("i", "d", "b"):
             raise UnsupportedKernel(f"{w}: unary operator on an array")
         return "i" if t == "b" else t
@@ -470,14 +476,7 @@ class _Translator:
         if base not in ("a", "ia"):
             raise UnsupportedKernel(f"{w}: indexing a non-array")
         if isinstance(e.slice, ast.Slice):
-            sl = e.slice
-            if sl.step is not None:
-                raise UnsupportedKernel(f"{w}: slices with a step are not supported")
-            for b in (sl.lower, sl.upper):
-                if b is not None and self.ty(f, b, env) not in ("i", "b"):
-                    raise UnsupportedKernel(f"{w}: slice bounds must be integers")
-            if sl.upper is None:
-                self.length(f, e.value, env, e)
+            self.slice_types(f, e, env)
             return base
         if isinstance(e.slice, ast.Constant) and isinstance(e.slice.value, int) \
                 and e.slice.value < 0:
@@ -487,6 +486,21 @@ class _Translator:
         if self.ty(f, e.slice, env) not in ("i", "b"):
             raise UnsupportedKernel(f"{w}: array index must be an integer")
         return "d" if base == "a" else "i"
+
+    def slice_types(self, f: _Fn, e: Any, env: dict[str, str]) -> None:
+        """Check a slice ``a[i:j]``: step 1, integer bounds, none a negative literal."""
+        w = f.where(e)
+        sl = e.slice
+        if sl.step is not None:
+            raise UnsupportedKernel(f"{w}: slices with a step are not supported")
+        for b in (sl.lower, sl.upper):
+            if b is not None and self.ty(f, b, env) not in ("i", "b"):
+                raise UnsupportedKernel(f"{w}: slice bounds must be integers")
+            if (isinstance(b, ast.Constant) and isinstance(b.value, int) and b.value < 0) or (
+                    isinstance(b, ast.UnaryOp) and isinstance(b.op, ast.USub)):
+                raise UnsupportedKernel(f"{w}: negative slice bounds are not supported")
+        if sl.upper is None:
+            self.length(f, e.value, env, e)
 
     def _ty_Call(self, f: _Fn, e: Any, env: dict[str, str]) -> str:
         return self.call_type(f, e, env)
@@ -515,6 +529,8 @@ class _Translator:
             for a in e.args:
                 if self.ty(f, a, env) not in ("i", "d", "b"):
                     raise UnsupportedKernel(f"{f.where(e)}: math.{e.func.attr} of an array")
+            if e.func.attr in ("ceil", "floor"):
+                return "i"   # numba (as Python 3) returns an integer
             if e.func.attr in _MATH:
                 return "d"
             if e.func.attr in _MATH_BOOL:
@@ -582,7 +598,8 @@ class _Translator:
     def local(self, name: str) -> str:
         if name == "_":
             return "ik_unused"
-        if name in _C_KEYWORDS or name in _MATH or name in _MATH_BOOL or name.startswith("ik_"):
+        if name in _C_KEYWORDS or name in _MATH or name in _MATH_BOOL or name.startswith(
+                ("ik_", "IK_", "IKC_")):
             return name + "_"
         return name
 
@@ -602,7 +619,9 @@ class _Translator:
         reads = {n.id for n in ast.walk(f.node) if isinstance(n, ast.Name)
                  and isinstance(n.ctx, ast.Load)}
         decls: list[str] = []
-        voids = [f"    (void){self.local(p)};" for p in f.params if p not in reads]
+        # an array read only through a.shape[0] is not read in C (its length is)
+        voids = [f"    (void){self.local(p)};" for p, t in zip(f.params, f.ptypes, strict=True)
+                 if p not in reads or t in ("a", "ia")]
         for name, t in sorted(f.env.items()):
             if name in f.params:
                 continue
@@ -847,6 +866,8 @@ class _Translator:
             args = [self.ex(a)[0] for a in e.args]
             if name in _MATH_BOOL:
                 return f"({_MATH_BOOL[name]}({args[0]}) != 0)"
+            if name in ("ceil", "floor"):
+                return f"((int64_t){self.math(_MATH[name])}({args[0]}))"
             return f"{self.math(_MATH[name])}({', '.join(args)})"
         assert isinstance(e.func, ast.Name)
         return self.builtin(e, e.func.id, [self.ex(a) for a in e.args])
@@ -874,6 +895,28 @@ class _Translator:
         if name == "bool":
             return f"(({parts[0][0]}) != 0)"
         raise UnsupportedKernel(f"{f.where(e)}: call")  # pragma: no cover
+
+
+def _check_loop_variable(f: _Fn, loop: ast.For, name: str) -> None:
+    """Refuse a loop variable the body assigns, or that is read outside its loops.
+
+    C's loop variable is the counter itself and ends at the bound; Python's is
+    rebound from the range each turn and keeps its last value: only a variable
+    used inside its loops and never assigned there means the same in both.
+    """
+    inside = {id(n) for n in ast.walk(loop)}
+    for n in ast.walk(loop):
+        if isinstance(n, ast.Name) and n.id == name and isinstance(n.ctx, ast.Store) \
+                and n is not loop.target and not (isinstance(loop.target, ast.Tuple)
+                                                  and n in loop.target.elts):
+            raise UnsupportedKernel(f"{f.where(n)}: the loop assigns its variable {name!r}")
+    loops = [n for n in ast.walk(f.node) if isinstance(n, ast.For) and name in {
+        t.id for t in ast.walk(n.target) if isinstance(t, ast.Name)}]
+    allowed = {id(n) for lp in loops for n in ast.walk(lp)} | inside
+    for n in ast.walk(f.node):
+        if isinstance(n, ast.Name) and n.id == name and id(n) not in allowed:
+            raise UnsupportedKernel(f"{f.where(n)}: {name!r} is a loop variable used outside "
+                                    "its loop")
 
 
 def _balanced(s: str) -> bool:

@@ -297,7 +297,7 @@ def path_figure(
     Returns
     -------
     matplotlib.figure.Figure or None
-        Left: the 3-D path (north x, east y, altitude up, m) of the reference
+        Left: the 3-D path (east y, north x, altitude up, m: right-handed) of the reference
         (black, dashed) and of each controller; middle: the top view (east
         across, north up); right: the position error ``|p - p_ref|`` (m, the
         Euclidean norm over x, y and altitude) against time. A stopped run is
@@ -315,7 +315,8 @@ def path_figure(
     ax_top = fig.add_subplot(grid[1])
     ax_err = fig.add_subplot(grid[2])
     drawn = [ref]
-    ax3.plot(ref["x"], ref["y"], ref["z"], color="k", ls="--", lw=1.0, label="reference")
+    # east, north, up: a right-handed frame, so the 3-D view turns the way the top view does
+    ax3.plot(ref["y"], ref["x"], ref["z"], color="k", ls="--", lw=1.0, label="reference")
     ax_top.plot(ref["y"], ref["x"], color="k", ls="--", lw=1.0)
     for kind, res in results.items():
         sl = res.valid(run)
@@ -327,15 +328,15 @@ def path_figure(
         err = np.sqrt(sum((p[ch] - r[ch]) ** 2 for ch in ("x", "y", "z")))
         if res.status[run] == 0:
             drawn.append(p)
-        ax3.plot(p["x"], p["y"], p["z"], color=col, ls=ls, lw=1.1, label=_label(kind, res, run))
+        ax3.plot(p["y"], p["x"], p["z"], color=col, ls=ls, lw=1.1, label=_label(kind, res, run))
         ax_top.plot(p["y"], p["x"], color=col, ls=ls, lw=1.1)
         ax_err.plot(t, err, color=col, ls=ls, lw=1.1)
         if res.status[run] != 0 and t.size:
             ax_top.plot(p["y"][-1], p["x"][-1], marker="x", color=col, ms=9, mew=2)
         _mark_stop(ax_err, res, run, t, err, col)
     _equal_3d(ax3, drawn)
-    ax3.set_xlabel("north x (m)")
-    ax3.set_ylabel("east y (m)")
+    ax3.set_xlabel("east y (m)")
+    ax3.set_ylabel("north x (m)")
     ax3.set_zlabel("altitude (m)")
     ax_top.set_xlabel("east y (m)")
     ax_top.set_ylabel("north x (m)")
@@ -358,7 +359,7 @@ def path_figure(
 def _equal_3d(ax: Any, paths: Sequence[Mapping[str, np.ndarray]]) -> None:
     """One scale on the three axes (at least 1 m across), so a path keeps its shape."""
     lo, hi = [], []
-    for ch in ("x", "y", "z"):
+    for ch in ("y", "x", "z"):      # the axes' order: east, north, up
         v = _finite([p[ch] for p in paths])
         lo.append(float(v.min()) if v.size else 0.0)
         hi.append(float(v.max()) if v.size else 0.0)
