@@ -379,6 +379,18 @@ def test_a_huge_itd_r_is_refused_and_the_kernel_caps_its_work():
     assert itd_substeps(0.01, 26.5, 2.793, 16.772) == 1            # Table 2: one sub-step
 
 
+def test_the_float_library_refuses_the_reference_feedforwards():
+    from iadrc.errors import ConfigError
+    for options in ({"position.feedforward": True}, {"options.itd_feedforward": "reference"}):
+        pre = preset_with("tuned", "lpid", options, name="feeds")
+        with pytest.raises(ConfigError, match="precision = 'float'"):
+            generate("iadrc", pre, position_loop=True, precision="float")
+        assert SOURCE in generate("iadrc", pre, position_loop=True)   # double is fine
+    # without the position loop its feedforward does nothing, so float is allowed
+    pre = preset_with("tuned", "lpid", {"position.feedforward": True}, name="feeds")
+    assert SOURCE in generate("lpid", pre, precision="float")
+
+
 def test_headers_of_another_export_refuse_to_compile(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     for d, kind in ((a, "iadrc"), (b, "lpid")):

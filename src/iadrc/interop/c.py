@@ -31,7 +31,8 @@ Precision ``"float"`` computes and stores everything in ``float`` behind the
 same double interface, for microcontrollers with a single-precision FPU; flown
 through the same case as the double kernels, its commands differ from theirs by at
 most :data:`FLOAT_BOUND` of each channel's peak (the study cases and the
-position-loop scenarios, measured by the tests).
+position-loop scenarios, measured by the tests). A preset with a reference
+feedforward on exports in double only (:func:`generate`).
 
 :func:`build_library` compiles a generated folder with the system compiler and
 :class:`CLibrary` loads it with :mod:`ctypes` (for checks from Python).
@@ -153,9 +154,11 @@ def generate(
     Raises
     ------
     ConfigError
-        For an unknown kind or precision, an invalid preset, vehicle or T, or an
+        For an unknown kind or precision, an invalid preset, vehicle or T, an
         ITD whose control step would need more than
-        :data:`iadrc.defaults.MAX_STEP_SUBSTEPS` sub-steps.
+        :data:`iadrc.defaults.MAX_STEP_SUBSTEPS` sub-steps, or ``"float"`` with a
+        reference feedforward on (``[position] feedforward`` with the position
+        loop, ``[options] itd_feedforward``).
     """
     if kind not in KINDS:
         raise config_error("controller", kind, f"one of {list(KINDS)}")
@@ -166,6 +169,14 @@ def generate(
     pre = as_preset(preset)
     row = pack_params(kind, pre, T, None, position_loop, vehicle)
     _check_step_work(row)
+    feeds = (position_loop and row[L.POS_FF] != 0.0) or row[L.O_ITDFF] != 0.0
+    if precision == "float" and feeds:
+        raise config_error(
+            "precision", precision,
+            "double for a preset that feeds the reference's rates forward ([position] "
+            "feedforward, [options] itd_feedforward): they difference the reference samples, "
+            "which single precision does not resolve (on the figure-eight the float commands "
+            "departed from the double ones by up to several times a channel's peak)")
     n_sig = len(L.signal_names(position_loop))
     tr = translate(_ENTRIES, real=precision)
     step, reset, unmix = (tr.names[f"{e.kernel.py_func.__module__}.{e.kernel.py_func.__qualname__}"]
