@@ -88,18 +88,16 @@ def test_scenarios_lists_and_validates(tmp_path, capsys):
 def test_a_position_loop_scenario_plot_has_its_3d_path(tmp_path, capsys):
     sc = tmp_path / "circle.toml"
     sc.write_text("""
-description = "a short circle"
+description = "a short circle, from a [trajectory] table"
 duration = 2.0
 T = 0.01
 h = 0.001
 position_loop = true
-[initial]
-x = 1.0
-z = 1.0
-[reference]
-x = { type = "sine", amplitude = 1.0, period = 4.0, phase = 90.0 }
-y = { type = "sine", amplitude = 1.0, period = 4.0 }
-z = 1.0
+[trajectory]
+type = "circle"
+radius = 1.0
+period = 4.0
+height = 1.0
 [[case]]
 name = "circle"
 """)
