@@ -60,9 +60,11 @@ def _quiet_broken_pipe() -> None:
         pass
 
 
-#: Longest an interrupt is deferred (s): then it is raised wherever the program is.
+#: Longest an interrupt is deferred (s): then it is raised, or the process ends (below).
 _MAX_DEFER_S = 0.5
 _deferred: list[float] = []
+#: The running command's name, for the message of a hard exit.
+_command = ["iadrc"]
 
 
 def _in_unsafe_place(frame: FrameType | None) -> bool:
@@ -80,6 +82,31 @@ def _in_unsafe_place(frame: FrameType | None) -> bool:
     return False
 
 
+def _in_llvmlite(frame: FrameType | None) -> bool:
+    """Whether the interrupted frame is inside an llvmlite callback (called from C)."""
+    while frame is not None:
+        if "llvmlite" in frame.f_code.co_filename:
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _exit_now() -> None:
+    """End the process at once, exit 130: for an interrupt that cannot be raised.
+
+    A KeyboardInterrupt raised inside an llvmlite callback is swallowed by its C
+    caller and printed as a traceback, so when the program is still inside one
+    after :data:`_MAX_DEFER_S` the half-written temporaries are removed (the
+    files they were to replace keep their previous contents) and the process
+    exits without unwinding.
+    """
+    from .io import remove_live_temporaries
+
+    remove_live_temporaries()
+    os.write(2, f"{_command[0]}: interrupted\n".encode())
+    os._exit(130)
+
+
 def _on_interrupt(signum: int, frame: FrameType | None) -> None:
     """Raise KeyboardInterrupt, unless inside llvmlite's callbacks or an import.
 
@@ -94,7 +121,10 @@ def _on_interrupt(signum: int, frame: FrameType | None) -> None:
             _deferred.append(now)
         signal.setitimer(signal.ITIMER_REAL, 0.02)
         return
+    expired = bool(_deferred)
     _deferred.clear()
+    if expired and _in_llvmlite(frame):
+        _exit_now()
     raise KeyboardInterrupt
 
 
@@ -108,6 +138,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return _main(argv)
     finally:
+        _command[0] = "iadrc"
         if handlers:
             signal.setitimer(signal.ITIMER_REAL, 0)  # no retry may outlive main()
             _deferred.clear()
@@ -123,7 +154,7 @@ def _main(argv: list[str] | None) -> int:
         if not getattr(args, "func", None):
             parser.print_help()
             return 2
-        name = f"iadrc {args.command}"
+        name = _command[0] = f"iadrc {args.command}"
         return _run(args, name)
     except KeyboardInterrupt:
         print(f"{name}: interrupted", file=sys.stderr)

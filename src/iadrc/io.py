@@ -18,8 +18,11 @@ from typing import IO, Any
 
 from .errors import config_error
 
-__all__ = ["atomic_write", "atomic_path", "packaged_files", "resolve_named_file", "read_toml",
-           "file_stamp", "load_named_file"]
+__all__ = ["atomic_write", "atomic_path", "remove_live_temporaries", "packaged_files",
+           "resolve_named_file", "read_toml", "file_stamp", "load_named_file"]
+
+#: Temporary files of :func:`atomic_path` blocks still open (for a hard exit to remove).
+_LIVE: set[Path] = set()
 
 
 @contextlib.contextmanager
@@ -34,6 +37,7 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
     os.close(fd)
     tmp_path = Path(tmp)
+    _LIVE.add(tmp_path)
     try:
         yield tmp_path
         # mkstemp creates the file 0600; give it the mode a plain open() would
@@ -45,6 +49,20 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
         with contextlib.suppress(FileNotFoundError):
             tmp_path.unlink()
         raise
+    finally:
+        _LIVE.discard(tmp_path)
+
+
+def remove_live_temporaries() -> None:
+    """Remove the temporary files of every :func:`atomic_path` block still open.
+
+    For an exit that cannot unwind the stack (:func:`os._exit`): the targets
+    keep their previous contents, as after an exception.
+    """
+    for tmp in list(_LIVE):
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+    _LIVE.clear()
 
 
 @contextlib.contextmanager

@@ -245,8 +245,58 @@ def test_an_interrupt_inside_an_llvmlite_callback_is_retried_not_lost():
         signal.signal(signal.SIGALRM, old)
     with pytest.raises(KeyboardInterrupt):
         cli._on_interrupt(signal.SIGINT, sys._getframe())
-    # never deferred for longer than _MAX_DEFER_S
+    # never deferred for longer than _MAX_DEFER_S: out of an import it is raised ...
+    ns = {}
+    exec(compile("import sys\nframe = sys._getframe()", "<frozen importlib._bootstrap>",
+                 "exec"), ns)
     cli._deferred[:] = [time.monotonic() - 2 * cli._MAX_DEFER_S]
     with pytest.raises(KeyboardInterrupt):
-        cli._on_interrupt(signal.SIGINT, inside)
+        cli._on_interrupt(signal.SIGINT, ns["frame"])
     assert cli._deferred == []
+
+
+class _Exited(Exception):
+    pass
+
+
+def test_an_interrupt_still_inside_an_llvmlite_callback_after_the_deferral_exits_130(
+        tmp_path, monkeypatch, capfd):
+    """... and inside an llvmlite callback, where a raise would be swallowed and printed
+    as a traceback (seen in CI: a Ctrl-C 0.15 s into a first run, while numba compiled),
+    the process ends at once with exit 130, removing the temporaries it was writing."""
+    from iadrc.io import atomic_write
+
+    ns: dict = {}
+    exec(compile("import sys\nframe = sys._getframe()", "/site/llvmlite/binding/fake.py",
+                 "exec"), ns)
+    codes = []
+
+    def fake_exit(code):
+        codes.append(code)
+        raise _Exited
+
+    monkeypatch.setattr(cli.os, "_exit", fake_exit)
+    monkeypatch.setattr(cli, "_command", ["iadrc simulate"])
+    target = tmp_path / "table.csv"
+    target.write_text("previous\n")
+
+    def interrupted_while_writing():
+        with atomic_write(target) as fh:
+            fh.write("half of the new")
+            fh.flush()
+            assert len(list(tmp_path.glob(".*.part"))) == 1
+            cli._deferred[:] = [time.monotonic() - 2 * cli._MAX_DEFER_S]
+            cli._on_interrupt(signal.SIGALRM, ns["frame"])
+
+    with pytest.raises(_Exited):
+        interrupted_while_writing()
+    assert codes == [130]
+    assert cli._deferred == []
+    assert capfd.readouterr().err == "iadrc simulate: interrupted\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["table.csv"]
+    assert target.read_text() == "previous\n"
+    # a retry that finds the program out of the callback raises as before
+    cli._deferred[:] = [time.monotonic()]
+    with pytest.raises(KeyboardInterrupt):
+        cli._on_interrupt(signal.SIGALRM, sys._getframe())
+    assert codes == [130]
