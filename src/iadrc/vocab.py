@@ -57,6 +57,9 @@ __all__ = [
     "ITDFF_NONE",
     "ITDFF_REFERENCE",
     "ITDFF_ALL",
+    "POSITION_CONTROLLERS",
+    "POSCTRL_NLPID",
+    "POSCTRL_ADRC",
     "Status",
     "STATUS_NAMES",
 ]
@@ -170,6 +173,13 @@ YAW_SHORTEST: Final = option_code("yaw_error", "shortest")
 ITDFF_NONE: Final = option_code("itd_feedforward", "none")
 ITDFF_REFERENCE: Final = option_code("itd_feedforward", "reference")
 ITDFF_ALL: Final = option_code("itd_feedforward", "all")
+
+# --- x-y controllers ------------------------------------------------------------------
+#: The x-y controllers of the position loop (``[position] controller``); the code
+#: stored in a parameter row is the index; the first is the default.
+POSITION_CONTROLLERS: Final = ("nlpid", "adrc")
+POSCTRL_NLPID: Final = POSITION_CONTROLLERS.index("nlpid")
+POSCTRL_ADRC: Final = POSITION_CONTROLLERS.index("adrc")
 
 
 # --- run statuses ------------------------------------------------------------------

@@ -253,6 +253,30 @@ def test_the_c_position_loop_with_every_option_flies_as_the_kernels_do(kind, lib
         assert _rel(c, p) <= 1e-9, scenario
 
 
+#: the ADRC x-y controller (an ESO per horizontal axis)
+ADRC_XY = {"position.controller": "adrc",
+           "position.x": {"omega_o": 6.0, "b0": 1.0, "kp": 2.25, "kd": 3.0, "u_min": -3.0,
+                          "u_max": 3.0},
+           "position.y": {"omega_o": 6.0, "b0": 1.0, "kp": 2.25, "kd": 3.0, "u_min": -3.0,
+                          "u_max": 3.0}}
+
+
+@pytest.mark.parametrize(("kind", "options"), [
+    ("iadrc", {k: v for k, v in ALL_OPTIONS.items() if k[:2] not in ("x.", "y.")}),
+    ("lpid", {}),
+])
+def test_the_c_adrc_xy_flies_as_the_kernels_do(kind, options, libdir):
+    pre = preset_with("tuned", "lpid", {**ADRC_XY, **options}, name=f"tuned adrc-xy {len(options)}")
+    lib, d = _lib(libdir, kind, pre, None, True)
+    assert "iadrc_real x_omega_o;" in (d / HEADER).read_text()
+    for scenario, case in _cases(POSITION):
+        ctl = make_controller(kind, pre, position_loop=True)
+        c, p, status = _lockstep(lib, ctl, scenario, case)
+        assert status == 0
+        assert c.shape[0] >= 5000
+        assert _rel(c, p) <= 1e-9, scenario
+
+
 def test_the_c_library_replays_a_realistic_flight(libdir):
     """Noise, delay, rotor limits, motor lag: the C step on what the Python controller measured."""
     kind, preset = "iadrc", "robust-campaign"

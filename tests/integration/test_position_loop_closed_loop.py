@@ -152,3 +152,49 @@ def test_itd_feedforward_removes_the_iadrcs_altitude_ramp_lag():
     np.testing.assert_allclose(err["none"], lag, rtol=0.03)
     assert lag > 0.02
     np.testing.assert_allclose(err["reference"], 0.0, atol=5e-4)
+
+
+#: the ADRC x-y (an ESO per horizontal axis, no integrator)
+ADRC_AXIS = {"omega_o": 6.0, "b0": 1.0, "kp": 2.25, "kd": 3.0, "u_min": -3.0, "u_max": 3.0}
+
+
+def _adrc_xy(kind, **more):
+    return preset_with(BASE, kind, {"position.controller": "adrc", "position.x": dict(ADRC_AXIS),
+                                    "position.y": dict(ADRC_AXIS), **more})
+
+
+@pytest.mark.parametrize("kind", ["iadrc", "lpid", "nlpid"])
+def test_the_adrc_xy_rejects_a_steady_wind_without_an_integrator(kind):
+    """The wind of the integral test above: no offset, and z3 is the wind's acceleration."""
+    duration = 30.0
+    wind = Schedule.from_dict({"disturbance": [
+        {"channel": "f_wx", "start": 1.0, "value": 0.3},
+        {"channel": "f_wy", "start": 1.0, "value": -0.2}]})
+    ctl = build_controller(kind, _adrc_xy(kind), T=T, position_loop=True)
+    res = simulate(ctl, duration=duration, T=T, x0=_x0(), references=_hover_refs(duration),
+                   schedule=wind, record=("states", "signals"))
+    assert res.status[0] == 0
+    np.testing.assert_allclose(res.states[0, -1, :2], 0.0, atol=1e-3)
+    assert np.abs(res.states[0, :, 0]).max() > 0.01     # the wind did push it
+    # the x ESO's disturbance estimate balances the wind's NED acceleration F/m (body ~ NED
+    # at the 1.8 degree tilt; cos = 0.9995) and the commanded acceleration cancels it
+    sig = res.signals[0, -1]
+    names = ctl.signal_names
+    assert sig[names.index("pos.ax")] == pytest.approx(-0.3 / PLANT.m, rel=0.01)
+    assert sig[names.index("pos.ay")] == pytest.approx(0.2 / PLANT.m, rel=0.01)
+
+
+@pytest.mark.parametrize("kind", ["iadrc", "lpid", "nlpid"])
+def test_the_adrc_xy_with_feedforward_follows_a_ramp_and_a_parabola(kind):
+    """Steady errors 0 with the reference's rates fed forward; kd v / kp on the ramp without."""
+    duration = 20.0
+    err = {}
+    for label, more in (("plain", {}), ("ff", {"position.feedforward": True})):
+        res = simulate(build_controller(kind, _adrc_xy(kind, **more), T=T, position_loop=True),
+                       duration=duration, T=T, x0=_x0(), references=_moving_refs(duration))
+        assert res.status[0] == 0
+        err[label] = res.refs[0, -1, :2] - res.states[0, -1, :2]
+    assert err["ff"][0] == pytest.approx(0.0, abs=2e-3)
+    assert err["ff"][1] == pytest.approx(0.0, abs=2e-3)
+    # without: the ESO's z2 follows the ramp's 0.5 m/s, so kp e = kd v at rest
+    assert err["plain"][0] == pytest.approx(ADRC_AXIS["kd"] * 0.5 / ADRC_AXIS["kp"], rel=0.02)

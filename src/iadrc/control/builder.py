@@ -45,13 +45,14 @@ from ..params import PARAM_INDEX, QuadrotorParams
 from ..presets import Preset, as_preset
 from ..presets.schema import OPTION_NUMBERS
 from ..sim.controller import CompiledController
-from ..vocab import KINDS, OPTION_CHOICES, UNIT_CHANNELS, option_code
+from ..vocab import KINDS, OPTION_CHOICES, POSITION_CONTROLLERS, UNIT_CHANNELS, option_code
 from . import layout as L
 from .cascade import quad_reset, quad_step
 from .itd import itd_substeps_float
 from .leso import check_observer
 
 __all__ = [
+    "position_controller",
     "KINDS",
     "param_layout",
     "pack_params",
@@ -75,12 +76,15 @@ def _kind(kind: str) -> str:
     return kind
 
 
-def param_layout(kind: str) -> dict[str, int]:
+def param_layout(kind: str, position: str = "nlpid") -> dict[str, int]:
     """Index of every named slot of a parameter row for controller ``kind``.
 
     Parameters
     ----------
     kind : {"iadrc", "lpid", "nlpid"}
+    position : {"nlpid", "adrc"}
+        The x-y controller (``[position] controller``), whose fields name the
+        position blocks (``"x.k11"`` or ``"x.omega_o"``, ``"x.kp"``, ...).
 
     Returns
     -------
@@ -88,10 +92,13 @@ def param_layout(kind: str) -> dict[str, int]:
         E.g. ``{"kind": 0, "T": 1, ..., "plant.m": 8, ..., "phi.k11": 40, ...,
         "x.k11": 82, ..., "position.tilt_max_rad": 114, ...,
         "position.tilt_compensation": 121, "position.feedforward": 122,
-        "options.yaw_error": 123, "options.itd_feedforward": 124}``; rows have
+        "options.yaw_error": 123, "options.itd_feedforward": 124,
+        "position.controller": 125}``; rows have
         :data:`iadrc.control.layout.N_PARAMS` entries.
     """
     _kind(kind)
+    if position not in POSITION_CONTROLLERS:
+        raise config_error("position.controller", position, f"one of {list(POSITION_CONTROLLERS)}")
     out = {name: i for i, name in enumerate(L.HEADER_NAMES)}
     for name, i in PARAM_INDEX.items():
         out[f"plant.{name}"] = L.PLANT_OFF + i
@@ -99,7 +106,7 @@ def param_layout(kind: str) -> dict[str, int]:
         for j, f in enumerate(L.UNIT_FIELDS[kind]):
             out[f"{ch}.{f}"] = L.UNIT_OFF + c * L.UNIT_STRIDE + j
     for a, axis in enumerate(("x", "y")):
-        for j, f in enumerate(L.POSITION_FIELDS):
+        for j, f in enumerate(L.POSITION_FIELDS[position]):
             out[f"{axis}.{f}"] = L.POS_OFF + a * L.UNIT_STRIDE + j
     out["position.tilt_max_rad"] = L.POS_TILT
     for i, name in enumerate(L.OPTION_SLOT_NAMES):
@@ -108,7 +115,14 @@ def param_layout(kind: str) -> dict[str, int]:
     out["position.feedforward"] = L.POS_FF
     out["options.yaw_error"] = L.O_YAWERR
     out["options.itd_feedforward"] = L.O_ITDFF
+    out["position.controller"] = L.POS_CTRL
     return out
+
+
+def position_controller(preset: PresetLike) -> str:
+    """The x-y controller of a preset (``"nlpid"`` when it has no ``[position]``)."""
+    pos = as_preset(preset).position
+    return "nlpid" if pos is None else pos.controller
 
 
 def controller_plant(
@@ -218,9 +232,13 @@ def pack_params(
         for j, f in enumerate(L.UNIT_FIELDS[kind]):
             row[L.UNIT_OFF + c * L.UNIT_STRIDE + j] = getattr(unit, f)
     if pre.position is not None:
+        ctrl = pre.position.controller
         for a, ax in enumerate((pre.position.x, pre.position.y)):
-            for j, f in enumerate(L.POSITION_FIELDS):
+            if ctrl == "adrc":
+                check_observer(int(row[L.H_OBS]), ax.omega_o, T, f"position.{'xy'[a]}.omega_o")
+            for j, f in enumerate(L.POSITION_FIELDS[ctrl]):
                 row[L.POS_OFF + a * L.UNIT_STRIDE + j] = getattr(ax, f)
+        row[L.POS_CTRL] = POSITION_CONTROLLERS.index(ctrl)
         row[L.POS_TILT] = math.radians(pre.position.tilt_max_deg)
         row[L.POS_TILTCOMP] = 1.0 if pre.position.tilt_compensation else 0.0
         row[L.POS_FF] = 1.0 if pre.position.feedforward else 0.0
@@ -294,7 +312,7 @@ def unpack_params(
         raise ValueError(f"row must have {L.N_PARAMS} entries, got {row.shape}")
     pre = as_preset(base)
     pre.require(kind)
-    lay = param_layout(kind)
+    lay = param_layout(kind, position_controller(pre))
     vals: dict[str, float | str | bool] = {}
     for opt, choices in OPTION_CHOICES.items():
         code = int(row[lay[f"options.{opt}"]])
@@ -309,8 +327,13 @@ def unpack_params(
         for f in L.UNIT_FIELDS[kind]:
             vals[f"{ch}.{f}"] = float(row[lay[f"{ch}.{f}"]])
     if pre.position is not None:
+        code = int(row[L.POS_CTRL])
+        if code != POSITION_CONTROLLERS.index(pre.position.controller):
+            raise config_error("position.controller", row[L.POS_CTRL],
+                               f"the code {POSITION_CONTROLLERS.index(pre.position.controller)} "
+                               f"of the base preset's x-y controller {pre.position.controller!r}")
         for axis in ("x", "y"):
-            for f in L.POSITION_FIELDS:
+            for f in L.POSITION_FIELDS[pre.position.controller]:
                 vals[f"{axis}.{f}"] = float(row[lay[f"{axis}.{f}"]])
         vals["position.tilt_max_rad"] = float(row[lay["position.tilt_max_rad"]])
         for flag in ("tilt_compensation", "feedforward"):

@@ -5,7 +5,8 @@
 and dispatches on the kind code in ``cparams[0]`` (0 IADRC, 1 LPID, 2 NLPID;
 :mod:`iadrc.control.layout`). Per period:
 
-1. if ``cparams[2]`` (position loop) is set, the x-y NLPIDs turn the position
+1. if ``cparams[2]`` (position loop) is set, the x-y NLPIDs (or, with
+   ``[position] controller = "adrc"``, an ADRC per axis) turn the position
    error into phi_d, theta_d and overwrite ref[3], ref[4]
    (:mod:`iadrc.control.position`; with ``[position] feedforward`` the
    reference's velocity and acceleration are fed forward);
@@ -80,6 +81,8 @@ from ..vocab import (
     MIXER_PRIORITY,
     OBSERVER_EULER,
     OBSIN_APPLIED,
+    POSCTRL_ADRC,
+    POSCTRL_NLPID,
     YAW_SHORTEST,
 )
 from .angle import wrap_pi
@@ -120,6 +123,7 @@ from .layout import (
     O_OBSIN,
     O_YAWERR,
     PLANT_OFF,
+    POS_CTRL,
     POS_FF,
     POS_OFF,
     POS_TILT,
@@ -131,6 +135,7 @@ from .layout import (
     STATE_STRIDE,
     UNIT_OFF,
     UNIT_STRIDE,
+    X_WO,
 )
 from .leso import EULER_LIMIT
 from .mixer import clip_rotors_kernel, desaturate_kernel
@@ -150,13 +155,25 @@ def _fail(cmd, sig):  # pragma: no cover - compiled
 
 @njit(**KERNEL, inline="always")
 def _row_ok(kind, obs, T, cparams):  # pragma: no cover - compiled
-    """False for a row that cannot run (unknown kind, unstable forward-Euler LESO)."""
+    """False for a row that cannot run.
+
+    An unknown kind or x-y controller code, or a forward-Euler LESO (a unit's
+    or the ADRC x-y's) with w_o T >= 2.
+    """
     if kind != KIND_IADRC and kind != KIND_LPID and kind != KIND_NLPID:
         return False
     if kind == KIND_IADRC and obs == OBSERVER_EULER:
         for c in range(4):
             if not cparams[UNIT_OFF + c * UNIT_STRIDE + I_WO] * T < EULER_LIMIT:
                 return False
+    if cparams[H_POS] != 0.0:
+        pc = cparams[POS_CTRL]
+        if pc != POSCTRL_NLPID and pc != POSCTRL_ADRC:
+            return False
+        if pc == POSCTRL_ADRC and obs == OBSERVER_EULER:
+            for a in range(2):
+                if not cparams[POS_OFF + a * UNIT_STRIDE + X_WO] * T < EULER_LIMIT:
+                    return False
     return True
 
 
@@ -331,7 +348,7 @@ def quad_step(t, x, ref, cstate, cparams, cmd, sig):  # pragma: no cover - compi
             cparams[POS_OFF:POS_OFF + UNIT_STRIDE],
             cparams[POS_OFF + UNIT_STRIDE:POS_OFF + 2 * UNIT_STRIDE],
             T, g, cparams[POS_TILT], cparams[POS_FF] != 0.0,
-            cstate[A_POSHOLD:A_POSHOLD + POS_AUX_STRIDE],
+            cstate[A_POSHOLD:A_POSHOLD + POS_AUX_STRIDE], int(cparams[POS_CTRL]), obs,
         )
         if sig.shape[0] >= N_SIG_POS:
             sig[N_SIG_BASE] = ax

@@ -12,8 +12,9 @@ kind, so a tuner can write many candidate rows into one array::
     [18:82]   four unit blocks of 16, channels z, phi, theta, psi; the meaning of
               each slot depends on the kind and follows the field order of the
               preset dataclasses (IADRCUnit, LPIDUnit, NLPIDUnit)
-    [82:98]   position x NLPID block (NLPIDUnit order)
-    [98:114]  position y NLPID block
+    [82:98]   position x block: NLPIDUnit order, or PositionADRCAxis order with
+              ``[position] controller = "adrc"`` (the code in [125])
+    [98:114]  position y block
     [114]     tilt limit of the position loop, rad
     [115:121] actuator and sensor options (codes: iadrc.vocab; numbers in SI):
               mixer, observer_input, itd_start, anti_windup,
@@ -23,6 +24,8 @@ kind, so a tuner can write many candidate rows into one array::
               acceleration fed forward in the x-y loop
     [123]     options.yaw_error (code): the psi error on the line or the circle
     [124]     options.itd_feedforward (code): the IADRC ITDs' reference-rate feedforward
+    [125]     position.controller (code, iadrc.vocab.POSITION_CONTROLLERS): the x-y
+              controller, NLPID or ADRC
 
 :func:`iadrc.control.param_layout` turns this into names such as
 ``"phi.k11"`` (unit gains), ``"x.k11"`` (position loop), ``"T"`` and
@@ -31,9 +34,10 @@ kind, so a tuner can write many candidate rows into one array::
 Controller state (``cstate``, float64[:data:`N_STATE`]): six blocks of 8
 (z, phi, theta, psi, x, y), each ``[r1, r2, zs1, zs2, zs3, y_prev, integral,
 e_prev]``: ITD state, stored LESO state, previous measurement, integral of the
-error and previous error (the PID/NLPID slots). The position blocks use only
-the last three. Then one block of :data:`AUX_STRIDE` (at :data:`AUX_OFF` = 48)
-for the actuator and sensor options, slots relative to it:
+error and previous error (the PID/NLPID slots). The position blocks use the
+last three (NLPID) or the observer slots (ADRC: the ESO of the axis). Then
+one block of :data:`AUX_STRIDE` (at :data:`AUX_OFF` = 48) for the actuator
+and sensor options, slots relative to it:
 
     [0]       started: 0 before the first step, 1 after (first-step handling:
               low-pass and ``itd_start = "output"`` initialisation)
@@ -73,7 +77,7 @@ from typing import Any
 
 from .. import _jitcache  # noqa: F401  (the package-wide cache stamp, before any @njit)
 from ..params import N_PLANT
-from ..presets import IADRCUnit, LPIDUnit, NLPIDUnit
+from ..presets import IADRCUnit, LPIDUnit, NLPIDUnit, PositionADRCAxis
 from ..vocab import POSITION_CHANNELS, UNIT_CHANNELS
 
 # The codes stored in the header (controller kind, structural options) are the
@@ -117,7 +121,8 @@ POS_TILTCOMP = OPT_OFF + 6
 POS_FF = OPT_OFF + 7
 O_YAWERR = OPT_OFF + 8
 O_ITDFF = OPT_OFF + 9
-N_PARAMS = OPT_OFF + 10
+POS_CTRL = OPT_OFF + 10
+N_PARAMS = OPT_OFF + 11
 
 #: Names of the option slots O_MIXER .. O_MTAU (param_layout: "options.<name>").
 OPTION_SLOT_NAMES = ("options.mixer", "options.observer_input", "options.itd_start",
@@ -137,13 +142,17 @@ P_KP, P_KD, P_KI, P_ILIM, P_UMIN, P_UMAX = 0, 1, 2, 3, 4, 5
 N_K11, N_K12, N_K21, N_K22, N_K31, N_K32 = 0, 1, 2, 3, 4, 5
 N_MU1, N_MU2, N_MU3, N_A1, N_A2, N_A3 = 6, 7, 8, 9, 10, 11
 N_ILIM, N_UMIN, N_UMAX = 12, 13, 14
+# slots inside an ADRC x-y block (PositionADRCAxis field order)
+X_WO, X_B0, X_KP, X_KD, X_UMIN, X_UMAX = 0, 1, 2, 3, 4, 5
 
 UNIT_FIELDS = {
     "iadrc": tuple(f.name for f in fields(IADRCUnit)),
     "lpid": tuple(f.name for f in fields(LPIDUnit)),
     "nlpid": tuple(f.name for f in fields(NLPIDUnit)),
 }
-POSITION_FIELDS = tuple(f.name for f in fields(NLPIDUnit))
+#: Fields of a position block per x-y controller (``[position] controller``).
+POSITION_FIELDS = {"nlpid": tuple(f.name for f in fields(NLPIDUnit)),
+                   "adrc": tuple(f.name for f in fields(PositionADRCAxis))}
 
 
 def _check_slots() -> None:
@@ -159,7 +168,9 @@ def _check_slots() -> None:
                   "alpha2": N_A2, "alpha3": N_A3, "int_limit": N_ILIM, "u_min": N_UMIN,
                   "u_max": N_UMAX},
     }
-    for kind, names in UNIT_FIELDS.items():
+    expect["adrc"] = {"omega_o": X_WO, "b0": X_B0, "kp": X_KP, "kd": X_KD, "u_min": X_UMIN,
+                      "u_max": X_UMAX}
+    for kind, names in (*UNIT_FIELDS.items(), ("adrc", POSITION_FIELDS["adrc"])):
         got = {n: i for i, n in enumerate(names)}
         if got != expect[kind] or len(names) > UNIT_STRIDE:
             raise RuntimeError(f"{kind} slot constants do not match the preset dataclass order")

@@ -1,7 +1,8 @@
-"""The x-y outer loop: NLPIDs without observer and the tilt inversion.
+"""The x-y outer loop: NLPIDs without observer or an ADRC per axis, and the tilt inversion.
 
 Each axis is an NLPID (:func:`iadrc.control.pid.pid_step`, eq. (5) gain law)
-on the NED position error, e.g. e_x = x_ref - x, whose output is a desired NED
+on the NED position error, e.g. e_x = x_ref - x, or (``[position] controller
+= "adrc"``) an ADRC (:func:`adrc_axis`, below); either outputs a desired NED
 acceleration a_x (m/s^2). Near hover with thrust f_t ~ m g along -z_body, the
 Z-Y-X rotation of eq. (2) gives the earth-frame accelerations
 (R third column times -f_t/m)::
@@ -40,6 +41,24 @@ of the measured position, and v_ref, a_ref come from
 e_d = (e(k) - e(k-1))/T (which carries the reference's velocity, differenced
 at first order, but no acceleration).
 
+ADRC x-y (``controller = "adrc"``, :class:`iadrc.presets.PositionADRCAxis`):
+each axis is modelled as x'' = f + b0 a, the desired acceleration a being the
+virtual input and f the total disturbance (wind, the attitude loop's lag, the
+small-angle model's error). The units' linear ESO (eq. 4, all poles at
+-omega_o; :mod:`iadrc.control.leso`, the discretisation of ``[options]
+observer``) on the measured position x[0] (x[1]) estimates (z1, z2, z3) of
+(x, x', f), and::
+
+    a = (kp (x_ref - z1) + kd (v_ref - z2) + a_ref - z3) / b0,  limited to [u_min, u_max]
+
+with v_ref, a_ref from :func:`reference_rates` under ``feedforward`` and 0
+without (the derivative then acts on the estimated velocity alone). With an
+exact model (f constant, the attitude loop instantaneous) the closed loop is
+e'' + kd e' + kp e = 0 and a steady force is rejected without an integrator.
+The ESO then advances with the acceleration the tilt limit let through:
+a - (the acceleration the limit removed, :func:`tilt_saturation`'s da), so a
+clipped axis does not wind the estimate up (the ADRC's anti-windup).
+
 Why the reference's derivatives are differenced from its samples inside the
 controller, rather than handed in by the simulator beside ``ref``: the
 controller contract ``step(t, x, ref, cstate, cparams, cmd, sig)`` with
@@ -63,13 +82,14 @@ import math
 from numba import njit
 
 from ..model import ned_velocity
-from ..vocab import DERIV_ERROR
+from ..vocab import DERIV_ERROR, POSCTRL_ADRC
 from . import layout as _L
-from .layout import KERNEL
+from .layout import KERNEL, S_Z, X_B0, X_KD, X_KP, X_UMAX, X_UMIN, X_WO
+from .leso import leso_advance, leso_estimate
 from .pid import DERIV_GIVEN, pid_step_aw
 
-__all__ = ["tilt_from_acceleration", "tilt_saturation", "tilt_compensation",
-           "reference_rates", "position_step", "POS_AUX_STRIDE"]
+__all__ = ["tilt_from_acceleration", "tilt_saturation", "tilt_removed", "tilt_compensation",
+           "reference_rates", "adrc_axis", "position_step", "POS_AUX_STRIDE"]
 
 #: Slots of the position loop's block of the controller state (the ``aux``
 #: argument of :func:`position_step`; ``A_POSHOLD`` .. ``A_NREF`` of
@@ -122,12 +142,36 @@ def tilt_from_acceleration(ax, ay, psi, g, tilt_max):  # pragma: no cover - comp
 
 
 @njit(**KERNEL)
-def tilt_saturation(ax, ay, psi, g, tilt_max):  # pragma: no cover - compiled
-    """Direction in which the tilt limit clipped each axis' acceleration.
+def tilt_removed(ax, ay, psi, g, tilt_max):  # pragma: no cover - compiled
+    """The accelerations the tilt limit removed from (a_x, a_y).
 
     The tilt the limit removed, (dphi, dtheta) = raw - clipped, mapped back
     through the small-angle model (module docstring):
     da_x = -g (dtheta cos psi + dphi sin psi), da_y = g (dphi cos psi - dtheta sin psi).
+
+    Parameters
+    ----------
+    ax, ay, psi, g, tilt_max : float
+        As :func:`tilt_from_acceleration` (m/s^2, m/s^2, rad, m/s^2, rad).
+
+    Returns
+    -------
+    (float, float)
+        ``(da_x, da_y)`` in m/s^2; exactly (0, 0) when nothing was clipped.
+    """
+    phr, thr = _tilt_raw(ax, ay, psi, g)
+    dphi = phr - _clip(phr, tilt_max)
+    dth = thr - _clip(thr, tilt_max)
+    c = math.cos(psi)
+    s = math.sin(psi)
+    return -g * (dth * c + dphi * s), g * (dphi * c - dth * s)
+
+
+@njit(**KERNEL)
+def tilt_saturation(ax, ay, psi, g, tilt_max):  # pragma: no cover - compiled
+    """Direction in which the tilt limit clipped each axis' acceleration.
+
+    From the accelerations the limit removed (:func:`tilt_removed`).
 
     Parameters
     ----------
@@ -142,13 +186,7 @@ def tilt_saturation(ax, ay, psi, g, tilt_max):  # pragma: no cover - compiled
         tilt is then exactly 0; or an axis' share below ``_SAT_TOL`` = 1e-9
         of the removed acceleration, the rounding of cos(pi/2) != 0).
     """
-    phr, thr = _tilt_raw(ax, ay, psi, g)
-    dphi = phr - _clip(phr, tilt_max)
-    dth = thr - _clip(thr, tilt_max)
-    c = math.cos(psi)
-    s = math.sin(psi)
-    dax = -g * (dth * c + dphi * s)
-    day = g * (dphi * c - dth * s)
+    dax, day = tilt_removed(ax, ay, psi, g, tilt_max)
     tol = _SAT_TOL * (abs(dax) + abs(day))
     sx = 1.0 if dax > tol else (-1.0 if dax < -tol else 0.0)
     sy = 1.0 if day > tol else (-1.0 if day < -tol else 0.0)
@@ -217,7 +255,41 @@ def reference_rates(r, r1, r2, n, T):  # pragma: no cover - compiled
 
 
 @njit(**KERNEL)
-def position_step(x, ref, sx, sy, px, py, T, g, tilt_max, ff, aux):  # noqa: E501  # pragma: no cover - compiled
+def adrc_axis(r, y, v_ref, a_ref, zs, p, T, mode):  # pragma: no cover - compiled
+    """The ADRC law of one horizontal axis at instant k (module docstring).
+
+    Parameters
+    ----------
+    r : float
+        Position reference, m.
+    y : float
+        Measured position, m.
+    v_ref, a_ref : float
+        The reference's velocity (m/s) and acceleration (m/s^2) fed forward
+        (0 without ``feedforward``).
+    zs : float64[3]
+        The axis' stored ESO state (:func:`iadrc.control.leso.leso_estimate`).
+    p : float64[16]
+        The axis' parameter block (:class:`iadrc.presets.PositionADRCAxis` order).
+    T : float
+        Period, s.
+    mode : int
+        Observer discretisation (``[options] observer``).
+
+    Returns
+    -------
+    (float, float, float, float)
+        ``(a, z1, z2, z3)``: the desired acceleration after its limits
+        (m/s^2) and the estimate of x (m), x' (m/s) and f (m/s^2).
+    """
+    z1, z2, z3 = leso_estimate(zs, y, p[X_WO], T, mode)
+    u0 = p[X_KP] * (r - z1) + p[X_KD] * (v_ref - z2) + a_ref
+    a = (u0 - z3) / p[X_B0]
+    return min(max(a, p[X_UMIN]), p[X_UMAX]), z1, z2, z3
+
+
+@njit(**KERNEL)
+def position_step(x, ref, sx, sy, px, py, T, g, tilt_max, ff, aux, ctrl, mode):  # noqa: E501  # pragma: no cover - compiled
     """One period of the position loop; writes phi_d, theta_d into ref[3], ref[4].
 
     Parameters
@@ -227,9 +299,11 @@ def position_step(x, ref, sx, sy, px, py, T, g, tilt_max, ff, aux):  # noqa: E50
     ref : float64[6]
         References; ref[0], ref[1] are the NED x, y setpoints (m).
     sx, sy : float64[8]
-        State blocks of the two axis NLPIDs.
+        State blocks of the two axes (NLPID slots, or the ESO in the observer
+        slots).
     px, py : float64[16]
-        NLPID parameter blocks (outputs in m/s^2).
+        Parameter blocks of the two axes (outputs in m/s^2): NLPIDUnit or
+        PositionADRCAxis order, as ``ctrl``.
     T : float
         Period, s.
     g : float
@@ -244,13 +318,35 @@ def position_step(x, ref, sx, sy, px, py, T, g, tilt_max, ff, aux):  # noqa: E50
         slots: tilt saturation directions of x and y at the last period; x
         references at k-1, k-2; y references at k-1, k-2; samples seen),
         updated in place.
+    ctrl : int
+        The x-y controller (:data:`iadrc.vocab.POSITION_CONTROLLERS` code).
+    mode : int
+        The ESO discretisation of the ADRC x-y (``[options] observer``).
 
     Returns
     -------
     (float, float, float, float)
         ``(a_x, a_y, phi_d, theta_d)``.
     """
-    if ff:
+    if ctrl == POSCTRL_ADRC:
+        vx, axf, vy, ayf = 0.0, 0.0, 0.0, 0.0
+        if ff:
+            n = int(aux[_NREF])
+            vx, axf = reference_rates(ref[0], aux[_X1], aux[_X2], n, T)
+            vy, ayf = reference_rates(ref[1], aux[_Y1], aux[_Y2], n, T)
+            aux[_X2] = aux[_X1]
+            aux[_X1] = ref[0]
+            aux[_Y2] = aux[_Y1]
+            aux[_Y1] = ref[1]
+            aux[_NREF] = float(min(n + 1, 2))
+        zx = sx[S_Z:S_Z + 3]
+        zy = sy[S_Z:S_Z + 3]
+        ax, x1, x2, x3 = adrc_axis(ref[0], x[0], vx, axf, zx, px, T, mode)
+        ay, y1, y2, y3 = adrc_axis(ref[1], x[1], vy, ayf, zy, py, T, mode)
+        dax, day = tilt_removed(ax, ay, x[8], g, tilt_max)
+        leso_advance(zx, x1, x2, x3, x[0], ax - dax, px[X_WO], T, px[X_B0], mode)
+        leso_advance(zy, y1, y2, y3, x[1], ay - day, py[X_WO], T, py[X_B0], mode)
+    elif ff:
         n = int(aux[_NREF])
         vx, axf = reference_rates(ref[0], aux[_X1], aux[_X2], n, T)
         vy, ayf = reference_rates(ref[1], aux[_Y1], aux[_Y2], n, T)

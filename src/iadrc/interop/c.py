@@ -59,7 +59,7 @@ from ..control.stepper import _check_step_work
 from ..errors import config_error
 from ..model import unmix_kernel
 from ..presets import as_preset
-from ..vocab import KINDS
+from ..vocab import KINDS, POSITION_CONTROLLERS
 from .cgen import Entry, translate
 
 if TYPE_CHECKING:
@@ -101,10 +101,13 @@ _ENTRIES = (
 )
 
 
-def _field_names(kind: str) -> list[str]:
-    """A C identifier for every slot of the parameter row (``unused_<i>`` for free ones)."""
+def _field_names(kind: str, position: str = "nlpid") -> list[str]:
+    """A C identifier for every slot of the parameter row (``unused_<i>`` for free ones).
+
+    ``position`` is the x-y controller, whose fields name the position blocks.
+    """
     names = [f"unused_{i}" for i in range(L.N_PARAMS)]
-    for name, i in param_layout(kind).items():
+    for name, i in param_layout(kind, position).items():
         names[i] = name.replace(".", "_")
     return names
 
@@ -220,7 +223,7 @@ def _comment(lines: list[str]) -> str:
 
 def _header(kind: str, row: np.ndarray, precision: str, prov: list[str], n_sig: int,
             gen_id: int) -> str:
-    names = _field_names(kind)
+    names = _field_names(kind, POSITION_CONTROLLERS[int(row[L.POS_CTRL])])
     fields = "\n".join(f"        iadrc_real {n};{' ' * max(1, 28 - len(n))}/* [{i}] "
                        f"= {float(row[i])!r} */" for i, n in enumerate(names))
     title = f"iadrc.h: the {kind.upper()} quadrotor controller as a C99 library."

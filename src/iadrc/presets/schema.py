@@ -92,7 +92,10 @@ any other file is loaded by path. Schema::
                                  # (second-order backward differences of the reference
                                  # samples) fed forward; the derivative term then acts on
                                  # v_ref - v, v the measured NED velocity
-    [position.x]                 # and [position.y]: NLPID keys as above; output an
+    controller = "nlpid"         # optional: the x-y controller, "nlpid" (the keys of
+                                 # [nlpid.z] in [position.x]) or "adrc" (an ESO per axis:
+                                 # keys omega_o, b0, kp, kd, u_min, u_max; PositionADRCAxis)
+    [position.x]                 # and [position.y]: the controller's keys; output an
     k11 = ...                    # acceleration in m/s^2 (u_min/u_max limit it)
 
 Each of ``iadrc``, ``lpid``, ``nlpid`` and ``position`` may be left out of a
@@ -120,7 +123,7 @@ import tomli_w
 
 from ..errors import ConfigError, config_error
 from ..io import packaged_files, read_toml, resolve_named_file
-from ..vocab import OPTION_CHOICES, UNIT_CHANNELS
+from ..vocab import OPTION_CHOICES, POSITION_CONTROLLERS, UNIT_CHANNELS
 
 __all__ = [
     "OPTION_NUMBERS",
@@ -128,6 +131,8 @@ __all__ = [
     "IADRCUnit",
     "LPIDUnit",
     "NLPIDUnit",
+    "PositionADRCAxis",
+    "POSITION_AXIS",
     "Channels",
     "PositionLoop",
     "Preset",
@@ -330,6 +335,45 @@ class NLPIDUnit(_Numeric):
 
 
 @dataclass(frozen=True)
+class PositionADRCAxis(_Numeric):
+    """ADRC of one horizontal axis (``[position] controller = "adrc"``).
+
+    The axis model is x'' = f + b0 a, with a the desired NED acceleration
+    (m/s^2, the loop's virtual input) and f the total disturbance (wind,
+    the lag of the attitude loop, the small-angle model's error); a linear ESO
+    (eq. 4, all poles at -omega_o, discretised as the units' observer) estimates
+    x, x' and f, and the law is
+    a = (kp (x_ref - z1) + kd (v_ref - z2) + a_ref - z3) / b0, limited to
+    [u_min, u_max] (v_ref, a_ref the reference's rates with ``[position]
+    feedforward``, else 0; :mod:`iadrc.control.position`).
+
+    Parameters
+    ----------
+    omega_o : float
+        ESO bandwidth, rad/s (> 0).
+    b0 : float
+        Input gain (> 0), m/s^2 of x'' per m/s^2 of a (1 in the small-angle model).
+    kp : float
+        Position gain (>= 0), 1/s^2.
+    kd : float
+        Velocity gain (>= 0), 1/s.
+    u_min, u_max : float
+        Limits on a, m/s^2 (default unbounded).
+    """
+
+    omega_o: float = _num("pos", "rad/s")
+    b0: float = _num("pos", "")
+    kp: float = _num("nonneg", "1/s^2")
+    kd: float = _num("nonneg", "1/s")
+    u_min: float = _num("limit", "m/s^2", -_INF)
+    u_max: float = _num("limit", "m/s^2", _INF)
+
+
+#: The per-axis table of each x-y controller (``[position] controller``).
+POSITION_AXIS: dict[str, type] = {"nlpid": NLPIDUnit, "adrc": PositionADRCAxis}
+
+
+@dataclass(frozen=True)
 class Channels:
     """One unit per channel: ``z``, ``phi``, ``theta``, ``psi``."""
 
@@ -384,12 +428,13 @@ class Channels:
 
 @dataclass(frozen=True)
 class PositionLoop:
-    """The x-y outer loop: an NLPID per axis (output m/s^2) and a tilt limit.
+    """The x-y outer loop: a controller per axis (output m/s^2) and a tilt limit.
 
     Parameters
     ----------
-    x, y : NLPIDUnit
-        Position NLPIDs (no observer); errors in m, outputs the desired NED
+    x, y : NLPIDUnit or PositionADRCAxis
+        Per axis, as ``controller`` says: position NLPIDs (no observer) or the
+        ADRC of :class:`PositionADRCAxis`; errors in m, outputs the desired NED
         accelerations a_x, a_y in m/s^2 (``u_min``/``u_max`` limit them).
     tilt_max_deg : float
         Limit on the derived |phi_d| and |theta_d|, degrees, in (0, 90). While
@@ -405,15 +450,27 @@ class PositionLoop:
         (:func:`iadrc.control.position.reference_rates`); the derivative term
         then acts on v_ref - v, v the measured NED velocity. Default False
         (derivative on the differenced error).
+    controller : {"nlpid", "adrc"}
+        The x-y controller (:data:`iadrc.vocab.POSITION_CONTROLLERS`); default
+        ``"nlpid"``.
     """
 
-    x: NLPIDUnit
-    y: NLPIDUnit
+    x: NLPIDUnit | PositionADRCAxis
+    y: NLPIDUnit | PositionADRCAxis
     tilt_max_deg: float
     tilt_compensation: bool = False
     feedforward: bool = False
+    controller: str = "nlpid"
 
     def __post_init__(self) -> None:
+        if self.controller not in POSITION_CONTROLLERS:
+            raise config_error("controller", self.controller,
+                               f"one of {list(POSITION_CONTROLLERS)}")
+        want = POSITION_AXIS[self.controller]
+        for axis in ("x", "y"):
+            if not isinstance(getattr(self, axis), want):
+                raise config_error(axis, getattr(self, axis),
+                                   f"a {want.__name__} (controller = {self.controller!r})")
         v = self.tilt_max_deg
         if isinstance(v, bool) or not isinstance(v, int | float) or not 0 < v < 90:
             raise config_error("tilt_max_deg", v, "an angle in (0, 90) degrees")
@@ -438,7 +495,7 @@ class PositionLoop:
         ConfigError
             On a missing or unknown key or an invalid value, naming its path.
         """
-        known = ["tilt_max_deg", "x", "y", *_POSITION_FLAGS]
+        known = ["tilt_max_deg", "controller", "x", "y", *_POSITION_FLAGS]
         if not isinstance(data, dict):
             raise config_error(where, data, f"a table with keys {known}")
         for key in data:
@@ -447,11 +504,15 @@ class PositionLoop:
         for key in ("x", "y", "tilt_max_deg"):
             if key not in data:
                 raise config_error(f"{where}.{key}", "<missing>", "a required key")
-        x = NLPIDUnit.from_dict(data["x"], f"{where}.x")
-        y = NLPIDUnit.from_dict(data["y"], f"{where}.y")
+        ctrl = data.get("controller", "nlpid")
+        if not isinstance(ctrl, str) or ctrl not in POSITION_CONTROLLERS:
+            raise config_error(f"{where}.controller", ctrl, f"one of {list(POSITION_CONTROLLERS)}")
+        axis_cls = POSITION_AXIS[ctrl]
+        x = axis_cls.from_dict(data["x"], f"{where}.x")
+        y = axis_cls.from_dict(data["y"], f"{where}.y")
         flags = {k: data[k] for k in _POSITION_FLAGS if k in data}
         try:
-            return cls(x, y, data["tilt_max_deg"], **flags)
+            return cls(x, y, data["tilt_max_deg"], controller=ctrl, **flags)
         except ConfigError as exc:
             raise ConfigError(f"{where}.{exc}") from None
 
@@ -462,6 +523,8 @@ class PositionLoop:
         reads back the same).
         """
         out: dict[str, Any] = {"tilt_max_deg": self.tilt_max_deg}
+        if self.controller != "nlpid":
+            out["controller"] = self.controller
         out.update({k: True for k in _POSITION_FLAGS if getattr(self, k)})
         out.update({"x": self.x.to_dict(), "y": self.y.to_dict()})
         return out

@@ -1,0 +1,193 @@
+"""The ADRC x-y controller (``[position] controller = "adrc"``, issue 11 item 1).
+
+Checked against references written here, not the package's kernels:
+
+* the law and the current-estimator ESO step by hand (gains from the pole
+  placement (z - exp(-w_o T))^3, Miklosovic, Radke and Gao 2006);
+* in closed loop on an exactly discretised double integrator x'' = d + a
+  (ZOH, written out below): a constant disturbance is rejected without an
+  integrator and z3 converges to it; a ramp is followed with zero steady
+  error with the reference's rate fed forward, and with the closed-form
+  error kd v / kp without it;
+* the ESO advances with the acceleration the tilt limit let through;
+* the preset keys: validation naming the key, round trip, the forward-Euler
+  limit, the layout names.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from iadrc.control import layout as L
+from iadrc.control import make_controller, pack_params, param_layout, preset_with, unpack_params
+from iadrc.control.leso import leso_advance
+from iadrc.control.position import POS_AUX_STRIDE, adrc_axis, position_step
+from iadrc.errors import ConfigError
+from iadrc.presets import PositionADRCAxis, PositionLoop, as_preset
+from iadrc.vocab import OBSERVER_CURRENT, POSCTRL_ADRC
+
+T = 0.01
+G = 9.81
+DEG = math.pi / 180.0
+AXIS = {"omega_o": 6.0, "b0": 1.0, "kp": 2.25, "kd": 3.0, "u_min": -3.0, "u_max": 3.0}
+
+
+def adrc_preset(base="tuned", **more):
+    vals = {"position.controller": "adrc", "position.x": dict(AXIS), "position.y": dict(AXIS)}
+    vals.update(more)
+    return preset_with(base, "lpid", vals, name="adrc-xy")
+
+
+def _block(p):
+    out = np.zeros(L.UNIT_STRIDE)
+    for j, k in enumerate(("omega_o", "b0", "kp", "kd", "u_min", "u_max")):
+        out[j] = p[k]
+    return out
+
+
+def _gains(wo):
+    """(L1, L2, L3) of (z - c)^3, c = exp(-w_o T), for Phi = [[1,T,T^2/2],[0,1,T],[0,0,1]]."""
+    c = math.exp(-wo * T)
+    return 1 - c**3, 3 * (1 - c) ** 2 * (1 + c) / (2 * T), (1 - c) ** 3 / T**2
+
+
+def test_the_law_and_the_estimate_by_hand():
+    p = dict(AXIS, b0=0.8, u_min=-50.0, u_max=50.0)
+    zs = np.array([0.3, -0.2, 0.5])
+    r, y, v_ref, a_ref = 1.0, 0.35, 0.4, 0.1
+    l1, l2, l3 = _gains(p["omega_o"])
+    e = y - zs[0]
+    z = (zs[0] + l1 * e, zs[1] + l2 * e, zs[2] + l3 * e)
+    a = (p["kp"] * (r - z[0]) + p["kd"] * (v_ref - z[1]) + a_ref - z[2]) / p["b0"]
+    got = adrc_axis(r, y, v_ref, a_ref, zs, _block(p), T, OBSERVER_CURRENT)
+    np.testing.assert_allclose(got, (a, *z), rtol=1e-13, atol=1e-15)
+    # the limits
+    p2 = dict(p, u_max=a - 0.5)
+    assert adrc_axis(r, y, v_ref, a_ref, zs, _block(p2), T, OBSERVER_CURRENT)[0] == a - 0.5
+    p3 = dict(p, u_min=a + 1.0, u_max=a + 2.0)
+    assert adrc_axis(r, y, v_ref, a_ref, zs, _block(p3), T, OBSERVER_CURRENT)[0] == a + 1.0
+
+
+def _double_integrator(ref, vref, d, p, steps, ff):
+    """Closed loop of the axis law on x'' = d + a, exactly discretised (ZOH over T)."""
+    blk = _block(p)
+    x, v = 0.0, 0.0
+    zs = np.array([0.0, 0.0, 0.0])
+    out = np.zeros((steps, 4))
+    for k in range(steps):
+        a, z1, z2, z3 = adrc_axis(ref[k], x, vref[k] if ff else 0.0, 0.0, zs, blk, T,
+                                  OBSERVER_CURRENT)
+        leso_advance(zs, z1, z2, z3, x, a, p["omega_o"], T, p["b0"], OBSERVER_CURRENT)
+        out[k] = (x, v, z3, a)
+        acc = d + a
+        x, v = x + T * v + 0.5 * T * T * acc, v + T * acc
+    return out
+
+
+def test_a_constant_disturbance_is_rejected_without_an_integrator():
+    p = dict(AXIS, u_min=-math.inf, u_max=math.inf)
+    steps = 3000
+    out = _double_integrator(np.ones(steps), np.zeros(steps), 0.7, p, steps, ff=False)
+    assert out[-1, 0] == pytest.approx(1.0, abs=1e-9)
+    assert out[-1, 2] == pytest.approx(0.7, abs=1e-9)      # z3 -> d
+    assert out[-1, 3] == pytest.approx(-0.7, abs=1e-9)     # a cancels it
+    # the closed loop e'' + kd e' + kp e = 0 has real poles (-1.5, double): no overshoot
+    # beyond what the observer's transient adds (a few per cent)
+    assert out[:, 0].max() < 1.05
+
+
+def test_a_ramp_is_followed_with_its_rate_fed_forward():
+    p = dict(AXIS, u_min=-math.inf, u_max=math.inf)
+    steps = 3000
+    t = np.arange(steps) * T
+    vel = 0.5
+    ff = _double_integrator(vel * t, np.full(steps, vel), 0.2, p, steps, ff=True)
+    plain = _double_integrator(vel * t, np.full(steps, vel), 0.2, p, steps, ff=False)
+    assert vel * t[-1] - ff[-1, 0] == pytest.approx(0.0, abs=1e-6)
+    # without it the steady state has z2 = v and kp e = kd v: e = kd v / kp (closed form)
+    assert vel * t[-1] - plain[-1, 0] == pytest.approx(p["kd"] * vel / p["kp"], rel=1e-6)
+
+
+def test_the_observer_advances_with_the_acceleration_the_tilt_limit_let_through():
+    pre = adrc_preset("paper", **{"position.tilt_max_deg": 10.0})
+    row = pack_params("lpid", pre, T=T, position_loop=True)
+    px = row[L.POS_OFF:L.POS_OFF + L.UNIT_STRIDE].copy()
+    py = row[L.POS_OFF + L.UNIT_STRIDE:L.POS_OFF + 2 * L.UNIT_STRIDE].copy()
+    assert row[L.POS_CTRL] == POSCTRL_ADRC
+    x = np.zeros(12)
+    ref = np.array([10.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    sx, sy = np.zeros(8), np.zeros(8)
+    aux = np.zeros(POS_AUX_STRIDE)
+    ax, ay, _, theta_d = position_step(x, ref, sx, sy, px, py, T, G, row[L.POS_TILT], False,
+                                       aux, POSCTRL_ADRC, OBSERVER_CURRENT)
+    assert ax == 3.0                                   # u_max
+    assert theta_d == pytest.approx(-10.0 * DEG)       # the tilt limit: 3/g is 17 degrees
+    # the estimate at k = 0 (y = z1 = 0: no innovation) is 0; the prediction for k + 1
+    # uses a = -g theta_d = g * 10 degrees, not the 3 m/s^2 asked for
+    a_through = G * 10.0 * DEG
+    np.testing.assert_allclose(sx[L.S_Z:L.S_Z + 3],
+                               [0.5 * T * T * a_through, T * a_through, 0.0], rtol=1e-12)
+    np.testing.assert_allclose(sy[L.S_Z:L.S_Z + 3], 0.0, atol=0.0)
+    assert ay == 0.0
+
+
+def test_preset_keys_validation_and_round_trip():
+    pre = adrc_preset()
+    assert pre.position.controller == "adrc"
+    assert isinstance(pre.position.x, PositionADRCAxis)
+    d = pre.to_dict()["position"]
+    assert d["controller"] == "adrc"
+    assert as_preset("tuned").to_dict()["position"].get("controller") is None  # default unwritten
+    lay = param_layout("lpid", "adrc")
+    for axis in ("x", "y"):
+        for j, f in enumerate(("omega_o", "b0", "kp", "kd", "u_min", "u_max")):
+            assert lay[f"{axis}.{f}"] == L.POS_OFF + (axis == "y") * L.UNIT_STRIDE + j
+    assert "x.k11" not in lay
+    assert "x.k11" in param_layout("lpid")
+    row = pack_params("iadrc", pre, position_loop=True)
+    back = unpack_params("iadrc", row, base=pre)
+    assert back.position == pre.position
+    assert pack_params("iadrc", back, position_loop=True).tobytes() == row.tobytes()
+    # a row of the other x-y controller does not unpack onto this base
+    with pytest.raises(ConfigError, match="position.controller"):
+        unpack_params("iadrc", pack_params("iadrc", "tuned", position_loop=True), base=pre)
+
+
+@pytest.mark.parametrize(("values", "key"), [
+    ({"position.controller": "pid"}, "position.controller"),
+    ({"position.controller": "adrc"}, "position.x.k11"),                 # NLPID keys left
+    ({"position.controller": "adrc", "position.x": {**AXIS, "omega_o": 0.0},
+      "position.y": dict(AXIS)}, "position.x.omega_o"),
+    ({"position.controller": "adrc", "position.x": {**AXIS, "kd": -1.0},
+      "position.y": dict(AXIS)}, "position.x.kd"),
+    ({"position.controller": "adrc", "position.x": dict(AXIS),
+      "position.y": {k: v for k, v in AXIS.items() if k != "b0"}}, "position.y.b0"),
+])
+def test_bad_adrc_xy_keys_are_named(values, key):
+    with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+        preset_with("tuned", "lpid", values)
+
+
+def test_forward_euler_xy_observer_beyond_its_limit_is_refused():
+    ok = adrc_preset(**{"options.observer": "euler"})
+    pack_params("lpid", ok, T=T, position_loop=True)     # w_o T = 0.06
+    fast = {**AXIS, "omega_o": 250.0}
+    bad = adrc_preset(**{"options.observer": "euler", "position.x": fast})
+    with pytest.raises(ConfigError, match=r"position\.x\.omega_o"):
+        pack_params("lpid", bad, T=T, position_loop=True)
+    # the same row written directly: NaN commands (reported as nonfinite_command)
+    row = pack_params("lpid", ok, T=T, position_loop=True)
+    row[L.POS_OFF + L.X_WO] = 250.0
+    step = make_controller("lpid", ok, T=T, position_loop=True)
+    step.params[:] = row
+    cmd = step.step(np.zeros(12), np.zeros(6))
+    assert np.isnan(cmd).all()
+
+
+def test_position_loop_dataclass_refuses_a_mismatched_axis():
+    x = PositionADRCAxis(**AXIS)
+    with pytest.raises(ConfigError, match="x"):
+        PositionLoop(as_preset("tuned").position.x, x, 20.0, controller="adrc")
