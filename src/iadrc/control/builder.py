@@ -42,7 +42,7 @@ from numba import njit
 from .. import defaults, validate
 from ..errors import config_error
 from ..params import PARAM_INDEX, QuadrotorParams
-from ..presets import Preset, as_preset
+from ..presets import PositionADRCAxis, Preset, as_preset
 from ..presets.schema import OPTION_NUMBERS
 from ..sim.controller import CompiledController
 from ..vocab import KINDS, OPTION_CHOICES, POSITION_CONTROLLERS, UNIT_CHANNELS, option_code
@@ -234,7 +234,7 @@ def pack_params(
     if pre.position is not None:
         ctrl = pre.position.controller
         for a, ax in enumerate((pre.position.x, pre.position.y)):
-            if ctrl == "adrc":
+            if isinstance(ax, PositionADRCAxis):
                 check_observer(int(row[L.H_OBS]), ax.omega_o, T, f"position.{'xy'[a]}.omega_o")
             for j, f in enumerate(L.POSITION_FIELDS[ctrl]):
                 row[L.POS_OFF + a * L.UNIT_STRIDE + j] = getattr(ax, f)

@@ -370,7 +370,8 @@ class PositionADRCAxis(_Numeric):
 
 
 #: The per-axis table of each x-y controller (``[position] controller``).
-POSITION_AXIS: dict[str, type] = {"nlpid": NLPIDUnit, "adrc": PositionADRCAxis}
+POSITION_AXIS: dict[str, type[NLPIDUnit] | type[PositionADRCAxis]] = {
+    "nlpid": NLPIDUnit, "adrc": PositionADRCAxis}
 
 
 @dataclass(frozen=True)
