@@ -357,9 +357,9 @@ def simulate(
     )
 
 
-#: Sub-steps of one window of the compiled loop (about 0.1-0.3 s): between windows
+#: Sub-steps of one window of the compiled loop (about 25-75 ms): between windows
 #: Python runs, so Ctrl-C ends a long simulation within a fraction of a second.
-WINDOW_SUBSTEPS = 4e6
+WINDOW_SUBSTEPS = 1e6
 
 
 def _compiled_or_none(controller, T: float, world: World | None) -> CompiledController | None:
