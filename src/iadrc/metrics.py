@@ -46,7 +46,7 @@ from . import validate
 from .defaults import OPI_TERM_WEIGHTS, OPI_UNIT_WEIGHT, SETTLING_BAND
 from .errors import ConfigError, config_error
 from .io import read_toml
-from .vocab import UNIT_CHANNELS
+from .vocab import SCORED_CHANNELS, UNIT_CHANNELS
 
 __all__ = [
     "OPI_TERMS",
@@ -249,7 +249,8 @@ class OPIWeights:
     Parameters
     ----------
     unit : dict of str to float
-        ``gamma_hat_j`` for each unit j (keys among ``z, phi, theta, psi``).
+        ``gamma_hat_j`` for each unit j (keys among ``z, phi, theta, psi``,
+        and ``x, y``, the position loop's axes, which the defaults leave out).
     terms : dict of str to dict of str to float
         For each unit, ``{"uabs": gamma_1j, "usqr": gamma_2j, "itae": gamma_3j}``.
 
@@ -269,8 +270,8 @@ class OPIWeights:
         if not isinstance(self.unit, Mapping) or not self.unit:
             raise config_error("opi.unit", self.unit, f"a table of weights for {UNIT_CHANNELS}")
         for j, w in self.unit.items():
-            if j not in UNIT_CHANNELS:
-                raise config_error(f"opi.{j}", w, f"a unit among {list(UNIT_CHANNELS)}")
+            if j not in SCORED_CHANNELS:
+                raise config_error(f"opi.{j}", w, f"a unit among {list(SCORED_CHANNELS)}")
             validate.nonnegative(f"opi.{j}.weight", w)
         total = sum(self.unit.values())
         if abs(total - 1.0) > _SUM_TOL:
@@ -314,7 +315,7 @@ class OPIWeights:
             As for the class, with field names under ``where``.
         """
         if not isinstance(data, Mapping) or not data:
-            raise config_error(where, data, f"a table per unit among {list(UNIT_CHANNELS)}")
+            raise config_error(where, data, f"a table per unit among {list(SCORED_CHANNELS)}")
         unit: dict[str, float] = {}
         terms: dict[str, dict[str, float]] = {}
         for j, tab in data.items():

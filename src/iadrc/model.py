@@ -31,6 +31,7 @@ __all__ = [
     "WRENCH_NAMES",
     "DISTURBANCE_NAMES",
     "derivatives",
+    "thrust_ned",
     "rotor_speeds_to_wrench",
     "wrench_to_rotor_speeds",
     "derivatives_kernel",
@@ -246,6 +247,43 @@ def unmix_kernel(wrench, p, omega_out, saturated):  # pragma: no cover - compile
 def _derivatives_batch(xs, ws, ps, ds, out):  # pragma: no cover - compiled
     for i in range(xs.shape[0]):
         derivatives_kernel(xs[i], ws[i], ps[i], ds[i], out[i])
+
+
+@njit(cache=True, error_model="numpy")
+def _thrust_ned(f, ang, out):  # pragma: no cover - compiled
+    for i in range(f.shape[0]):
+        a = ang[i]
+        fx, fy, fz = ned_velocity(0.0, 0.0, -f[i], math.sin(a[0]), math.cos(a[0]),
+                                  math.sin(a[1]), math.cos(a[1]), math.sin(a[2]),
+                                  math.cos(a[2]))
+        out[i, 0] = fx
+        out[i, 1] = fy
+        out[i, 2] = fz
+
+
+def thrust_ned(f_t: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """The thrust force in the NED frame: R(phi, theta, psi) [0, 0, -f_t] (eq. 2).
+
+    Parameters
+    ----------
+    f_t : array_like, shape (...)
+        Total thrust, N (along -z of the body).
+    angles : array_like, shape (..., 3)
+        Euler angles ``[phi, theta, psi]``, rad.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3)
+        ``[F_x, F_y, F_z]`` in N, NED (the rotation of :func:`ned_velocity`).
+    """
+    f = np.asarray(f_t, dtype=np.float64)
+    ang = np.asarray(angles, dtype=np.float64)
+    shape = np.broadcast_shapes(f.shape, ang.shape[:-1])
+    ff = np.ascontiguousarray(np.broadcast_to(f, shape)).reshape(-1)
+    aa = np.ascontiguousarray(np.broadcast_to(ang, (*shape, 3))).reshape(-1, 3)
+    out = np.empty((ff.shape[0], 3))
+    _thrust_ned(ff, aa, out)
+    return out.reshape(*shape, 3)
 
 
 def _plant_array(params: QuadrotorParams | np.ndarray) -> np.ndarray:

@@ -27,6 +27,7 @@ __all__ = [
     "UNIT_CHANNELS",
     "ANGLE_CHANNELS",
     "POSITION_CHANNELS",
+    "SCORED_CHANNELS",
     "TRAJECTORY_CHANNELS",
     "STATE_INDEX",
     "WRENCH_INDEX",
@@ -94,6 +95,9 @@ UNIT_CHANNELS: Final = ("z", "phi", "theta", "psi")
 ANGLE_CHANNELS: Final = ("phi", "theta", "psi")
 #: The horizontal channels of the position loop.
 POSITION_CHANNELS: Final = ("x", "y")
+#: The channels the OPI (eq. 28) can score and the tuner can tune: the four units, and
+#: the horizontal axes of the position loop (scored only where it runs).
+SCORED_CHANNELS: Final = UNIT_CHANNELS + POSITION_CHANNELS
 #: The channels a trajectory (:mod:`iadrc.trajectory`) defines, in the order of its
 #: columns: the position (x, y, altitude z) and the heading psi (roll and pitch,
 #: which the position loop derives, left out).

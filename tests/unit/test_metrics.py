@@ -129,12 +129,23 @@ def test_opi_batch_and_diverged_run_scores_inf():
         ({"unit": {"z": 0.5, "phi": 0.4, "theta": 0.1, "psi": 0.1}}, "opi.weight"),
         ({"unit": {"z": 1.2, "phi": -0.2, "theta": 0.0, "psi": 0.0}}, "opi.phi.weight"),
         ({"unit": {"z": math.nan, "phi": 0.5, "theta": 0.25, "psi": 0.25}}, "opi.z.weight"),
-        ({"unit": {"x": 1.0}}, "opi.x"),
+        ({"unit": {"w": 1.0}}, "opi.w"),
+        ({"unit": {"x": 1.0}}, "opi.terms"),    # an axis of the position loop needs terms
     ],
 )
 def test_opi_unit_weights_validation(kwargs, field):
     with pytest.raises(ConfigError, match=rf"^{field} "):
         OPIWeights(**kwargs)
+
+
+def test_opi_weights_may_score_the_position_axes():
+    w = OPIWeights(unit={"x": 0.5, "y": 0.5},
+                   terms={"x": {"uabs": 0.0, "usqr": 0.0, "itae": 1.0},
+                          "y": {"uabs": 0.2, "usqr": 0.2, "itae": 0.6}})
+    terms = {"x": {"uabs": 1.0, "usqr": 1.0, "itae": 2.0},
+             "y": {"uabs": 3.0, "usqr": 5.0, "itae": 7.0}}
+    # 0.5 * 2 + 0.5 * (0.2 * 3 + 0.2 * 5 + 0.6 * 7)
+    assert opi(terms, w) == pytest.approx(1.0 + 0.5 * (0.6 + 1.0 + 4.2))
 
 
 def test_opi_term_weights_validation():

@@ -13,9 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from ..model import derivatives
+from ..model import derivatives, thrust_ned
 from ..params import QuadrotorParams
-from ..vocab import ANGLE_CHANNELS, CHANNELS, STATE_INDEX, WRENCH_INDEX
+from ..vocab import ANGLE_CHANNELS, CHANNELS, POSITION_CHANNELS, STATE_INDEX, WRENCH_INDEX
 from .result import SimResult
 
 __all__ = ["output", "reference", "effort", "total_disturbance", "to_display"]
@@ -71,9 +71,12 @@ def effort(res: SimResult, ch: str, hover: float | None = None) -> np.ndarray:
     Parameters
     ----------
     res : SimResult
-    ch : {"z", "phi", "theta", "psi"}
+    ch : {"z", "phi", "theta", "psi", "x", "y"}
         ``z`` gives the thrust deviation ``f_t - m g`` in N, the angles the
-        torques ``tau_x``, ``tau_y``, ``tau_z`` in N m (after rotor limits).
+        torques ``tau_x``, ``tau_y``, ``tau_z`` in N m (after rotor limits);
+        ``x``, ``y`` (the position loop's axes, which have no wrench channel
+        of their own) the horizontal NED component of the applied thrust,
+        ``R(phi, theta, psi) [0, 0, -f_t]`` (:func:`iadrc.model.thrust_ned`), N.
     hover : float, optional
         Nominal hover thrust ``m g`` subtracted for ``z``, N; pass the
         scenario's ``plant.hover_thrust`` (Table A's by default).
@@ -86,10 +89,11 @@ def effort(res: SimResult, ch: str, hover: float | None = None) -> np.ndarray:
     Raises
     ------
     KeyError
-        For ``x`` or ``y`` (no wrench channel of their own) or an unknown channel.
+        For an unknown channel.
     """
-    if _channel(ch) not in WRENCH_INDEX:
-        raise KeyError(f"channel {ch!r} has no applied wrench channel; use z, phi, theta or psi")
+    if _channel(ch) in POSITION_CHANNELS:
+        ang = res.states[:, :, STATE_INDEX["phi"]:STATE_INDEX["psi"] + 1]
+        return thrust_ned(res.commands[:, :, WRENCH_INDEX["z"]], ang)[..., STATE_INDEX[ch]]
     u = res.commands[:, :, WRENCH_INDEX[ch]]
     if ch == "z":
         return u - (QuadrotorParams().hover_thrust if hover is None else float(hover))

@@ -85,6 +85,7 @@ import numpy as np
 from ..analysis import check_unit, plant_gain
 from ..conditions import Conditions, Vehicle, load_conditions, load_vehicle
 from ..control import build_controller, pack_params, param_layout
+from ..defaults import OPI_TERM_WEIGHTS, OPI_UNIT_WEIGHT
 from ..errors import config_error
 from ..metrics import OPI_TERMS, OPIWeights, opi, opi_terms
 from ..presets import Preset
@@ -92,7 +93,7 @@ from ..scenarios import Scenario
 from ..sim import STATUS_NAMES, SimBounds, simulate
 from ..sim.rng import derive_seed
 from ..sim.signals import effort, output, reference
-from ..vocab import UNIT_CHANNELS
+from ..vocab import POSITION_CHANNELS, UNIT_CHANNELS
 from .risk import RiskMeasure, risk_of
 from .space import SearchSpace
 
@@ -134,20 +135,26 @@ def failed_draw_score(survived: np.ndarray) -> np.ndarray:
 def restrict_weights(weights: OPIWeights, units: tuple[str, ...]) -> OPIWeights:
     """The OPI weights of ``units`` only, unit weights rescaled to sum to 1.
 
+    A position axis (x, y) that ``weights`` does not name gets the default
+    weights of a unit (:data:`iadrc.defaults.OPI_UNIT_WEIGHT` of z, 0.25, and
+    :data:`iadrc.defaults.OPI_TERM_WEIGHTS`) before the rescaling, so that
+    ``--units x,y`` needs no weights file.
+
     Raises
     ------
     ConfigError
-        If ``weights`` gives no unit of ``units`` a positive weight.
+        If ``weights`` misses one of the four units of ``units``, or gives no
+        unit of ``units`` a positive weight.
     """
-    missing = [u for u in units if u not in weights.unit]
+    missing = [u for u in units if u not in weights.unit and u not in POSITION_CHANNELS]
     if missing:
         raise config_error(f"opi.{missing[0]}", "<missing>", "a weight for every tuned unit")
-    total = sum(weights.unit[u] for u in units)
+    unit = {u: weights.unit.get(u, OPI_UNIT_WEIGHT["z"]) for u in units}
+    terms = {u: dict(weights.terms.get(u, OPI_TERM_WEIGHTS)) for u in units}
+    total = sum(unit.values())
     if not total > 0:
-        raise config_error("opi.weight", {u: weights.unit[u] for u in units},
-                           "a positive weight for at least one tuned unit")
-    return OPIWeights(unit={u: weights.unit[u] / total for u in units},
-                      terms={u: dict(weights.terms[u]) for u in units})
+        raise config_error("opi.weight", unit, "a positive weight for at least one tuned unit")
+    return OPIWeights(unit={u: w / total for u, w in unit.items()}, terms=terms)
 
 
 def select_cases(scenario: Scenario, units: tuple[str, ...]) -> tuple[int, ...]:
@@ -326,11 +333,12 @@ class Objective:
                                                   for i, c in self.cases]))
         self._scheds = [scs[i].schedules()[c] for i, c in self.cases]
         self._hover = self.plant.hover_thrust
-        self._gain = {u: plant_gain(u, self.plant) for u in self.units}
-        lay = param_layout(kind)
+        inner = [u for u in self.units if u in UNIT_CHANNELS]
+        self._gain = {u: plant_gain(u, self.plant) for u in inner}
+        lay = param_layout(kind, space.position)
         self._stab_slots = {
             u: [lay[f"{u}.{f}"] for f in ("omega_o", "b0", "k11", "k12", "k21", "k22")]
-            for u in self.units
+            for u in inner
         } if kind == "iadrc" else {}
         ref_kind, ref_preset = reference if reference is not None else (kind, start)
         self.reference = (ref_kind, ref_preset)

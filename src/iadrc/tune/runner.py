@@ -54,7 +54,7 @@ from ..metrics import OPIWeights
 from ..presets import Preset, as_preset
 from ..progress import ProgressBar
 from ..scenarios import Scenario, load_scenario
-from ..vocab import UNIT_CHANNELS
+from ..vocab import POSITION_CHANNELS, SCORED_CHANNELS, UNIT_CHANNELS
 from .checkpoint import TUNING_ENTRIES, load_checkpoint, save_checkpoint
 from .objective import FEASIBLE_CAP, Objective
 from .risk import RiskMeasure
@@ -84,7 +84,9 @@ class TuneConfig:
         (``"tracking,disturbance"``): the OPI is then the mean of the
         per-scenario OPIs (see :mod:`iadrc.tune.objective`).
     units : tuple of str
-        Units whose parameters are tuned and scored (subset of z, phi, theta, psi).
+        Units whose parameters are tuned and scored (subset of z, phi, theta,
+        psi, and x, y: the position loop's axes, with the x-y controller of
+        the starting preset, on scenarios that fly the position loop).
     population : int
         Candidates per generation (>= 4).
     generations : int
@@ -279,13 +281,13 @@ def _units(units: Any) -> tuple[str, ...]:
         units = tuple(u.strip() for u in units.split(",") if u.strip())
     units = tuple(units)
     if not units:
-        raise config_error("units", units, f"a non-empty subset of {list(UNIT_CHANNELS)}")
+        raise config_error("units", units, f"a non-empty subset of {list(SCORED_CHANNELS)}")
     for u in units:
-        if u not in UNIT_CHANNELS:
-            raise config_error("units", u, f"units among {list(UNIT_CHANNELS)}")
+        if u not in SCORED_CHANNELS:
+            raise config_error("units", u, f"units among {list(SCORED_CHANNELS)}")
     if len(set(units)) != len(units):
         raise config_error("units", ",".join(units), "each unit at most once")
-    return tuple(u for u in UNIT_CHANNELS if u in units)
+    return tuple(u for u in SCORED_CHANNELS if u in units)
 
 
 def _weights(w: Any) -> OPIWeights:
@@ -329,9 +331,19 @@ def prepare(config: TuneConfig) -> _Setup:
         "tracking" if config.scenario is None else config.scenario)
     start = as_preset(config.preset)
     start.require(config.controller)
+    xy = [u for u in units if u in POSITION_CHANNELS]
+    if xy:
+        start.require("position")
+        flat = [sc for sc in scenarios if not sc.position_loop]
+        if flat:
+            raise config_error("units", ",".join(units),
+                               f"units x, y only on scenarios that fly the position loop "
+                               f"(position_loop = true, as trajectory); {flat[0].name!r} does not")
+    pos_ctrl = start.position.controller if start.position is not None else "nlpid"
     weights = _weights(config.weights)
     bounds = config.bounds if isinstance(config.bounds, Bounds) else load_bounds(config.bounds)
-    space = SearchSpace(config.controller, bounds.for_kind(config.controller, units))
+    space = SearchSpace(config.controller, bounds.for_kind(config.controller, units, pos_ctrl),
+                        pos_ctrl)
     reference = None
     if config.normalise is not None:
         rk, rp = config.normalise

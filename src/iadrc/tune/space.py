@@ -10,6 +10,14 @@ comments explain every number) has one table per controller kind and unit,
     b0 = { lower = 5.9e-4, upper = 5.9e-3, scale = "log" }
     alpha1 = [0.8, 1.2]                     # scale "lin" by default
 
+an optional ``[position.<controller>.<axis>]`` table per x-y controller
+(``nlpid``: :class:`iadrc.presets.NLPIDUnit` fields; ``adrc``:
+:class:`iadrc.presets.PositionADRCAxis`) and axis (``x``, ``y``), for
+``iadrc tune --units x,y``::
+
+    [position.adrc.x]
+    omega_o = [1.0, 30.0, "log"]
+
 and an optional ``[limits]`` table of :class:`iadrc.sim.SimBounds` fields that
 stop a diverging candidate's run early.
 
@@ -45,8 +53,9 @@ from ..control import param_layout
 from ..errors import ConfigError, config_error
 from ..io import read_toml
 from ..presets import IADRCUnit, LPIDUnit, NLPIDUnit
+from ..presets.schema import POSITION_AXIS
 from ..sim import SimBounds
-from ..vocab import UNIT_CHANNELS
+from ..vocab import POSITION_CHANNELS, SCORED_CHANNELS, UNIT_CHANNELS
 
 __all__ = ["KIND_UNITS", "ParamBound", "Bounds", "SearchSpace", "load_bounds", "default_bounds"]
 
@@ -117,7 +126,9 @@ class Bounds:
     ----------
     params : dict of str to tuple of ParamBound
         Per kind (``iadrc``, ``lpid``, ``nlpid``), the boxes in file order
-        (units z, phi, theta, psi first to last, fields in file order).
+        (units z, phi, theta, psi first to last, fields in file order); per
+        x-y controller (``position.nlpid``, ``position.adrc``) the boxes of
+        the axes x, y.
     limits : dict of str to float
         :class:`iadrc.sim.SimBounds` fields given in ``[limits]``.
     source : str
@@ -128,16 +139,30 @@ class Bounds:
     limits: dict[str, float]
     source: str = ""
 
-    def for_kind(self, kind: str, units: tuple[str, ...] = UNIT_CHANNELS) -> tuple[ParamBound, ...]:
-        """The boxes of one kind restricted to ``units``, in unit order z, phi, theta, psi."""
+    def for_kind(self, kind: str, units: tuple[str, ...] = UNIT_CHANNELS,
+                 position: str = "nlpid") -> tuple[ParamBound, ...]:
+        """The boxes of one kind restricted to ``units``, in unit order z, phi, theta, psi, x, y.
+
+        The boxes of x and y are those of the x-y controller ``position``
+        (``[position.<position>]``), whatever the kind.
+        """
         boxes = self.params.get(kind, ())
         out = tuple(b for u in UNIT_CHANNELS if u in units for b in boxes if b.unit == u)
+        xy = self.params.get(f"position.{position}", ())
+        out += tuple(b for u in POSITION_CHANNELS if u in units for b in xy if b.unit == u)
         if not out:
             raise config_error(
                 f"bounds.{kind}", "<missing>",
                 f"at least one bounded parameter for the units {list(units)} "
                 f"in {self.source or 'the bounds file'}",
             )
+        for u in POSITION_CHANNELS:
+            if u in units and not any(b.unit == u for b in out):
+                raise config_error(
+                    f"bounds.position.{position}.{u}", "<missing>",
+                    f"at least one bounded parameter for the tuned axis {u} of the "
+                    f"{position} x-y controller in {self.source or 'the bounds file'}",
+                )
         return out
 
     def sim_bounds(self, scenario_bounds: SimBounds) -> SimBounds:
@@ -154,7 +179,11 @@ class Bounds:
             sec: dict[str, Any] = {}
             for b in boxes:
                 sec.setdefault(b.unit, {})[b.field] = b.to_dict()
-            out[kind] = sec
+            head, _, ctrl = kind.partition(".")
+            if ctrl:
+                out.setdefault(head, {})[ctrl] = sec
+            else:
+                out[kind] = sec
         return out
 
 
@@ -195,13 +224,23 @@ _RULE_TEXT = {
 def _parse(data: Any, source: str) -> Bounds:
     if not isinstance(data, dict):
         raise config_error("bounds", data, "a table")
-    top = ("limits", *KIND_UNITS)
+    top = ("limits", *KIND_UNITS, "position")
     for key in data:
         if key not in top:
             raise config_error(f"bounds.{key}", data[key], f"a table among {list(top)}")
     limits = _limits(data.get("limits", {}))
     params = {kind: _kind_boxes(kind, ucls, data[kind])
               for kind, ucls in KIND_UNITS.items() if kind in data}
+    pos = data.get("position", {})
+    if not isinstance(pos, dict):
+        raise config_error("bounds.position", pos,
+                           f"a table of x-y controllers among {list(POSITION_AXIS)}")
+    for ctrl, sec in pos.items():
+        if ctrl not in POSITION_AXIS:
+            raise config_error(f"bounds.position.{ctrl}", sec,
+                               f"an x-y controller among {list(POSITION_AXIS)}")
+        params[f"position.{ctrl}"] = _kind_boxes(f"position.{ctrl}", POSITION_AXIS[ctrl], sec,
+                                                 POSITION_CHANNELS)
     return Bounds(params=params, limits=limits, source=source)
 
 
@@ -222,17 +261,18 @@ def _limits(data: Any) -> dict[str, float]:
     return limits
 
 
-def _kind_boxes(kind: str, ucls: type, sec: Any) -> tuple[ParamBound, ...]:
+def _kind_boxes(kind: str, ucls: type, sec: Any,
+                units: tuple[str, ...] = UNIT_CHANNELS) -> tuple[ParamBound, ...]:
     """The boxes of one kind's section ``{unit: {param: box}}``, in file order."""
     if not isinstance(sec, dict):
         raise config_error(f"bounds.{kind}", sec,
-                           f"a table of units among {list(UNIT_CHANNELS)}")
+                           f"a table of units among {list(units)}")
     meta = {f.name: f.metadata.get("rule") for f in fields(ucls)}
     boxes = []
     for unit, table in sec.items():
         where = f"bounds.{kind}.{unit}"
-        if unit not in UNIT_CHANNELS:
-            raise config_error(where, table, f"a unit among {list(UNIT_CHANNELS)}")
+        if unit not in units:
+            raise config_error(where, table, f"a unit among {list(units)}")
         if not isinstance(table, dict):
             raise config_error(where, table, "a table of parameter bounds")
         for name, spec in table.items():
@@ -294,10 +334,14 @@ class SearchSpace:
     kind : {"iadrc", "lpid", "nlpid"}
     params : tuple of ParamBound
         One per GA variable, in order.
+    position : {"nlpid", "adrc"}
+        The x-y controller, whose fields name the x, y parameters (default
+        ``"nlpid"``).
     """
 
     kind: str
     params: tuple[ParamBound, ...]
+    position: str = "nlpid"
 
     @property
     def n_var(self) -> int:
@@ -311,14 +355,14 @@ class SearchSpace:
 
     @property
     def units(self) -> tuple[str, ...]:
-        """Units that have at least one tuned parameter, in order z, phi, theta, psi."""
+        """Units that have at least one tuned parameter, in order z, phi, theta, psi, x, y."""
         have = {b.unit for b in self.params}
-        return tuple(u for u in UNIT_CHANNELS if u in have)
+        return tuple(u for u in SCORED_CHANNELS if u in have)
 
     @property
     def slots(self) -> np.ndarray:
         """Index of each variable in a parameter row (int array, shape (n_var,))."""
-        lay = param_layout(self.kind)
+        lay = param_layout(self.kind, self.position)
         return np.array([lay[n] for n in self.names], dtype=np.int64)
 
     @property
