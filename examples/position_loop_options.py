@@ -5,8 +5,9 @@ Runs the packaged ``trajectory`` (climbing helix in a steady wind) and
 and with the position loop's options switched on step by step (feedforward;
 then tilt compensation and an x-y integral k31 = 0.5; then the IADRC ITDs'
 reference-rate feedforward and the yaw error on the circle; then that
-feedforward for the derived attitude references too), and prints each
-run's status, x-y RMS error and LPID-normalised OPI.
+feedforward for the derived attitude references too; then the ADRC x-y in
+place of the NLPIDs, with either ITD feedforward), and prints each run's
+status, x-y RMS error and LPID-normalised OPI.
 
 Run::
 
@@ -33,15 +34,33 @@ STEPS: tuple[tuple[str, dict[str, object]], ...] = (
                                               "options.yaw_error": "shortest"}),
     ("+ ITD feedforward of phi_d, theta_d", {"options.itd_feedforward": "all"}),
 )
+#: The ADRC x-y of the ``tuned-path`` and ``robust-path`` presets (closed loop
+#: s^2 + 3 s + 2.25: a double pole at -1.5 rad/s; the ESO's three at -6 rad/s).
+ADRC_AXIS = {"omega_o": 6.0, "b0": 1.0, "kp": 2.25, "kd": 3.0, "u_min": -3.0, "u_max": 3.0}
+#: With the ADRC x-y instead of the NLPIDs: the options of the third step, then "all".
+ADRC_STEPS: tuple[tuple[str, dict[str, object]], ...] = (
+    ("ADRC x-y, ITD feedforward", {"position.controller": "adrc",
+                                   "position.x": dict(ADRC_AXIS),
+                                   "position.y": dict(ADRC_AXIS),
+                                   "options.itd_feedforward": "reference"}),
+    ("ADRC x-y, ITD feedforward all", {"options.itd_feedforward": "all"}),
+)
 
 
 def variants(base: str) -> list[Preset]:
-    """The preset as shipped and with the options of :data:`STEPS` added one by one."""
+    """The preset as shipped and with the options of :data:`STEPS` added one by one.
+
+    Then the ADRC x-y of :data:`ADRC_STEPS` (the same options, the integral left out).
+    """
     out = [as_preset(base)]
     values: dict[str, object] = {}
     for label, more in STEPS:
         values.update(more)
         # the position keys and options do not depend on the kind the short names use
+        out.append(preset_with(base, "lpid", values, name=f"{base} {label}"))
+    values = {k: v for k, v in values.items() if not k.startswith(("x.", "y."))}
+    for label, more in ADRC_STEPS:
+        values.update(more)
         out.append(preset_with(base, "lpid", values, name=f"{base} {label}"))
     return out
 

@@ -44,7 +44,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--alpha", type=float, default=0.9,
                    help="CVaR level: the mean of the worst 1 - alpha of the draws (default 0.9)")
     p.add_argument("--units", default="z,phi,theta,psi",
-                   help="comma-separated units to tune and score (default z,phi,theta,psi)")
+                   help="comma-separated units to tune and score, among z, phi, theta, psi and "
+                   "x, y (the position loop's axes, on scenarios that fly it; the x-y gains of "
+                   "the preset's x-y controller) (default z,phi,theta,psi)")
     p.add_argument("--population", type=int, default=50, help="candidates per generation (50)")
     p.add_argument("--generations", type=int, default=50,
                    help="generations including the initial one (50)")
