@@ -5,9 +5,12 @@ Runs the packaged ``trajectory`` (climbing helix in a steady wind) and
 and with the position loop's options switched on step by step (feedforward;
 then tilt compensation and an x-y integral k31 = 0.5; then the IADRC ITDs'
 reference-rate feedforward and the yaw error on the circle; then that
-feedforward for the derived attitude references too; then the ADRC x-y in
-place of the NLPIDs, with either ITD feedforward), and prints each run's
-status, x-y RMS error and LPID-normalised OPI.
+feedforward for the derived attitude references too; then the
+differential-flatness feedforward; then the ADRC x-y in place of the NLPIDs,
+without and with flatness), and prints each run's status, x-y RMS error and
+LPID-normalised OPI. ``robust`` with every step of :data:`STEPS` is the
+``robust-path`` preset, ``tuned`` with both of :data:`ADRC_STEPS` is
+``tuned-path``.
 
 Run::
 
@@ -33,17 +36,19 @@ STEPS: tuple[tuple[str, dict[str, object]], ...] = (
     ("+ ITD feedforward, yaw on the circle", {"options.itd_feedforward": "reference",
                                               "options.yaw_error": "shortest"}),
     ("+ ITD feedforward of phi_d, theta_d", {"options.itd_feedforward": "all"}),
+    ("+ flatness", {"position.flatness": True}),    # robust-path
 )
 #: The ADRC x-y of the ``tuned-path`` and ``robust-path`` presets (closed loop
 #: s^2 + 3 s + 2.25: a double pole at -1.5 rad/s; the ESO's three at -6 rad/s).
 ADRC_AXIS = {"omega_o": 6.0, "b0": 1.0, "kp": 2.25, "kd": 3.0, "u_min": -3.0, "u_max": 3.0}
-#: With the ADRC x-y instead of the NLPIDs: the options of the third step, then "all".
+#: With the ADRC x-y instead of the NLPIDs (the options of the third step), then flatness.
 ADRC_STEPS: tuple[tuple[str, dict[str, object]], ...] = (
     ("ADRC x-y, ITD feedforward", {"position.controller": "adrc",
                                    "position.x": dict(ADRC_AXIS),
                                    "position.y": dict(ADRC_AXIS),
-                                   "options.itd_feedforward": "reference"}),
-    ("ADRC x-y, ITD feedforward all", {"options.itd_feedforward": "all"}),
+                                   "options.itd_feedforward": "reference",
+                                   "position.flatness": False}),
+    ("ADRC x-y, ITD feedforward, flatness", {"position.flatness": True}),    # tuned-path
 )
 
 

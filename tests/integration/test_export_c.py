@@ -262,7 +262,8 @@ ADRC_XY = {"position.controller": "adrc",
 
 
 @pytest.mark.parametrize(("kind", "options"), [
-    ("iadrc", {k: v for k, v in ALL_OPTIONS.items() if k[:2] not in ("x.", "y.")}),
+    ("iadrc", {**{k: v for k, v in ALL_OPTIONS.items() if k[:2] not in ("x.", "y.")},
+               "position.flatness": True}),
     ("lpid", {}),
 ])
 def test_the_c_adrc_xy_flies_as_the_kernels_do(kind, options, libdir):

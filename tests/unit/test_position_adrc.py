@@ -122,7 +122,8 @@ def test_the_observer_advances_with_the_acceleration_the_tilt_limit_let_through(
     sx, sy = np.zeros(8), np.zeros(8)
     aux = np.zeros(POS_AUX_STRIDE)
     ax, ay, _, theta_d = position_step(x, ref, sx, sy, px, py, T, G, row[L.POS_TILT], False,
-                                       aux, POSCTRL_ADRC, OBSERVER_CURRENT)
+                                       aux, POSCTRL_ADRC, OBSERVER_CURRENT, False,
+                                       np.zeros(8))
     assert ax == 3.0                                   # u_max
     assert theta_d == pytest.approx(-10.0 * DEG)       # the tilt limit: 3/g is 17 degrees
     # the estimate at k = 0 (y = z1 = 0: no innovation) is 0; the prediction for k + 1
@@ -191,3 +192,76 @@ def test_position_loop_dataclass_refuses_a_mismatched_axis():
     x = PositionADRCAxis(**AXIS)
     with pytest.raises(ConfigError, match="x"):
         PositionLoop(as_preset("tuned").position.x, x, 20.0, controller="adrc")
+
+
+# --- differential flatness ([position] flatness) -------------------------------------
+
+
+@pytest.mark.parametrize(("a", "psi_deg", "expected_deg"), [
+    ((0.0, 0.0, 0.0), 0.0, (0.0, 0.0)),
+    ((G, 0.0, 0.0), 0.0, (0.0, -45.0)),          # nose down towards +x
+    ((0.0, G, 0.0), 0.0, (45.0, 0.0)),           # roll right towards +y
+    ((G, 0.0, 0.0), 90.0, (-45.0, 0.0)),         # facing east, +x (north) is to the left
+    ((1.5 * G, 0.0, -0.5 * G), 0.0, (0.0, -45.0)),  # climbing at g/2: b = (-1.5, 0, 1.5) g
+])
+def test_flat_attitude_by_hand(a, psi_deg, expected_deg):
+    from iadrc.control.position import flat_attitude
+
+    got = flat_attitude(*a, psi_deg * DEG, G)
+    np.testing.assert_allclose(np.degrees(got), expected_deg, atol=1e-12)
+
+
+def test_flat_attitude_points_the_body_z_axis_along_the_needed_thrust():
+    """R(phi, theta, psi) e_z (scipy's Z-Y-X rotation) is parallel to g e_z - a."""
+    from scipy.spatial.transform import Rotation
+
+    from iadrc.control.position import flat_attitude
+
+    rng = np.random.default_rng(11)
+    for _ in range(50):
+        a = rng.uniform(-8.0, 8.0, 3)
+        psi = rng.uniform(-math.pi, math.pi)
+        phi, theta = flat_attitude(a[0], a[1], a[2], psi, G)
+        col = Rotation.from_euler("ZYX", [psi, theta, phi]).as_matrix()[:, 2]
+        b = np.array([-a[0], -a[1], G - a[2]])
+        np.testing.assert_allclose(col, b / np.linalg.norm(b), atol=1e-12)
+
+
+def test_reference_jerk_is_exact_for_a_cubic():
+    from iadrc.control.position import reference_jerk
+
+    c3, c2, k = 0.7, -0.3, 40
+    r = [c3 * (j * T) ** 3 + c2 * (j * T) ** 2 for j in (k, k - 1, k - 2, k - 3)]
+    assert reference_jerk(*r, 3, T) == pytest.approx(6.0 * c3, rel=1e-7)
+    assert reference_jerk(*r, 2, T) == 0.0
+
+
+def test_flatness_feeds_the_jerk_to_the_attitude_rates_and_scales_the_thrust():
+    """A cubic x reference: theta_d' = -j/g in the state; f_t = U_z / (cos phi_d cos theta_d)."""
+    from iadrc.control.layout import A_FLAT
+    from iadrc.control.position import FLAT_RATES
+
+    pre = adrc_preset("tuned", **{"position.feedforward": True, "position.flatness": True})
+    step = make_controller("iadrc", pre, T=T, position_loop=True)
+    c3 = 0.2
+    x = np.zeros(12)
+    x[2] = -1.0
+    for k in range(6):
+        t = k * T
+        ref = np.array([c3 * t**3, 0.0, 1.0, 0.0, 0.0, 0.0])
+        cmd = step.step(x, ref)
+    assert step.state[A_FLAT + FLAT_RATES + 1] == pytest.approx(-6.0 * c3 / G, rel=1e-6)
+    assert step.state[A_FLAT + FLAT_RATES] == pytest.approx(0.0, abs=1e-9)
+    sig = step.signals
+    factor = 1.0 / (math.cos(sig["pos.phi_d"]) * math.cos(sig["pos.theta_d"]))
+    assert factor > 1.0
+    assert cmd[0] == pytest.approx(sig["z.U"] * factor, rel=1e-12)
+
+
+def test_flatness_needs_the_feedforward_and_round_trips():
+    with pytest.raises(ConfigError, match=r"position\.flatness"):
+        preset_with("tuned", "lpid", {"position.flatness": True})
+    pre = adrc_preset("tuned", **{"position.feedforward": True, "position.flatness": True})
+    row = pack_params("lpid", pre, position_loop=True)
+    assert row[param_layout("lpid", "adrc")["position.flatness"]] == 1.0
+    assert unpack_params("lpid", row, base=pre).position.flatness

@@ -191,7 +191,7 @@ def test_integrator_holds_while_the_tilt_limit_clips():
     sy = np.zeros(8)
     aux = np.zeros(POS_AUX_STRIDE)
     for _ in range(50):
-        position_step(x, ref, sx, sy, px, py, T, G, tilt, False, aux, 0, 0)
+        position_step(x, ref, sx, sy, px, py, T, G, tilt, False, aux, 0, 0, False, np.zeros(8))
     # the first step integrated T e = 0.1 m s (no saturation known yet), then held
     assert sx[L.S_INT] == pytest.approx(T * 10.0, rel=1e-12)
     assert aux[0] == 1.0
@@ -203,7 +203,7 @@ def test_integrator_holds_while_the_tilt_limit_clips():
     sx[L.S_EPREV] = 0.1
     aux[:] = 0.0
     for _ in range(50):
-        position_step(x, ref, sx, sy, px, py, T, G, tilt, False, aux, 0, 0)
+        position_step(x, ref, sx, sy, px, py, T, G, tilt, False, aux, 0, 0, False, np.zeros(8))
     assert sx[L.S_INT] == pytest.approx(50 * T * 0.1, rel=1e-12)
 
 
@@ -240,7 +240,8 @@ def test_feedforward_on_a_tracked_parabola_is_its_acceleration():
         x[0] = 0.05 * t * t
         x[3] = 0.1 * t                          # body u = NED x' at zero attitude
         ref = np.array([x[0], 0.0, 0.0, 0.0, 0.0, 0.0])
-        ax, ay, _, theta_d = position_step(x, ref, sx, sy, px, py, T, G, tilt, True, aux, 0, 0)
+        ax, ay, _, theta_d = position_step(x, ref, sx, sy, px, py, T, G, tilt, True, aux, 0, 0,
+                                           False, np.zeros(8))
     assert ax == pytest.approx(0.1, rel=1e-6)
     assert ay == 0.0
     assert theta_d == pytest.approx(-0.1 / G, rel=1e-6)
@@ -259,7 +260,7 @@ def test_new_keys_default_off_and_pack_to_zero():
     lay = param_layout("lpid")
     row = pack_params("lpid", "paper", position_loop=True)
     keys = ("position.tilt_compensation", "position.feedforward", "options.yaw_error",
-            "options.itd_feedforward", "position.controller")
+            "options.itd_feedforward", "position.controller", "position.flatness")
     for key in keys:
         assert row[lay[key]] == 0.0
     assert max(lay[k] for k in keys) == L.N_PARAMS - 1

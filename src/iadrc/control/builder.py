@@ -93,7 +93,7 @@ def param_layout(kind: str, position: str = "nlpid") -> dict[str, int]:
         "x.k11": 82, ..., "position.tilt_max_rad": 114, ...,
         "position.tilt_compensation": 121, "position.feedforward": 122,
         "options.yaw_error": 123, "options.itd_feedforward": 124,
-        "position.controller": 125}``; rows have
+        "position.controller": 125, "position.flatness": 126}``; rows have
         :data:`iadrc.control.layout.N_PARAMS` entries.
     """
     _kind(kind)
@@ -116,6 +116,7 @@ def param_layout(kind: str, position: str = "nlpid") -> dict[str, int]:
     out["options.yaw_error"] = L.O_YAWERR
     out["options.itd_feedforward"] = L.O_ITDFF
     out["position.controller"] = L.POS_CTRL
+    out["position.flatness"] = L.POS_FLAT
     return out
 
 
@@ -242,6 +243,7 @@ def pack_params(
         row[L.POS_TILT] = math.radians(pre.position.tilt_max_deg)
         row[L.POS_TILTCOMP] = 1.0 if pre.position.tilt_compensation else 0.0
         row[L.POS_FF] = 1.0 if pre.position.feedforward else 0.0
+        row[L.POS_FLAT] = 1.0 if pre.position.flatness else 0.0
     return row
 
 
@@ -336,7 +338,7 @@ def unpack_params(
             for f in L.POSITION_FIELDS[pre.position.controller]:
                 vals[f"{axis}.{f}"] = float(row[lay[f"{axis}.{f}"]])
         vals["position.tilt_max_rad"] = float(row[lay["position.tilt_max_rad"]])
-        for flag in ("tilt_compensation", "feedforward"):
+        for flag in ("tilt_compensation", "feedforward", "flatness"):
             vals[f"position.{flag}"] = bool(row[lay[f"position.{flag}"]] != 0.0)
     return preset_with(pre, kind, vals, name=name)
 

@@ -88,6 +88,7 @@ from ..vocab import (
 from .angle import wrap_pi
 from .iadrc import iadrc_advance, iadrc_control
 from .layout import (
+    A_FLAT,
     A_MIXFLAGS,
     A_NUREF,
     A_POSHOLD,
@@ -125,6 +126,7 @@ from .layout import (
     PLANT_OFF,
     POS_CTRL,
     POS_FF,
+    POS_FLAT,
     POS_OFF,
     POS_TILT,
     POS_TILTCOMP,
@@ -140,7 +142,14 @@ from .layout import (
 from .leso import EULER_LIMIT
 from .mixer import clip_rotors_kernel, desaturate_kernel
 from .pid import pid_step_aw
-from .position import POS_AUX_STRIDE, position_step, reference_rates, tilt_compensation
+from .position import (
+    FLAT_RATES,
+    FLAT_STRIDE,
+    POS_AUX_STRIDE,
+    position_step,
+    reference_rates,
+    tilt_compensation,
+)
 
 __all__ = ["quad_step", "quad_reset"]
 
@@ -280,9 +289,13 @@ def _advance_iadrc(ref, cstate, cparams, sig, T, obs, pos, applied, uff_z, kt, b
     """Step 5 of the module docstring: every IADRC unit's LESO and ITD to instant k + 1."""
     itdff = int(cparams[O_ITDFF])
     nu = int(cstate[A_NUREF])
+    flat = pos and cparams[POS_FLAT] != 0.0 and cparams[POS_FF] != 0.0
     for c in range(4):
         v = 0.0
-        if itdff == ITDFF_ALL or (itdff == ITDFF_REFERENCE and not (pos and (c == 1 or c == 2))):
+        if flat and (c == 1 or c == 2):
+            # flatness: the derived attitude references' rates from the reference's jerk
+            v = cstate[A_FLAT + FLAT_RATES + c - 1]
+        elif itdff == ITDFF_ALL or (itdff == ITDFF_REFERENCE and not (pos and (c == 1 or c == 2))):
             hb = A_UREFHIST + 2 * c
             v, _ = reference_rates(ref[2 + c], cstate[hb], cstate[hb + 1], nu, T)
             cstate[hb + 1] = cstate[hb]
@@ -337,7 +350,8 @@ def quad_step(t, x, ref, cstate, cparams, cmd, sig):  # pragma: no cover - compi
     itd_init = int(cparams[O_ITDSTART]) == ITD_START_OUTPUT and not started
     pos = cparams[H_POS] != 0.0
     yaw_sh = int(cparams[O_YAWERR]) == YAW_SHORTEST
-    tcomp = pos and cparams[POS_TILTCOMP] != 0.0
+    flat = pos and cparams[POS_FLAT] != 0.0 and cparams[POS_FF] != 0.0
+    tcomp = pos and cparams[POS_TILTCOMP] != 0.0 and not flat
     kt = tilt_compensation(x[6], x[7], cparams[POS_TILT]) if tcomp else 1.0
 
     if pos:
@@ -349,7 +363,12 @@ def quad_step(t, x, ref, cstate, cparams, cmd, sig):  # pragma: no cover - compi
             cparams[POS_OFF + UNIT_STRIDE:POS_OFF + 2 * UNIT_STRIDE],
             T, g, cparams[POS_TILT], cparams[POS_FF] != 0.0,
             cstate[A_POSHOLD:A_POSHOLD + POS_AUX_STRIDE], int(cparams[POS_CTRL]), obs,
+            flat, cstate[A_FLAT:A_FLAT + FLAT_STRIDE],
         )
+        if flat:
+            # the thrust for the desired (not the measured) attitude
+            kt = tilt_compensation(phd, thd, cparams[POS_TILT])
+            tcomp = True
         if sig.shape[0] >= N_SIG_POS:
             sig[N_SIG_BASE] = ax
             sig[N_SIG_BASE + 1] = ay

@@ -26,6 +26,8 @@ kind, so a tuner can write many candidate rows into one array::
     [124]     options.itd_feedforward (code): the IADRC ITDs' reference-rate feedforward
     [125]     position.controller (code, iadrc.vocab.POSITION_CONTROLLERS): the x-y
               controller, NLPID or ADRC
+    [126]     position.flatness (0/1): the differential-flatness feedforward of
+              attitude and thrust (iadrc.control.position.flat_attitude)
 
 :func:`iadrc.control.param_layout` turns this into names such as
 ``"phi.k11"`` (unit gains), ``"x.k11"`` (position loop), ``"T"`` and
@@ -63,6 +65,10 @@ and sensor options, slots relative to it:
               r(k-2) per unit z, phi, theta, psi (``itd_feedforward``)
     [33]      number of unit reference samples seen, capped at 2
               (``itd_feedforward``)
+    [34:42]   ``position.flatness``: x(k-3), y(k-3), the altitude references
+              z(k-1), z(k-2), z(k-3), samples seen (capped at 3), and the
+              derived attitude references' rates phi_d', theta_d' (rad/s) fed
+              to the IADRC attitude ITDs
 
 The slot constants below are module-level integers that numba freezes into the
 compiled kernels (the package's cache stamp, :mod:`iadrc._jitcache`, recompiles
@@ -122,7 +128,8 @@ POS_FF = OPT_OFF + 7
 O_YAWERR = OPT_OFF + 8
 O_ITDFF = OPT_OFF + 9
 POS_CTRL = OPT_OFF + 10
-N_PARAMS = OPT_OFF + 11
+POS_FLAT = OPT_OFF + 11
+N_PARAMS = OPT_OFF + 12
 
 #: Names of the option slots O_MIXER .. O_MTAU (param_layout: "options.<name>").
 OPTION_SLOT_NAMES = ("options.mixer", "options.observer_input", "options.itd_start",
@@ -194,7 +201,8 @@ A_REFHIST = AUX_OFF + 20
 A_NREF = AUX_OFF + 24
 A_UREFHIST = AUX_OFF + 25
 A_NUREF = AUX_OFF + 33
-AUX_STRIDE = 34
+A_FLAT = AUX_OFF + 34
+AUX_STRIDE = 42
 N_STATE = AUX_OFF + AUX_STRIDE
 #: Channels with a state block, in order (x, y: the position loop).
 STATE_BLOCKS = UNIT_CHANNELS + POSITION_CHANNELS

@@ -59,6 +59,29 @@ The ESO then advances with the acceleration the tilt limit let through:
 a - (the acceleration the limit removed, :func:`tilt_saturation`'s da), so a
 clipped axis does not wind the estimate up (the ADRC's anti-windup).
 
+Differential flatness (``[position] flatness = true``, with ``feedforward``):
+the attitude and the thrust follow from the flat outputs' acceleration and
+jerk instead of the small-angle model. The thrust must supply
+m (a - g e_z) (NED, a the total desired acceleration: the x-y loop's a_x,
+a_y, feedforward included, and the altitude reference's acceleration), so
+the body's z axis points along b = g e_z - a, and with b rotated by -psi,
+(b1, b2, b3)::
+
+    phi_d = asin(-b2 / |b|),   theta_d = atan2(b1, b3)
+
+(:func:`flat_attitude`; exact, reducing to the small-angle inversion for small
+a), each then limited to +-tilt_max; the thrust is the altitude unit's
+U_z / (cos phi_d cos theta_d) of these desired angles (bounded as
+:func:`tilt_compensation`; it replaces the measured-angle compensation), so
+its vertical component stays U_z with no sensor noise in the factor. From the
+jerk j (third backward differences of the reference samples,
+:func:`reference_jerk`) the small-angle derivative of the inversion gives the
+derived references' rates, phi_d' = (j_y cos psi - j_x sin psi) / g and
+theta_d' = -(j_x cos psi + j_y sin psi) / g, which the IADRC's attitude ITDs
+get as their reference rate (:mod:`iadrc.control.itd`) in place of
+differencing phi_d, theta_d (the PIDs act on the measurement and do not use
+them).
+
 Why the reference's derivatives are differenced from its samples inside the
 controller, rather than handed in by the simulator beside ``ref``: the
 controller contract ``step(t, x, ref, cstate, cparams, cmd, sig)`` with
@@ -89,7 +112,8 @@ from .leso import leso_advance, leso_estimate
 from .pid import DERIV_GIVEN, pid_step_aw
 
 __all__ = ["tilt_from_acceleration", "tilt_saturation", "tilt_removed", "tilt_compensation",
-           "reference_rates", "adrc_axis", "position_step", "POS_AUX_STRIDE"]
+           "reference_rates", "reference_jerk", "flat_attitude", "adrc_axis", "position_step",
+           "POS_AUX_STRIDE", "FLAT_STRIDE", "FLAT_RATES"]
 
 #: Slots of the position loop's block of the controller state (the ``aux``
 #: argument of :func:`position_step`; ``A_POSHOLD`` .. ``A_NREF`` of
@@ -97,10 +121,17 @@ __all__ = ["tilt_from_acceleration", "tilt_saturation", "tilt_removed", "tilt_co
 #: x references at k-1, k-2, the y references at k-1, k-2, samples seen.
 _HX, _HY, _X1, _X2, _Y1, _Y2, _NREF = 0, 1, 2, 3, 4, 5, 6
 POS_AUX_STRIDE = 7
+#: Slots of the flatness block (``A_FLAT`` of :mod:`iadrc.control.layout`): x(k-3),
+#: y(k-3), altitude references z(k-1), z(k-2), z(k-3), samples seen, phi_d', theta_d'.
+_FX3, _FY3, _FZ1, _FZ2, _FZ3, _FN, _FDPHI, _FDTH = 0, 1, 2, 3, 4, 5, 6, 7
+FLAT_STRIDE = 8
+#: Slot of phi_d' in the flatness block (theta_d' follows it).
+FLAT_RATES = _FDPHI
 #: Share of the removed acceleration below which an axis counts as not clipped.
 _SAT_TOL = 1e-9
 if (_L.A_REFHIST - _L.A_POSHOLD != _X1 or _L.A_NREF - _L.A_POSHOLD != _NREF
-        or _L.AUX_OFF + _L.AUX_STRIDE < _L.A_POSHOLD + POS_AUX_STRIDE):
+        or _L.AUX_OFF + _L.AUX_STRIDE < _L.A_POSHOLD + POS_AUX_STRIDE
+        or _L.AUX_OFF + _L.AUX_STRIDE < _L.A_FLAT + FLAT_STRIDE):
     raise RuntimeError("position-loop state slots do not match iadrc.control.layout")
 
 
@@ -255,6 +286,66 @@ def reference_rates(r, r1, r2, n, T):  # pragma: no cover - compiled
 
 
 @njit(**KERNEL)
+def reference_jerk(r, r1, r2, r3, n, T):  # pragma: no cover - compiled
+    """The third derivative of a reference from its last four samples.
+
+    ``(r - 3 r1 + 3 r2 - r3) / T^3``, exact for a polynomial of degree 3
+    (its jerk at (k - 3/2) T); 0 with fewer than three earlier samples.
+
+    Parameters
+    ----------
+    r, r1, r2, r3 : float
+        The reference at kT, (k-1)T, (k-2)T, (k-3)T, m.
+    n : int
+        Number of earlier samples available (3 or more counts as 3).
+    T : float
+        Period, s.
+
+    Returns
+    -------
+    float
+        m/s^3.
+    """
+    if n < 3:
+        return 0.0
+    return (r - 3.0 * r1 + 3.0 * r2 - r3) / (T * T * T)
+
+
+@njit(**KERNEL)
+def flat_attitude(ax, ay, az, psi, g):  # pragma: no cover - compiled
+    """Roll and pitch that point the thrust along m (a - g e_z) (differential flatness).
+
+    Parameters
+    ----------
+    ax, ay, az : float
+        Desired NED acceleration, m/s^2 (az positive down).
+    psi : float
+        Yaw, rad.
+    g : float
+        Gravity, m/s^2.
+
+    Returns
+    -------
+    (float, float)
+        ``(phi_d, theta_d)`` in rad, not limited: with b = g e_z - a rotated
+        by -psi, phi_d = asin(-b2/|b|), theta_d = atan2(b1, b3) (the third
+        column of the Z-Y-X rotation of eq. 2 equal to b/|b|). For a free
+        fall (|b| = 0) both are 0.
+    """
+    c = math.cos(psi)
+    s = math.sin(psi)
+    bx = -ax
+    by = -ay
+    bz = g - az
+    b1 = c * bx + s * by
+    b2 = -s * bx + c * by
+    nb = math.sqrt(b1 * b1 + b2 * b2 + bz * bz)
+    if not nb > 0.0:
+        return 0.0, 0.0
+    return math.asin(min(max(-b2 / nb, -1.0), 1.0)), math.atan2(b1, bz)
+
+
+@njit(**KERNEL)
 def adrc_axis(r, y, v_ref, a_ref, zs, p, T, mode):  # pragma: no cover - compiled
     """The ADRC law of one horizontal axis at instant k (module docstring).
 
@@ -288,8 +379,27 @@ def adrc_axis(r, y, v_ref, a_ref, zs, p, T, mode):  # pragma: no cover - compile
     return min(max(a, p[X_UMIN]), p[X_UMAX]), z1, z2, z3
 
 
+@njit(**KERNEL, inline="always")
+def _flat_history(ref, aux, faux, T, g, psi):  # pragma: no cover - compiled
+    """Flatness: the derived references' rates from the x-y jerk; x(k-3), y(k-3) kept.
+
+    Runs before the x-y histories of ``aux`` are shifted (their k-1, k-2 are
+    this step's r1, r2). The rates are the small-angle derivative of the
+    inversion with the yaw held (module docstring).
+    """
+    n = int(faux[_FN])
+    jx = reference_jerk(ref[0], aux[_X1], aux[_X2], faux[_FX3], n, T)
+    jy = reference_jerk(ref[1], aux[_Y1], aux[_Y2], faux[_FY3], n, T)
+    faux[_FX3] = aux[_X2]
+    faux[_FY3] = aux[_Y2]
+    c = math.cos(psi)
+    s = math.sin(psi)
+    faux[_FDPHI] = (jy * c - jx * s) / g
+    faux[_FDTH] = -(jx * c + jy * s) / g
+
+
 @njit(**KERNEL)
-def position_step(x, ref, sx, sy, px, py, T, g, tilt_max, ff, aux, ctrl, mode):  # noqa: E501  # pragma: no cover - compiled
+def position_step(x, ref, sx, sy, px, py, T, g, tilt_max, ff, aux, ctrl, mode, flat, faux):  # noqa: E501  # pragma: no cover - compiled
     """One period of the position loop; writes phi_d, theta_d into ref[3], ref[4].
 
     Parameters
@@ -322,12 +432,19 @@ def position_step(x, ref, sx, sy, px, py, T, g, tilt_max, ff, aux, ctrl, mode): 
         The x-y controller (:data:`iadrc.vocab.POSITION_CONTROLLERS` code).
     mode : int
         The ESO discretisation of the ADRC x-y (``[options] observer``).
+    flat : bool
+        The differential-flatness feedforward (module docstring; needs ``ff``).
+    faux : float64[8]
+        The flatness block of the controller state (:data:`FLAT_STRIDE` slots),
+        updated in place; its last two slots receive phi_d', theta_d' (rad/s).
 
     Returns
     -------
     (float, float, float, float)
         ``(a_x, a_y, phi_d, theta_d)``.
     """
+    if flat:
+        _flat_history(ref, aux, faux, T, g, x[8])
     if ctrl == POSCTRL_ADRC:
         vx, axf, vy, ayf = 0.0, 0.0, 0.0, 0.0
         if ff:
@@ -368,7 +485,17 @@ def position_step(x, ref, sx, sy, px, py, T, g, tilt_max, ff, aux, ctrl, mode): 
         # reference feeds its velocity forward
         _, ax = pid_step_aw(True, ref[0], x[0], sx, px, T, DERIV_ERROR, 0.0, aux[_HX], 0.0)
         _, ay = pid_step_aw(True, ref[1], x[1], sy, py, T, DERIV_ERROR, 0.0, aux[_HY], 0.0)
-    phi_d, theta_d = tilt_from_acceleration(ax, ay, x[8], g, tilt_max)
+    if flat:
+        _, azf = reference_rates(ref[2], faux[_FZ1], faux[_FZ2], int(faux[_FN]), T)
+        phr, thr = flat_attitude(ax, ay, -azf, x[8], g)
+        phi_d = _clip(phr, tilt_max)
+        theta_d = _clip(thr, tilt_max)
+        faux[_FZ3] = faux[_FZ2]
+        faux[_FZ2] = faux[_FZ1]
+        faux[_FZ1] = ref[2]
+        faux[_FN] = float(min(int(faux[_FN]) + 1, 3))
+    else:
+        phi_d, theta_d = tilt_from_acceleration(ax, ay, x[8], g, tilt_max)
     hx, hy = tilt_saturation(ax, ay, x[8], g, tilt_max)
     aux[_HX] = hx
     aux[_HY] = hy

@@ -92,6 +92,10 @@ any other file is loaded by path. Schema::
                                  # (second-order backward differences of the reference
                                  # samples) fed forward; the derivative term then acts on
                                  # v_ref - v, v the measured NED velocity
+    flatness = false             # optional, with feedforward: differential flatness: exact
+                                 # attitude inversion of the desired acceleration, thrust
+                                 # for the desired tilt, attitude ITDs fed phi_d', theta_d'
+                                 # from the reference's jerk
     controller = "nlpid"         # optional: the x-y controller, "nlpid" (the keys of
                                  # [nlpid.z] in [position.x]) or "adrc" (an ESO per axis:
                                  # keys omega_o, b0, kp, kd, u_min, u_max; PositionADRCAxis)
@@ -454,6 +458,13 @@ class PositionLoop:
     controller : {"nlpid", "adrc"}
         The x-y controller (:data:`iadrc.vocab.POSITION_CONTROLLERS`); default
         ``"nlpid"``.
+    flatness : bool
+        The differential-flatness feedforward (needs ``feedforward``): the
+        attitude references from the exact inversion of the desired
+        acceleration (the altitude reference's included), the thrust scaled
+        for the desired (not the measured) tilt, and the IADRC attitude ITDs
+        fed the derived references' rates from the reference's jerk
+        (:mod:`iadrc.control.position`). Default False.
     """
 
     x: NLPIDUnit | PositionADRCAxis
@@ -462,6 +473,7 @@ class PositionLoop:
     tilt_compensation: bool = False
     feedforward: bool = False
     controller: str = "nlpid"
+    flatness: bool = False
 
     def __post_init__(self) -> None:
         if self.controller not in POSITION_CONTROLLERS:
@@ -479,6 +491,9 @@ class PositionLoop:
         for name in _POSITION_FLAGS:
             if not isinstance(getattr(self, name), bool):
                 raise config_error(name, getattr(self, name), "true or false")
+        if self.flatness and not self.feedforward:
+            raise config_error("flatness", True, "true only with feedforward = true (it "
+                               "inverts the reference's acceleration and jerk)")
 
     @classmethod
     def from_dict(cls, data: Any, where: str = "position") -> PositionLoop:
@@ -532,7 +547,7 @@ class PositionLoop:
 
 
 #: The optional boolean keys of ``[position]`` (all default False).
-_POSITION_FLAGS = ("tilt_compensation", "feedforward")
+_POSITION_FLAGS = ("tilt_compensation", "feedforward", "flatness")
 
 
 #: The numeric options (rad/s or s, each >= 0, 0 = off) and their units.
