@@ -8,9 +8,9 @@ reference-rate feedforward and the yaw error on the circle; then that
 feedforward for the derived attitude references too; then the
 differential-flatness feedforward; then the ADRC x-y in place of the NLPIDs,
 without and with flatness), and prints each run's status, x-y RMS error and
-LPID-normalised OPI. ``robust`` with every step of :data:`STEPS` is the
-``robust-path`` preset, ``tuned`` with both of :data:`ADRC_STEPS` is
-``tuned-path``.
+LPID-normalised OPI. ``tuned`` with both of :data:`ADRC_STEPS` is the
+``tuned-path`` preset; ``robust-path`` is ``robust`` with every step of
+:data:`STEPS` and stiffer x-y gains (its header).
 
 Run::
 
@@ -36,7 +36,7 @@ STEPS: tuple[tuple[str, dict[str, object]], ...] = (
     ("+ ITD feedforward, yaw on the circle", {"options.itd_feedforward": "reference",
                                               "options.yaw_error": "shortest"}),
     ("+ ITD feedforward of phi_d, theta_d", {"options.itd_feedforward": "all"}),
-    ("+ flatness", {"position.flatness": True}),    # robust-path
+    ("+ flatness", {"position.flatness": True}),
 )
 #: The ADRC x-y of the ``tuned-path`` and ``robust-path`` presets (closed loop
 #: s^2 + 3 s + 2.25: a double pole at -1.5 rad/s; the ESO's three at -6 rad/s).
