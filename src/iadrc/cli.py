@@ -18,6 +18,7 @@ else is one line naming the error and how to see the traceback
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import signal
 import sys
@@ -97,12 +98,16 @@ def _exit_now() -> None:
     A KeyboardInterrupt raised inside an llvmlite callback is swallowed by its C
     caller and printed as a traceback, so when the program is still inside one
     after :data:`_MAX_DEFER_S` the half-written temporaries are removed (the
-    files they were to replace keep their previous contents) and the process
-    exits without unwinding.
+    files they were to replace keep their previous contents), stdout is
+    flushed and the process exits without unwinding (so ``atexit`` handlers
+    and open ``with`` blocks, e.g. a temporary folder of the tuner's
+    benchmark, do not run: a rare leftover in the system's temp folder).
     """
     from .io import remove_live_temporaries
 
     remove_live_temporaries()
+    with contextlib.suppress(Exception):
+        sys.stdout.flush()          # what was printed stays printed
     os.write(2, f"{_command[0]}: interrupted\n".encode())
     os._exit(130)
 

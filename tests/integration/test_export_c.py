@@ -35,6 +35,7 @@ from iadrc.interop.c import (
 )
 from iadrc.model import wrench_to_rotor_speeds
 from iadrc.outdir import MANIFEST
+from iadrc.presets import as_preset
 from iadrc.scenarios import load_scenario
 from iadrc.sim import simulate
 
@@ -265,11 +266,15 @@ ADRC_XY = {"position.controller": "adrc",
     ("iadrc", {**{k: v for k, v in ALL_OPTIONS.items() if k[:2] not in ("x.", "y.")},
                "position.flatness": True}),
     ("lpid", {}),
+    ("nlpid", None),                      # robust-path: NLPID x-y with flatness
 ])
 def test_the_c_adrc_xy_flies_as_the_kernels_do(kind, options, libdir):
-    pre = preset_with("tuned", "lpid", {**ADRC_XY, **options}, name=f"tuned adrc-xy {len(options)}")
+    pre = (as_preset("robust-path") if options is None else
+           preset_with("tuned", "lpid", {**ADRC_XY, **options},
+                       name=f"tuned adrc-xy {len(options)}"))
     lib, d = _lib(libdir, kind, pre, None, True)
-    assert "iadrc_real x_omega_o;" in (d / HEADER).read_text()
+    field = "x_omega_o" if pre.position.controller == "adrc" else "x_k31"
+    assert f"iadrc_real {field};" in (d / HEADER).read_text()
     for scenario, case in _cases(POSITION):
         ctl = make_controller(kind, pre, position_loop=True)
         c, p, status = _lockstep(lib, ctl, scenario, case)

@@ -123,7 +123,7 @@ def test_the_observer_advances_with_the_acceleration_the_tilt_limit_let_through(
     aux = np.zeros(POS_AUX_STRIDE)
     ax, ay, _, theta_d = position_step(x, ref, sx, sy, px, py, T, G, row[L.POS_TILT], False,
                                        aux, POSCTRL_ADRC, OBSERVER_CURRENT, False,
-                                       np.zeros(8))
+                                       np.zeros(7))
     assert ax == 3.0                                   # u_max
     assert theta_d == pytest.approx(-10.0 * DEG)       # the tilt limit: 3/g is 17 degrees
     # the estimate at k = 0 (y = z1 = 0: no innovation) is 0; the prediction for k + 1
@@ -236,22 +236,28 @@ def test_reference_jerk_is_exact_for_a_cubic():
     assert reference_jerk(*r, 2, T) == 0.0
 
 
-def test_flatness_feeds_the_jerk_to_the_attitude_rates_and_scales_the_thrust():
-    """A cubic x reference: theta_d' = -j/g in the state; f_t = U_z / (cos phi_d cos theta_d)."""
+@pytest.mark.parametrize("psi_deg", [0.0, 30.0])
+def test_flatness_feeds_the_jerk_to_the_attitude_rates_and_scales_the_thrust(psi_deg):
+    """A cubic x reference, yaw psi: phi_d' = -j sin(psi)/g, theta_d' = -j cos(psi)/g in the
+    state (small-angle derivative of the inversion); f_t = U_z / (cos phi_d cos theta_d)."""
     from iadrc.control.layout import A_FLAT
     from iadrc.control.position import FLAT_RATES
 
     pre = adrc_preset("tuned", **{"position.feedforward": True, "position.flatness": True})
     step = make_controller("iadrc", pre, T=T, position_loop=True)
     c3 = 0.2
+    psi = psi_deg * DEG
     x = np.zeros(12)
     x[2] = -1.0
+    x[8] = psi
     for k in range(6):
         t = k * T
-        ref = np.array([c3 * t**3, 0.0, 1.0, 0.0, 0.0, 0.0])
+        ref = np.array([c3 * t**3, 0.0, 1.0, 0.0, 0.0, psi])
         cmd = step.step(x, ref)
-    assert step.state[A_FLAT + FLAT_RATES + 1] == pytest.approx(-6.0 * c3 / G, rel=1e-6)
-    assert step.state[A_FLAT + FLAT_RATES] == pytest.approx(0.0, abs=1e-9)
+    j = 6.0 * c3
+    assert step.state[A_FLAT + FLAT_RATES] == pytest.approx(-j * math.sin(psi) / G, abs=1e-7)
+    assert step.state[A_FLAT + FLAT_RATES + 1] == pytest.approx(-j * math.cos(psi) / G,
+                                                                rel=1e-6)
     sig = step.signals
     factor = 1.0 / (math.cos(sig["pos.phi_d"]) * math.cos(sig["pos.theta_d"]))
     assert factor > 1.0
@@ -265,3 +271,69 @@ def test_flatness_needs_the_feedforward_and_round_trips():
     row = pack_params("lpid", pre, position_loop=True)
     assert row[param_layout("lpid", "adrc")["position.flatness"]] == 1.0
     assert unpack_params("lpid", row, base=pre).position.flatness
+
+
+def test_flatness_observer_input_is_what_the_exact_tilt_limit_let_through():
+    """At the limit the ESO is fed -(g - a_z) tan(theta_c)... (a_z = 0, psi = 0: g tan 10 deg)."""
+    from iadrc.control.position import flat_tilt
+
+    pre = adrc_preset("paper", **{"position.tilt_max_deg": 10.0, "position.feedforward": True,
+                                  "position.flatness": True})
+    row = pack_params("lpid", pre, T=T, position_loop=True)
+    px = row[L.POS_OFF:L.POS_OFF + L.UNIT_STRIDE].copy()
+    py = row[L.POS_OFF + L.UNIT_STRIDE:L.POS_OFF + 2 * L.UNIT_STRIDE].copy()
+    x = np.zeros(12)
+    ref = np.array([10.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    sx, sy = np.zeros(8), np.zeros(8)
+    aux, faux = np.zeros(POS_AUX_STRIDE), np.zeros(8)
+    ax, _, _, theta_d = position_step(x, ref, sx, sy, px, py, T, G, row[L.POS_TILT], True,
+                                      aux, POSCTRL_ADRC, OBSERVER_CURRENT, True, faux)
+    assert ax == 3.0
+    assert theta_d == pytest.approx(-10.0 * DEG)
+    a_through = G * math.tan(10.0 * DEG)
+    np.testing.assert_allclose(sx[L.S_Z:L.S_Z + 3],
+                               [0.5 * T * T * a_through, T * a_through, 0.0], rtol=1e-12)
+    assert aux[0] == 1.0                              # the x axis counts as clipped
+    # 3.5 m/s^2 is below the exact limit of 20 degrees (g tan 20 = 3.57): nothing removed,
+    # although the small-angle inversion (3.5/g = 20.4 degrees) would clip it
+    phi, theta, dax, day = flat_tilt(3.5, 0.0, 0.0, 0.0, G, 20.0 * DEG)
+    assert (dax, day) == (0.0, 0.0)
+    assert theta == pytest.approx(-math.atan(3.5 / G))
+    # descending at 3 m/s^2 (a_z = +3, NED): the same 3.2 m/s^2 needs 25 degrees; at 20 the
+    # vertical balance lets (g - 3) tan 20 through
+    phi, theta, dax, day = flat_tilt(3.2, 0.0, 3.0, 0.0, G, 20.0 * DEG)
+    assert theta == pytest.approx(-20.0 * DEG)
+    assert dax == pytest.approx(3.2 - (G - 3.0) * math.tan(20.0 * DEG), rel=1e-12)
+    assert day == pytest.approx(0.0, abs=1e-15)
+
+
+@pytest.mark.parametrize(("preset", "kind"), [("tuned-path", "iadrc"), ("tuned-path", "lpid"),
+                                              ("robust-path", "iadrc"),
+                                              ("robust-path", "nlpid")])
+def test_flatness_survives_position_and_altitude_steps(preset, kind):
+    """A reference step's differences (~1/T^2, 1/T^3) are bounded before they reach the
+    attitude: a 1 m x step, a 0.5 m y step and a 1 m climb step are flown ``ok``, with
+    torques no larger than without flatness (the unbounded jerk gave 1e3-1e4 N m)."""
+    from iadrc.control import build_controller
+    from iadrc.sim import simulate
+
+    duration = 15.0
+    n = int(round(duration / T)) + 1
+    ref = np.zeros((n, 6))
+    ref[:, 2] = 1.0
+    ref[50:, 0] = 1.0
+    ref[100:, 1] = 0.5
+    ref[200:, 2] = 2.0
+    x0 = np.zeros(12)
+    x0[2] = -1.0
+    peak = {}
+    for flat in (True, False):
+        pre = preset_with(preset, "lpid", {"position.flatness": flat})
+        res = simulate(build_controller(kind, pre, T=T, position_loop=True), duration=duration,
+                       T=T, x0=x0, references=ref)
+        assert res.status[0] == 0, flat
+        peak[flat] = np.abs(res.commands[0, :, 1:3]).max()
+        if flat:
+            assert np.abs(res.states[0, -1, :2] - [1.0, 0.5]).max() < 0.05
+            assert abs(-res.states[0, -1, 2] - 2.0) < 0.05
+    assert peak[True] <= 1.5 * peak[False]

@@ -191,7 +191,7 @@ def test_integrator_holds_while_the_tilt_limit_clips():
     sy = np.zeros(8)
     aux = np.zeros(POS_AUX_STRIDE)
     for _ in range(50):
-        position_step(x, ref, sx, sy, px, py, T, G, tilt, False, aux, 0, 0, False, np.zeros(8))
+        position_step(x, ref, sx, sy, px, py, T, G, tilt, False, aux, 0, 0, False, np.zeros(7))
     # the first step integrated T e = 0.1 m s (no saturation known yet), then held
     assert sx[L.S_INT] == pytest.approx(T * 10.0, rel=1e-12)
     assert aux[0] == 1.0
@@ -203,7 +203,7 @@ def test_integrator_holds_while_the_tilt_limit_clips():
     sx[L.S_EPREV] = 0.1
     aux[:] = 0.0
     for _ in range(50):
-        position_step(x, ref, sx, sy, px, py, T, G, tilt, False, aux, 0, 0, False, np.zeros(8))
+        position_step(x, ref, sx, sy, px, py, T, G, tilt, False, aux, 0, 0, False, np.zeros(7))
     assert sx[L.S_INT] == pytest.approx(50 * T * 0.1, rel=1e-12)
 
 
@@ -241,7 +241,7 @@ def test_feedforward_on_a_tracked_parabola_is_its_acceleration():
         x[3] = 0.1 * t                          # body u = NED x' at zero attitude
         ref = np.array([x[0], 0.0, 0.0, 0.0, 0.0, 0.0])
         ax, ay, _, theta_d = position_step(x, ref, sx, sy, px, py, T, G, tilt, True, aux, 0, 0,
-                                           False, np.zeros(8))
+                                           False, np.zeros(7))
     assert ax == pytest.approx(0.1, rel=1e-6)
     assert ay == 0.0
     assert theta_d == pytest.approx(-0.1 / G, rel=1e-6)

@@ -13,9 +13,11 @@ The parameter row layout is documented in :mod:`iadrc.control.layout`;
 
 Names: ``"<channel>.<field>"`` for the unit gains of the kind (channel z, phi,
 theta, psi; fields as in :class:`iadrc.presets.IADRCUnit`, ``LPIDUnit`` or
-``NLPIDUnit``), ``"x.<field>"``, ``"y.<field>"`` (NLPIDUnit fields) and
-``"position.tilt_max_rad"``, ``"position.tilt_compensation"`` and
-``"position.feedforward"`` (0/1) for the position loop, ``"plant.<name>"`` for the
+``NLPIDUnit``), ``"x.<field>"``, ``"y.<field>"`` (the fields of the x-y
+controller: NLPIDUnit, or PositionADRCAxis with ``param_layout(kind,
+"adrc")``) and ``"position.tilt_max_rad"``, ``"position.tilt_compensation"``,
+``"position.feedforward"``, ``"position.flatness"`` (0/1) and
+``"position.controller"`` (code) for the position loop, ``"plant.<name>"`` for the
 controller's plant model and the header entries ``"kind"``, ``"T"``,
 ``"position_loop"``, ``"options.<name>"`` (codes: index into
 :data:`iadrc.vocab.OPTION_CHOICES`, booleans 0/1).
@@ -329,11 +331,11 @@ def unpack_params(
         for f in L.UNIT_FIELDS[kind]:
             vals[f"{ch}.{f}"] = float(row[lay[f"{ch}.{f}"]])
     if pre.position is not None:
-        code = int(row[L.POS_CTRL])
-        if code != POSITION_CONTROLLERS.index(pre.position.controller):
+        want = POSITION_CONTROLLERS.index(pre.position.controller)
+        if row[L.POS_CTRL] != want:
             raise config_error("position.controller", row[L.POS_CTRL],
-                               f"the code {POSITION_CONTROLLERS.index(pre.position.controller)} "
-                               f"of the base preset's x-y controller {pre.position.controller!r}")
+                               f"the code {want} of the base preset's x-y controller "
+                               f"{pre.position.controller!r}")
         for axis in ("x", "y"):
             for f in L.POSITION_FIELDS[pre.position.controller]:
                 vals[f"{axis}.{f}"] = float(row[lay[f"{axis}.{f}"]])

@@ -65,10 +65,10 @@ and sensor options, slots relative to it:
               r(k-2) per unit z, phi, theta, psi (``itd_feedforward``)
     [33]      number of unit reference samples seen, capped at 2
               (``itd_feedforward``)
-    [34:42]   ``position.flatness``: x(k-3), y(k-3), the altitude references
-              z(k-1), z(k-2), z(k-3), samples seen (capped at 3), and the
-              derived attitude references' rates phi_d', theta_d' (rad/s) fed
-              to the IADRC attitude ITDs
+    [34:41]   ``position.flatness``: x(k-3), y(k-3), the altitude references
+              z(k-1), z(k-2), samples seen (capped at 3), and the derived
+              attitude references' rates phi_d', theta_d' (rad/s) fed to the
+              IADRC attitude ITDs
 
 The slot constants below are module-level integers that numba freezes into the
 compiled kernels (the package's cache stamp, :mod:`iadrc._jitcache`, recompiles
@@ -202,7 +202,7 @@ A_NREF = AUX_OFF + 24
 A_UREFHIST = AUX_OFF + 25
 A_NUREF = AUX_OFF + 33
 A_FLAT = AUX_OFF + 34
-AUX_STRIDE = 42
+AUX_STRIDE = 41
 N_STATE = AUX_OFF + AUX_STRIDE
 #: Channels with a state block, in order (x, y: the position loop).
 STATE_BLOCKS = UNIT_CHANNELS + POSITION_CHANNELS

@@ -20,14 +20,15 @@ phi > 0, towards +y). Both are clipped to +-tilt_max. The measured yaw x[8] is
 used. The derived references overwrite ref[3] (phi) and ref[4] (theta).
 
 Anti-windup at the tilt limit: the tilt the clipping removed, mapped back
-through the small-angle model (:func:`tilt_saturation`), gives each axis a
+through the small-angle model (:func:`tilt_saturation`; with ``flatness``
+through the exact one, :func:`flat_tilt`), gives each axis a
 saturation direction (+1 its acceleration was reduced from above, -1 raised
 from below, 0 not clipped); at the next period the axis' integrator holds
 while that direction and its error have the same sign (the ``hold`` of
 :func:`iadrc.control.pid.pid_step_aw`), on top of the conditional
 integration on its own u_min/u_max. It is always on: it only changes the
-integral, so a loop whose integral gains are 0 (the shipped presets) gives
-the same commands.
+integral, so a loop whose integral gains are 0 (every shipped preset but
+``robust-path``) gives the same commands.
 
 Feedforward (``[position] feedforward = true``)::
 
@@ -70,14 +71,20 @@ the body's z axis points along b = g e_z - a, and with b rotated by -psi,
     phi_d = asin(-b2 / |b|),   theta_d = atan2(b1, b3)
 
 (:func:`flat_attitude`; exact, reducing to the small-angle inversion for small
-a), each then limited to +-tilt_max; the thrust is the altitude unit's
+a; the altitude reference's acceleration is taken as 0 beyond
++-:data:`FLAT_AZ_MAX` g, where it is a reference step's difference, not a
+path, and so the thrust keeps pointing up), each then limited to +-tilt_max
+(:func:`flat_tilt`, which also gives the acceleration the limit removed, for
+the ADRC observer and the integrators' hold); the thrust is the altitude unit's
 U_z / (cos phi_d cos theta_d) of these desired angles (bounded as
 :func:`tilt_compensation`; it replaces the measured-angle compensation), so
 its vertical component stays U_z with no sensor noise in the factor. From the
 jerk j (third backward differences of the reference samples,
 :func:`reference_jerk`) the small-angle derivative of the inversion gives the
 derived references' rates, phi_d' = (j_y cos psi - j_x sin psi) / g and
-theta_d' = -(j_x cos psi + j_y sin psi) / g, which the IADRC's attitude ITDs
+theta_d' = -(j_x cos psi + j_y sin psi) / g, each taken as 0 beyond
++-:data:`FLAT_RATE_MAX` (a reference step's jerk, ~1/T^3, is not a path) and
+while its angle is at the tilt limit, which the IADRC's attitude ITDs
 get as their reference rate (:mod:`iadrc.control.itd`) in place of
 differencing phi_d, theta_d (the PIDs act on the measurement and do not use
 them).
@@ -112,8 +119,9 @@ from .leso import leso_advance, leso_estimate
 from .pid import DERIV_GIVEN, pid_step_aw
 
 __all__ = ["tilt_from_acceleration", "tilt_saturation", "tilt_removed", "tilt_compensation",
-           "reference_rates", "reference_jerk", "flat_attitude", "adrc_axis", "position_step",
-           "POS_AUX_STRIDE", "FLAT_STRIDE", "FLAT_RATES"]
+           "reference_rates", "reference_jerk", "flat_attitude", "flat_tilt", "adrc_axis",
+           "position_step", "POS_AUX_STRIDE", "FLAT_STRIDE", "FLAT_RATES", "FLAT_RATE_MAX",
+           "FLAT_AZ_MAX"]
 
 #: Slots of the position loop's block of the controller state (the ``aux``
 #: argument of :func:`position_step`; ``A_POSHOLD`` .. ``A_NREF`` of
@@ -122,9 +130,15 @@ __all__ = ["tilt_from_acceleration", "tilt_saturation", "tilt_removed", "tilt_co
 _HX, _HY, _X1, _X2, _Y1, _Y2, _NREF = 0, 1, 2, 3, 4, 5, 6
 POS_AUX_STRIDE = 7
 #: Slots of the flatness block (``A_FLAT`` of :mod:`iadrc.control.layout`): x(k-3),
-#: y(k-3), altitude references z(k-1), z(k-2), z(k-3), samples seen, phi_d', theta_d'.
-_FX3, _FY3, _FZ1, _FZ2, _FZ3, _FN, _FDPHI, _FDTH = 0, 1, 2, 3, 4, 5, 6, 7
-FLAT_STRIDE = 8
+#: y(k-3), altitude references z(k-1), z(k-2), samples seen, phi_d', theta_d'.
+_FX3, _FY3, _FZ1, _FZ2, _FN, _FDPHI, _FDTH = 0, 1, 2, 3, 4, 5, 6
+FLAT_STRIDE = 7
+#: Flatness: derived attitude references' rates above this (rad/s) are taken for a
+#: reference step's jerk (~1/T^3), not a path's (a fraction of it), and not fed.
+FLAT_RATE_MAX = 2.0
+#: Flatness: the altitude reference's acceleration beyond this (in g) is taken for a
+#: step's difference and left out of the inversion (g - a_z stays in [0.5 g, 1.5 g]).
+FLAT_AZ_MAX = 0.5
 #: Slot of phi_d' in the flatness block (theta_d' follows it).
 FLAT_RATES = _FDPHI
 #: Share of the removed acceleration below which an axis counts as not clipped.
@@ -218,6 +232,12 @@ def tilt_saturation(ax, ay, psi, g, tilt_max):  # pragma: no cover - compiled
         of the removed acceleration, the rounding of cos(pi/2) != 0).
     """
     dax, day = tilt_removed(ax, ay, psi, g, tilt_max)
+    return _directions(dax, day)
+
+
+@njit(**KERNEL, inline="always")
+def _directions(dax, day):  # pragma: no cover - compiled
+    """Saturation directions (+1, -1, 0) of the removed accelerations (:func:`tilt_saturation`)."""
     tol = _SAT_TOL * (abs(dax) + abs(day))
     sx = 1.0 if dax > tol else (-1.0 if dax < -tol else 0.0)
     sy = 1.0 if day > tol else (-1.0 if day < -tol else 0.0)
@@ -346,6 +366,40 @@ def flat_attitude(ax, ay, az, psi, g):  # pragma: no cover - compiled
 
 
 @njit(**KERNEL)
+def flat_tilt(ax, ay, az, psi, g, tilt_max):  # pragma: no cover - compiled
+    """:func:`flat_attitude` limited to +-tilt_max, and the accelerations the limit removed.
+
+    Parameters
+    ----------
+    ax, ay, az : float
+        Desired NED acceleration, m/s^2 (az positive down, below g).
+    psi, g, tilt_max : float
+        Yaw (rad), gravity (m/s^2), tilt limit (rad).
+
+    Returns
+    -------
+    (float, float, float, float)
+        ``(phi_d, theta_d, da_x, da_y)``: the limited angles (rad) and
+        a - a_through (m/s^2), a_through the horizontal acceleration the
+        limited attitude gives with the vertical balance kept (thrust
+        (g - a_z) / (cos phi cos theta) per unit mass): in the yaw frame
+        a1 = -(g - a_z) tan theta, a2 = (g - a_z) tan phi / cos theta, rotated
+        back by psi. Exactly (0, 0) when nothing was clipped.
+    """
+    phr, thr = flat_attitude(ax, ay, az, psi, g)
+    phc = _clip(phr, tilt_max)
+    thc = _clip(thr, tilt_max)
+    if phc == phr and thc == thr:
+        return phc, thc, 0.0, 0.0
+    b3 = g - az
+    a1 = -b3 * math.tan(thc)
+    a2 = b3 * math.tan(phc) / math.cos(thc)
+    c = math.cos(psi)
+    s = math.sin(psi)
+    return phc, thc, ax - (c * a1 - s * a2), ay - (s * a1 + c * a2)
+
+
+@njit(**KERNEL)
 def adrc_axis(r, y, v_ref, a_ref, zs, p, T, mode):  # pragma: no cover - compiled
     """The ADRC law of one horizontal axis at instant k (module docstring).
 
@@ -380,12 +434,19 @@ def adrc_axis(r, y, v_ref, a_ref, zs, p, T, mode):  # pragma: no cover - compile
 
 
 @njit(**KERNEL, inline="always")
+def _path_only(v, lim):  # pragma: no cover - compiled
+    """``v`` if ``|v| <= lim``, else 0: a larger value is a reference step's difference."""
+    return v if abs(v) <= lim else 0.0
+
+
+@njit(**KERNEL, inline="always")
 def _flat_history(ref, aux, faux, T, g, psi):  # pragma: no cover - compiled
     """Flatness: the derived references' rates from the x-y jerk; x(k-3), y(k-3) kept.
 
     Runs before the x-y histories of ``aux`` are shifted (their k-1, k-2 are
     this step's r1, r2). The rates are the small-angle derivative of the
-    inversion with the yaw held (module docstring).
+    inversion with the yaw held (module docstring), 0 beyond
+    +-:data:`FLAT_RATE_MAX`.
     """
     n = int(faux[_FN])
     jx = reference_jerk(ref[0], aux[_X1], aux[_X2], faux[_FX3], n, T)
@@ -394,8 +455,8 @@ def _flat_history(ref, aux, faux, T, g, psi):  # pragma: no cover - compiled
     faux[_FY3] = aux[_Y2]
     c = math.cos(psi)
     s = math.sin(psi)
-    faux[_FDPHI] = (jy * c - jx * s) / g
-    faux[_FDTH] = -(jx * c + jy * s) / g
+    faux[_FDPHI] = _path_only((jy * c - jx * s) / g, FLAT_RATE_MAX)
+    faux[_FDTH] = _path_only(-(jx * c + jy * s) / g, FLAT_RATE_MAX)
 
 
 @njit(**KERNEL)
@@ -445,6 +506,7 @@ def position_step(x, ref, sx, sy, px, py, T, g, tilt_max, ff, aux, ctrl, mode, f
     """
     if flat:
         _flat_history(ref, aux, faux, T, g, x[8])
+    x1, x2, x3, y1, y2, y3 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     if ctrl == POSCTRL_ADRC:
         vx, axf, vy, ayf = 0.0, 0.0, 0.0, 0.0
         if ff:
@@ -456,13 +518,8 @@ def position_step(x, ref, sx, sy, px, py, T, g, tilt_max, ff, aux, ctrl, mode, f
             aux[_Y2] = aux[_Y1]
             aux[_Y1] = ref[1]
             aux[_NREF] = float(min(n + 1, 2))
-        zx = sx[S_Z:S_Z + 3]
-        zy = sy[S_Z:S_Z + 3]
-        ax, x1, x2, x3 = adrc_axis(ref[0], x[0], vx, axf, zx, px, T, mode)
-        ay, y1, y2, y3 = adrc_axis(ref[1], x[1], vy, ayf, zy, py, T, mode)
-        dax, day = tilt_removed(ax, ay, x[8], g, tilt_max)
-        leso_advance(zx, x1, x2, x3, x[0], ax - dax, px[X_WO], T, px[X_B0], mode)
-        leso_advance(zy, y1, y2, y3, x[1], ay - day, py[X_WO], T, py[X_B0], mode)
+        ax, x1, x2, x3 = adrc_axis(ref[0], x[0], vx, axf, sx[S_Z:S_Z + 3], px, T, mode)
+        ay, y1, y2, y3 = adrc_axis(ref[1], x[1], vy, ayf, sy[S_Z:S_Z + 3], py, T, mode)
     elif ff:
         n = int(aux[_NREF])
         vx, axf = reference_rates(ref[0], aux[_X1], aux[_X2], n, T)
@@ -487,16 +544,22 @@ def position_step(x, ref, sx, sy, px, py, T, g, tilt_max, ff, aux, ctrl, mode, f
         _, ay = pid_step_aw(True, ref[1], x[1], sy, py, T, DERIV_ERROR, 0.0, aux[_HY], 0.0)
     if flat:
         _, azf = reference_rates(ref[2], faux[_FZ1], faux[_FZ2], int(faux[_FN]), T)
-        phr, thr = flat_attitude(ax, ay, -azf, x[8], g)
-        phi_d = _clip(phr, tilt_max)
-        theta_d = _clip(thr, tilt_max)
-        faux[_FZ3] = faux[_FZ2]
+        az = _path_only(-azf, FLAT_AZ_MAX * g)
+        phi_d, theta_d, dax, day = flat_tilt(ax, ay, az, x[8], g, tilt_max)
+        if abs(phi_d) >= tilt_max:
+            faux[_FDPHI] = 0.0          # held at the limit: no rate to follow
+        if abs(theta_d) >= tilt_max:
+            faux[_FDTH] = 0.0
         faux[_FZ2] = faux[_FZ1]
         faux[_FZ1] = ref[2]
         faux[_FN] = float(min(int(faux[_FN]) + 1, 3))
     else:
         phi_d, theta_d = tilt_from_acceleration(ax, ay, x[8], g, tilt_max)
-    hx, hy = tilt_saturation(ax, ay, x[8], g, tilt_max)
+        dax, day = tilt_removed(ax, ay, x[8], g, tilt_max)
+    if ctrl == POSCTRL_ADRC:
+        leso_advance(sx[S_Z:S_Z + 3], x1, x2, x3, x[0], ax - dax, px[X_WO], T, px[X_B0], mode)
+        leso_advance(sy[S_Z:S_Z + 3], y1, y2, y3, x[1], ay - day, py[X_WO], T, py[X_B0], mode)
+    hx, hy = _directions(dax, day)
     aux[_HX] = hx
     aux[_HY] = hy
     ref[3] = phi_d
