@@ -529,6 +529,18 @@ _RUN_BATCH_WORLD_SIGNATURE = types.void(
 _MOTOR = 2
 _LIMITED = 1
 
+# The schedule look-ups and the ground contact (the same functions as iadrc.events' and
+# iadrc.sim.actuators'), compiled to be inlined: a call left inside a function that takes
+# arrays keeps numba's reference counting of all of them (two atomic operations per array
+# and call). Called, they cost the realistic RK4 19 array arguments' increfs and decrefs per
+# control period; inlined, the pruning removes them (measured: 38 atomic operations less per
+# control step, gdb count; about 0.1 us per step)
+_params_at_inline = njit(cache=True, inline="always")(params_at_kernel.py_func)
+_disturbance_at_inline = njit(cache=True, inline="always")(disturbance_at_kernel.py_func)
+_next_event_inline = njit(cache=True, inline="always")(next_event_time.py_func)
+_ground_inline = njit(cache=True, inline="always")(ground_contact.py_func)
+
+
 def _make_world_derivatives(motor: bool, drag: bool):
     """d/dt of the 16 realistic states at one RK4 stage, for a motor model and drag (frozen).
 
@@ -604,9 +616,9 @@ def _make_rk4_world(motor: bool, drag: bool):
         for j in range(nsub):
             t = (i0 + j) * h
             if t + TIME_TOL >= tn[0]:
-                params_at_kernel(base_p, ptab, t, p)
-                disturbance_at_kernel(dtab, t, d)
-                tn[0] = next_event_time(ptab, dtab, t)
+                _params_at_inline(base_p, ptab, t, p)
+                _disturbance_at_inline(dtab, t, d)
+                tn[0] = _next_event_inline(ptab, dtab, t)
             s0, c0 = math.sin(x[6]), math.cos(x[6])
             s1, c1 = math.sin(x[7]), math.cos(x[7])
             s2, c2 = math.sin(x[8]), math.cos(x[8])
@@ -623,7 +635,7 @@ def _make_rk4_world(motor: bool, drag: bool):
                 for c in range(12, 16):
                     x[c] += h6 * (k1[c] + 2.0 * (k2[c] + k3[c]) + k4[c])
             if ground and x[2] > z_ground:
-                code = ground_contact(x, impact, z_ground)
+                code = _ground_inline(x, impact, z_ground)
                 if code != _OK:
                     return code
         return _OK
@@ -710,6 +722,7 @@ def _dryden_unpack(drow, Ad, Bd, Cd, Dd, axes, S0):  # pragma: no cover - compil
 _unmix_inline = njit(cache=True, inline="always")(unmix_kernel.py_func)
 _sensor_measure_inline = njit(cache=True, inline="always")(sensor_measure.py_func)
 _mix_effective_inline = njit(cache=True, inline="always")(mix_effective_kernel.py_func)
+_mix_inline = njit(cache=True, inline="always")(mix_kernel.py_func)
 
 
 @njit(cache=True, inline="always")
@@ -769,7 +782,8 @@ def _apply_world(uses_rotors, limit_rotors, cmd, prec, wrow, k, seed, run, ftab,
         n = _actuate(cmd, prec, wrow, k, seed, run, ftab, t_sub, om, omc, eff, stuck, started,
                      sat, applied)
     elif limit_rotors:
-        n = apply_rotor_limits(cmd, prec, omc, sat, applied)
+        n = _unmix_inline(cmd, prec, omc, sat)
+        _mix_inline(omc, prec, applied)
     else:
         _copy(applied, cmd)
         n = 0
@@ -849,7 +863,7 @@ def _world_inputs(uses_rotors, limit_rotors, cmd, base_p, ptab, prec, wrow, k, s
                   t_sub, x, om, omc, eff, stuck, started, sat, applied):  # pragma: no cover
     """The applied wrench and rotor speeds (``x[12:16]``) of the next period; 1: a rotor clipped."""
     if uses_rotors or limit_rotors:
-        params_at_kernel(base_p, ptab, t_sub, prec)   # the rotor constants in force
+        _params_at_inline(base_p, ptab, t_sub, prec)   # the rotor constants in force
     for i in range(4):
         om[i] = x[12 + i]
     n = _apply_world(uses_rotors, limit_rotors, cmd, prec, wrow, k, seed, run, ftab, t_sub,
@@ -882,6 +896,29 @@ def _measure(sensing, x, k, seed, run, sp, sstate, y, ref, rtab):  # pragma: no 
     _copy_row(ref, rtab, k)
 
 
+@njit(cache=True, inline="always")
+def _records_world(record):  # pragma: no cover - compiled
+    """Whether a series :func:`_record_world` writes is recorded (``record`` flags 3, 5-7)."""
+    return record[3] or record[5] or record[6] or record[7]
+
+
+@njit(cache=True, inline="always")
+def _rk4_kind(wrow):  # pragma: no cover - compiled
+    """The specialised RK4 of a world row: 3 motor and drag, 2 motor, 1 drag, 0 neither.
+
+    Parameters
+    ----------
+    wrow : float64[N_WORLD]
+        The run's world row (:mod:`iadrc.sim.world`).
+
+    Returns
+    -------
+    int
+        ``2 * motor + drag``, the choice :func:`rk4_world` makes.
+    """
+    return (2 if wrow[W_MODEL] == _MOTOR else 0) + (1 if wrow[W_DRAG] != 0.0 else 0)
+
+
 @njit(cache=True)
 def _run_one_world(step, r, k_end, every, plant, refs, dtabs, ptabs, cparams, nsub, h, n_steps,
                    bounds, record, states, refs_out, cmds, dists, sigs, commanded, omegas, meas,
@@ -893,10 +930,8 @@ def _run_one_world(step, r, k_end, every, plant, refs, dtabs, ptabs, cparams, ns
     the rigid body: sensors between the plant and the controller, actuators
     (rotor limits, motor lag and noise, faults) and drag in wind before it, the
     ground after it. The world state (rotor speeds, stuck speeds, Dryden and
-    sensor states) is carried in ``wss[r]``.
+    sensor states) is carried in ``wss[r]``. Called for active runs only.
     """
-    if not active[r]:
-        return
     x = np.empty(16)           # the rigid body (12) and the rotor speeds (4), one RK4 state
     cs = cstates[r].copy()
     p = pv[r].copy()
@@ -919,7 +954,8 @@ def _run_one_world(step, r, k_end, every, plant, refs, dtabs, ptabs, cparams, ns
     limit_rotors = _has_rotor_limits(base_p)
     turbulent = wrow[W_TURB] != 0.0
     drag = wrow[W_DRAG] != 0.0
-    record_world = record[3] or record[5] or record[6] or record[7]
+    record_world = _records_world(record)
+    rk4_kind = _rk4_kind(wrow)
     Ad = np.empty((3, 2, 2))
     Bd = np.empty((3, 2))
     Cd = np.empty((3, 2))
@@ -991,8 +1027,22 @@ def _run_one_world(step, r, k_end, every, plant, refs, dtabs, ptabs, cparams, ns
             k += 1
             active[r] = False
             break
-        code = rk4_world(x, omc, eff, applied, wrow, wned, base_p, ptab, dtab, k * nsub, nsub, h,
-                         p, d, tn, k1, k2, k3, k4, xt, dd, wr)
+        # the specialised RK4 (rk4_world's choice) called from here: through the inlined
+        # rk4_world, or any function between, its 19 array arguments were bound anew every
+        # period, each with an incref and a decref that numba's pruning cannot remove
+        # around a call (atomic operations; 38 per control step, gdb count)
+        if rk4_kind == 3:
+            code = _rk4_motor_drag(x, omc, eff, applied, wrow, wned, base_p, ptab, dtab, k * nsub,
+                                   nsub, h, p, d, tn, k1, k2, k3, k4, xt, dd, wr)
+        elif rk4_kind == 2:
+            code = _rk4_motor(x, omc, eff, applied, wrow, wned, base_p, ptab, dtab, k * nsub,
+                              nsub, h, p, d, tn, k1, k2, k3, k4, xt, dd, wr)
+        elif rk4_kind == 1:
+            code = _rk4_held_drag(x, omc, eff, applied, wrow, wned, base_p, ptab, dtab, k * nsub,
+                                  nsub, h, p, d, tn, k1, k2, k3, k4, xt, dd, wr)
+        else:
+            code = _rk4_held(x, omc, eff, applied, wrow, wned, base_p, ptab, dtab, k * nsub,
+                             nsub, h, p, d, tn, k1, k2, k3, k4, xt, dd, wr)
         k += 1
         if code != _OK:
             status[r] = code
@@ -1042,7 +1092,8 @@ def run_batch_world(step, n_runs, k_end, every, plant, refs, dtabs, ptabs, cpara
     rotors apply at each control instant, ``commanded`` the controller's.
     """
     for r in prange(n_runs):
-        _run_one_world(step, r, k_end, every, plant, refs, dtabs, ptabs, cparams, nsub, h,
-                       n_steps, bounds, record, states, refs_out, cmds, dists, sigs, commanded,
-                       omegas, meas, xs, cstates, pv, dv, tnv, status, k_next, n_sat, active,
-                       wrows, ftabs, gtabs, drows, sps, seeds, run_ids, wss)
+        if active[r]:
+            _run_one_world(step, r, k_end, every, plant, refs, dtabs, ptabs, cparams, nsub, h,
+                           n_steps, bounds, record, states, refs_out, cmds, dists, sigs,
+                           commanded, omegas, meas, xs, cstates, pv, dv, tnv, status, k_next,
+                           n_sat, active, wrows, ftabs, gtabs, drows, sps, seeds, run_ids, wss)

@@ -226,7 +226,10 @@ def _mulhi_typer(typingctx, a, b):  # pragma: no cover - compiled
 _mulhi: Any = intrinsic(_mulhi_typer)
 
 
-@njit(cache=True)
+# inlined into its callers: a call to it inside the realistic loop's inlined sensor and
+# actuator stages kept numba's reference counting of their array arguments (about 8 atomic
+# operations per control step, measured); the arithmetic is the same
+@njit(cache=True, inline="always")
 def philox4x64_10(c0, c1, c2, c3, k0, k1):  # pragma: no cover - compiled
     """Philox4x64 with 10 rounds: four random words of a counter under a key.
 
