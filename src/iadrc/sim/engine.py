@@ -553,7 +553,8 @@ def _make_world_derivatives(motor: bool, drag: bool):
     @njit(cache=True, error_model="numpy", inline="always")
     def derivatives(xt, sph, cph, sth, cth, sps, cps, held, omc, eff, wrow, wned, p, d, dd, wr,
                     out):  # pragma: no cover - compiled
-        # the wrench: eq. (1) of the stage's rotor speeds xt[12:16], or the held one
+        # the wrench: eq. (1) of the stage's rotor speeds xt[12:16], or the held one (read
+        # in place: no copy per stage)
         if motor:
             _mix_squares(eff[0] * (xt[12] * xt[12]), eff[1] * (xt[13] * xt[13]),
                          eff[2] * (xt[14] * xt[14]), eff[3] * (xt[15] * xt[15]), p, wr)
@@ -561,12 +562,14 @@ def _make_world_derivatives(motor: bool, drag: bool):
             rd = wrow[W_RATE_DOWN]
             for i in range(4):
                 out[12 + i] = motor_rate(xt[12 + i], omc[i], ru, rd)
+            wrench = wr
         else:
-            for i in range(4):
-                wr[i] = held[i]
-        for c in range(6):
-            dd[c] = d[c]
+            wrench = held
+        # the disturbance: the scheduled one, plus the drag (in dd) with drag; without, d itself
+        dist = d
         if drag:
+            for c in range(6):
+                dd[c] = d[c]
             # drag in the air-relative velocity, body axes: the wind rotated by R^T (eq. 2.a)
             wn = wned[0]
             we = wned[1]
@@ -580,7 +583,8 @@ def _make_world_derivatives(motor: bool, drag: bool):
             dd[0] -= (wrow[W_CLIN] + wrow[W_CQUAD] * speed) * ua
             dd[1] -= (wrow[W_CLIN + 1] + wrow[W_CQUAD + 1] * speed) * va
             dd[2] -= (wrow[W_CLIN + 2] + wrow[W_CQUAD + 2] * speed) * wa
-        derivatives_trig_kernel(xt, sph, cph, sth, cth, sps, cps, wr, p, dd, out)
+            dist = dd
+        derivatives_trig_kernel(xt, sph, cph, sth, cth, sps, cps, wrench, p, dist, out)
 
     return derivatives
 
