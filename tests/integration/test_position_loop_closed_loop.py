@@ -52,6 +52,11 @@ def _hover_refs(duration, alt=1.0):
     return ref
 
 
+#: 0.3 N and -0.2 N of wind along body x and y from 1 s
+WIND = {"disturbance": [{"channel": "f_wx", "start": 1.0, "value": 0.3},
+                        {"channel": "f_wy", "start": 1.0, "value": -0.2}]}
+
+
 def _x0(alt=1.0):
     x0 = np.zeros(12)
     x0[2] = -alt
@@ -62,9 +67,7 @@ def _x0(alt=1.0):
 def test_position_integral_removes_a_steady_winds_offset(kind):
     """0.3 N of wind along body x from 1 s: offset -F/(m kp) without integral, ~0 with it."""
     duration = 60.0
-    wind = Schedule.from_dict({"disturbance": [
-        {"channel": "f_wx", "start": 1.0, "value": 0.3},
-        {"channel": "f_wy", "start": 1.0, "value": -0.2}]})
+    wind = Schedule.from_dict(WIND)
     integral = preset_with(BASE, kind, {"x.k31": 0.5, "y.k31": 0.5})
     err = {}
     for label, pre in (("P", BASE), ("PI", integral)):
@@ -167,9 +170,7 @@ def _adrc_xy(kind, **more):
 def test_the_adrc_xy_rejects_a_steady_wind_without_an_integrator(kind):
     """The wind of the integral test above: no offset, and z3 is the wind's acceleration."""
     duration = 30.0
-    wind = Schedule.from_dict({"disturbance": [
-        {"channel": "f_wx", "start": 1.0, "value": 0.3},
-        {"channel": "f_wy", "start": 1.0, "value": -0.2}]})
+    wind = Schedule.from_dict(WIND)
     ctl = build_controller(kind, _adrc_xy(kind), T=T, position_loop=True)
     res = simulate(ctl, duration=duration, T=T, x0=_x0(), references=_hover_refs(duration),
                    schedule=wind, record=("states", "signals"))

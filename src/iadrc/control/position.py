@@ -434,6 +434,24 @@ def adrc_axis(r, y, v_ref, a_ref, zs, p, T, mode):  # pragma: no cover - compile
 
 
 @njit(**KERNEL, inline="always")
+def _xy_reference_rates(ref, aux, T):  # pragma: no cover - compiled
+    """The x-y references' velocity and acceleration (:func:`reference_rates`); history shifted.
+
+    Returns ``(v_x, a_x, v_y, a_y)`` (m/s, m/s^2) and moves ref[0], ref[1] into
+    the k-1 slots of ``aux`` (the k-1 samples into the k-2 slots).
+    """
+    n = int(aux[_NREF])
+    vx, axf = reference_rates(ref[0], aux[_X1], aux[_X2], n, T)
+    vy, ayf = reference_rates(ref[1], aux[_Y1], aux[_Y2], n, T)
+    aux[_X2] = aux[_X1]
+    aux[_X1] = ref[0]
+    aux[_Y2] = aux[_Y1]
+    aux[_Y1] = ref[1]
+    aux[_NREF] = float(min(n + 1, 2))
+    return vx, axf, vy, ayf
+
+
+@njit(**KERNEL, inline="always")
 def _path_only(v, lim):  # pragma: no cover - compiled
     """``v`` if ``|v| <= lim``, else 0: a larger value is a reference step's difference."""
     return v if abs(v) <= lim else 0.0
@@ -510,25 +528,11 @@ def position_step(x, ref, sx, sy, px, py, T, g, tilt_max, ff, aux, ctrl, mode, f
     if ctrl == POSCTRL_ADRC:
         vx, axf, vy, ayf = 0.0, 0.0, 0.0, 0.0
         if ff:
-            n = int(aux[_NREF])
-            vx, axf = reference_rates(ref[0], aux[_X1], aux[_X2], n, T)
-            vy, ayf = reference_rates(ref[1], aux[_Y1], aux[_Y2], n, T)
-            aux[_X2] = aux[_X1]
-            aux[_X1] = ref[0]
-            aux[_Y2] = aux[_Y1]
-            aux[_Y1] = ref[1]
-            aux[_NREF] = float(min(n + 1, 2))
+            vx, axf, vy, ayf = _xy_reference_rates(ref, aux, T)
         ax, x1, x2, x3 = adrc_axis(ref[0], x[0], vx, axf, sx[S_Z:S_Z + 3], px, T, mode)
         ay, y1, y2, y3 = adrc_axis(ref[1], x[1], vy, ayf, sy[S_Z:S_Z + 3], py, T, mode)
     elif ff:
-        n = int(aux[_NREF])
-        vx, axf = reference_rates(ref[0], aux[_X1], aux[_X2], n, T)
-        vy, ayf = reference_rates(ref[1], aux[_Y1], aux[_Y2], n, T)
-        aux[_X2] = aux[_X1]
-        aux[_X1] = ref[0]
-        aux[_Y2] = aux[_Y1]
-        aux[_Y1] = ref[1]
-        aux[_NREF] = float(min(n + 1, 2))
+        vx, axf, vy, ayf = _xy_reference_rates(ref, aux, T)
         ux, uy, _ = ned_velocity(x[3], x[4], x[5], math.sin(x[6]), math.cos(x[6]),
                                  math.sin(x[7]), math.cos(x[7]), math.sin(x[8]),
                                  math.cos(x[8]))
