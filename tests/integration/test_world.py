@@ -72,6 +72,34 @@ def test_first_order_motor_step_response_matches_closed_form(before, after, tau_
     np.testing.assert_allclose(res.commanded[0, -1, 0], 4 * veh.b * after**2, rtol=1e-12)
 
 
+def test_motor_lag_is_exact_at_a_coarse_step_and_drives_the_climb_in_closed_form():
+    """The lag is solved in closed form over each sub-step: exact even at h = T = tau / 0.5
+    (RK4 on the lag would give exp(-2) ~ 1/3 there), and every RK4 stage of eq. (2) gets
+    the thrust of the rotor speeds at its own time: the vertical speed follows the closed
+    form w(s) = w0 + g s - 4 b / m [a^2 s + 2 a D tau (1 - e^(-s/tau)) + D^2 tau / 2
+    (1 - e^(-2 s/tau))] with omega = a + D e^(-s/tau) (level, equal rotors: no torque)."""
+    tau, t_s, before, after = 0.005, 0.2, 175.0, 230.0
+    veh = PAPER.with_changes(tau_up=tau)
+    cond = world(actuators=Actuators("motor"))
+    coarse = simulate(rotors([before] * 4, [after] * 4, t_s, veh), duration=0.4, x0=_high(),
+                      T=0.01, h=0.01, vehicle=veh, conditions=cond)
+    t = coarse.t
+    s = np.clip(t - t_s, 0.0, None)
+    a, dlt = after, before - after
+    omega = np.where(t <= t_s + 1e-12, before, a + dlt * np.exp(-s / tau))
+    np.testing.assert_allclose(coarse.rotor_speeds[0, :, 0], omega, rtol=1e-12)
+    fine = simulate(rotors([before] * 4, [after] * 4, t_s, veh), duration=0.4, x0=_high(),
+                    T=0.01, h=0.0005, vehicle=veh, conditions=cond)
+    k4 = 4 * veh.b / veh.m
+    w0 = (veh.g - k4 * before**2) * t_s
+    climb = (a * a * s + 2 * a * dlt * tau * (1 - np.exp(-s / tau))
+             + dlt * dlt * tau / 2 * (1 - np.exp(-2 * s / tau)))
+    w = np.where(t <= t_s + 1e-12, (veh.g - k4 * before**2) * t, w0 + veh.g * s - k4 * climb)
+    transient = k4 * (2 * a * abs(dlt) * tau + dlt * dlt * tau / 2)   # m/s the lag is worth
+    assert np.abs(fine.states[0, :, 5] - w).max() < 1e-6 * transient
+    assert np.abs(fine.states[0, :, 6:12]).max() < 1e-12             # level, no rotation
+
+
 def test_limited_rotors_clip_to_the_bounds_and_never_push_negative():
     cond = world(actuators=Actuators("limited"))
     up = simulate(constant_wrench([100.0, 0, 0, 0]), duration=0.05, x0=_high(),

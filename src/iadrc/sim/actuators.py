@@ -11,10 +11,13 @@ of eq. (1) (:func:`iadrc.model.unmix_kernel`), clipped to
 ``omega_c``. With the ``motor`` actuator model each rotor speed is a plant
 state following the first-order lag
 
-``omega_c``. With the ``motor`` actuator model each rotor speed is a plant
+    d omega / dt = (omega_c - omega) / tau    (tau_up speeding up, tau_down slowing down)
 
-integrated by the same RK4 as eq. (2); the wrench at each RK4 stage is eq. (1)
-of the stage's rotor speeds (:func:`iadrc.model.mix_effective_kernel`).
+advanced with eq. (2)'s RK4 sub-steps. The command is held over the control
+period, so the lag is solved in closed form over each sub-step
+(:func:`motor_lagged`), and each RK4 stage gets eq. (1) of the rotor speeds
+at the stage's own time (:func:`iadrc.model.mix_effective_kernel`'s
+arithmetic): exact for the motors, whatever ``h / tau``.
 
 Faults
 ------
@@ -47,7 +50,7 @@ from ..vocab import Status
 __all__ = [
     "FAULT_LOE",
     "FAULT_STUCK",
-    "motor_rate",
+    "motor_lagged",
     "apply_faults",
     "ground_contact",
 ]
@@ -61,25 +64,29 @@ _GROUND_IMPACT = int(Status.GROUND_IMPACT)
 
 
 @njit(cache=True, inline="always")
-def motor_rate(omega, omega_cmd, rate_up, rate_down):  # pragma: no cover - compiled
-    """First-order motor lag: ``d omega / dt`` of one rotor, rad/s^2.
+def motor_lagged(omega, omega_cmd, decay_up, decay_down):  # pragma: no cover - compiled
+    """First-order motor lag in closed form: one rotor's speed a time ``s`` later, rad/s.
+
+    The solution of ``d omega / dt = (omega_cmd - omega) / tau`` with the
+    command held: ``omega_cmd + (omega - omega_cmd) exp(-s / tau)``. The speed
+    approaches the command without crossing it, so the direction (and with it
+    ``tau``: ``tau_up`` when speeding up, ``tau_down`` when slowing down) is
+    the same over the whole interval, and the closed form is exact.
 
     Parameters
     ----------
     omega, omega_cmd : float
-        Rotor speed and its command, rad/s.
-    rate_up, rate_down : float
-        Inverse time constants ``1 / tau_up``, ``1 / tau_down`` when speeding
-        up and slowing down, 1/s (> 0; inverses, so the RK4 stages multiply:
-        a division per rotor and stage was a measurable share of the loop).
+        Rotor speed now and its held command, rad/s.
+    decay_up, decay_down : float
+        ``exp(-s / tau_up)`` and ``exp(-s / tau_down)``, in (0, 1].
 
     Returns
     -------
     float
-        ``(omega_cmd - omega) / tau`` with the time constant of the direction.
+        The rotor speed at ``s``, rad/s.
     """
-    rate = rate_up if omega_cmd > omega else rate_down
-    return (omega_cmd - omega) * rate
+    decay = decay_up if omega_cmd > omega else decay_down
+    return omega_cmd + (omega - omega_cmd) * decay
 
 
 @njit(cache=True, inline="always")

@@ -30,7 +30,7 @@ from ..model import (
 )
 from ..vocab import STATUS_NAMES, Status
 from ..wind import drag_force_body, dryden_stationary_state, dryden_step, wind_ned
-from .actuators import apply_faults, ground_contact, motor_rate
+from .actuators import apply_faults, ground_contact, motor_lagged
 from .rng import STREAM_MOTOR_NOISE, STREAM_TURBULENCE, normal4
 from .sensors import sensor_active, sensor_measure
 from .world import (
@@ -541,30 +541,17 @@ _next_event_inline = njit(cache=True, inline="always")(next_event_time.py_func)
 _ground_inline = njit(cache=True, inline="always")(ground_contact.py_func)
 
 
-def _make_world_derivatives(motor: bool, drag: bool):
-    """d/dt of the 16 realistic states at one RK4 stage, for a motor model and drag (frozen).
+def _make_world_derivatives(drag: bool):
+    """d/dt of the rigid body (eq. 2) at one RK4 stage, with or without drag (frozen).
 
-    ``out[:12]`` is eq. (2), ``out[12:]`` the motors' first-order lag; the
-    wrench is eq. (1) of the stage's rotor speeds with ``motor`` (else the held
-    one); the disturbance is the scheduled one plus, with ``drag``, the drag in
-    the air-relative velocity.
+    The wrench is the stage's own (the held one, or eq. (1) of the rotor
+    speeds at the stage's time); the disturbance is the scheduled one plus,
+    with ``drag``, the drag in the air-relative velocity.
     """
 
     @njit(cache=True, error_model="numpy", inline="always")
-    def derivatives(xt, sph, cph, sth, cth, sps, cps, held, omc, eff, wrow, wned, p, d, dd, wr,
+    def derivatives(xt, sph, cph, sth, cth, sps, cps, wrench, wrow, wned, p, d, dd,
                     out):  # pragma: no cover - compiled
-        # the wrench: eq. (1) of the stage's rotor speeds xt[12:16], or the held one (read
-        # in place: no copy per stage)
-        if motor:
-            _mix_squares(eff[0] * (xt[12] * xt[12]), eff[1] * (xt[13] * xt[13]),
-                         eff[2] * (xt[14] * xt[14]), eff[3] * (xt[15] * xt[15]), p, wr)
-            ru = wrow[W_RATE_UP]        # 1 / tau_up
-            rd = wrow[W_RATE_DOWN]
-            for i in range(4):
-                out[12 + i] = motor_rate(xt[12 + i], omc[i], ru, rd)
-            wrench = wr
-        else:
-            wrench = held
         # the disturbance: the scheduled one, plus the drag (in dd) with drag; without, d itself
         dist = d
         if drag:
@@ -589,25 +576,49 @@ def _make_world_derivatives(motor: bool, drag: bool):
     return derivatives
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _lagged_wrench(x, omc, eff, decay_up, decay_down, p, commit, wr):  # pragma: no cover
+    """Eq. (1) into ``wr`` of the rotor speeds ``x[12:16]`` after a lag of the given decays.
+
+    ``commit``: the lagged speeds are also written to ``x[12:16]`` (the end of a
+    sub-step); else they are only mixed (a stage inside it).
+    """
+    o0 = motor_lagged(x[12], omc[0], decay_up, decay_down)
+    o1 = motor_lagged(x[13], omc[1], decay_up, decay_down)
+    o2 = motor_lagged(x[14], omc[2], decay_up, decay_down)
+    o3 = motor_lagged(x[15], omc[3], decay_up, decay_down)
+    if commit:
+        x[12] = o0
+        x[13] = o1
+        x[14] = o2
+        x[15] = o3
+    _mix_squares(eff[0] * (o0 * o0), eff[1] * (o1 * o1), eff[2] * (o2 * o2),
+                 eff[3] * (o3 * o3), p, wr)
+
+
 def _make_rk4_world(motor: bool, drag: bool):
     """The realistic RK4 specialised for a motor model and drag (frozen, so dead code is gone).
 
     Branching on them at run time inside the RK4 stages made the loop about 3x
     slower than the paper's, even where the branch was never taken (measured);
     specialised, the realistic loop costs 1.2-1.4x the paper's.
+
+    With ``motor`` the rotor speeds follow their first-order lag in closed form
+    (:func:`iadrc.sim.actuators.motor_lagged`: the command is held over the
+    period): each stage's wrench is eq. (1) of the speeds at the stage's time,
+    t (the previous sub-step's end), t + h/2 (stages 2 and 3) and t + h.
     """
-    derivatives = _make_world_derivatives(motor, drag)
-    n_states = 16 if motor else 12          # held rotor speeds are not integrated
+    derivatives = _make_world_derivatives(drag)
 
     @njit(cache=True, error_model="numpy", inline="always")
-    def stage(x, s0, c0, s1, c1, s2, c2, dt, kprev, xt, held, omc, eff, wrow, wned, p, d, dd,
-              wr, out):  # pragma: no cover - compiled
-        for c in range(n_states):
+    def stage(x, s0, c0, s1, c1, s2, c2, dt, kprev, xt, wrench, wrow, wned, p, d, dd,
+              out):  # pragma: no cover - compiled
+        for c in range(12):
             xt[c] = x[c] + dt * kprev[c]
         a0, b0 = shifted_sincos(s0, c0, x[6], dt * kprev[6])
         a1, b1 = shifted_sincos(s1, c1, x[7], dt * kprev[7])
         a2, b2 = shifted_sincos(s2, c2, x[8], dt * kprev[8])
-        derivatives(xt, a0, b0, a1, b1, a2, b2, held, omc, eff, wrow, wned, p, d, dd, wr, out)
+        derivatives(xt, a0, b0, a1, b1, a2, b2, wrench, wrow, wned, p, d, dd, out)
 
     @njit(cache=True, error_model="numpy")
     def rk4(x, omc, eff, held, wrow, wned, base_p, ptab, dtab, i0, nsub, h, p, d, tn,
@@ -617,27 +628,39 @@ def _make_rk4_world(motor: bool, drag: bool):
         z_ground = wrow[W_GROUND_Z]
         hh = 0.5 * h
         h6 = h / 6.0
+        # the motors' decays over half a sub-step, and over a whole one (their squares)
+        up_half = math.exp(-hh * wrow[W_RATE_UP]) if motor else 1.0
+        down_half = math.exp(-hh * wrow[W_RATE_DOWN]) if motor else 1.0
+        up_full = up_half * up_half
+        down_full = down_half * down_half
+        # wr holds eq. (1) of the rotor speeds at the sub-step's start (the previous
+        # sub-step's end) unless it is fresh: the period's first, or the plant changed
+        fresh = True
+        wrench = wr if motor else held
         for j in range(nsub):
             t = (i0 + j) * h
             if t + TIME_TOL >= tn[0]:
                 _params_at_inline(base_p, ptab, t, p)
                 _disturbance_at_inline(dtab, t, d)
                 tn[0] = _next_event_inline(ptab, dtab, t)
+                fresh = True
+            if motor and fresh:
+                _mix_squares(eff[0] * (x[12] * x[12]), eff[1] * (x[13] * x[13]),
+                             eff[2] * (x[14] * x[14]), eff[3] * (x[15] * x[15]), p, wr)
+                fresh = False
             s0, c0 = math.sin(x[6]), math.cos(x[6])
             s1, c1 = math.sin(x[7]), math.cos(x[7])
             s2, c2 = math.sin(x[8]), math.cos(x[8])
-            derivatives(x, s0, c0, s1, c1, s2, c2, held, omc, eff, wrow, wned, p, d, dd, wr, k1)
-            stage(x, s0, c0, s1, c1, s2, c2, hh, k1, xt, held, omc, eff, wrow, wned, p, d, dd,
-                  wr, k2)
-            stage(x, s0, c0, s1, c1, s2, c2, hh, k2, xt, held, omc, eff, wrow, wned, p, d, dd,
-                  wr, k3)
-            stage(x, s0, c0, s1, c1, s2, c2, h, k3, xt, held, omc, eff, wrow, wned, p, d, dd,
-                  wr, k4)
+            derivatives(x, s0, c0, s1, c1, s2, c2, wrench, wrow, wned, p, d, dd, k1)
+            if motor:
+                _lagged_wrench(x, omc, eff, up_half, down_half, p, False, wr)
+            stage(x, s0, c0, s1, c1, s2, c2, hh, k1, xt, wrench, wrow, wned, p, d, dd, k2)
+            stage(x, s0, c0, s1, c1, s2, c2, hh, k2, xt, wrench, wrow, wned, p, d, dd, k3)
+            if motor:
+                _lagged_wrench(x, omc, eff, up_full, down_full, p, True, wr)
+            stage(x, s0, c0, s1, c1, s2, c2, h, k3, xt, wrench, wrow, wned, p, d, dd, k4)
             for c in range(12):
                 x[c] += h6 * (k1[c] + 2.0 * (k2[c] + k3[c]) + k4[c])
-            if motor:
-                for c in range(12, 16):
-                    x[c] += h6 * (k1[c] + 2.0 * (k2[c] + k3[c]) + k4[c])
             if ground and x[2] > z_ground:
                 code = _ground_inline(x, impact, z_ground)
                 if code != _OK:
@@ -662,10 +685,11 @@ def rk4_world(x, omc, eff, held, wrow, wned, base_p, ptab, dtab, i0, nsub, h, p,
     ----------
     x : float64[16]
         Rigid-body state (12, as eq. 2) and the four rotor speeds (rad/s) at
-        sub-step ``i0``; overwritten. The rotor speeds are integrated with the
-        ``motor`` model (first-order lag, :func:`iadrc.sim.actuators.motor_rate`;
-        the wrench at each stage is eq. (1) of the stage's speeds), else held
-        with the wrench ``held``.
+        sub-step ``i0``; overwritten. With the ``motor`` model the rotor speeds
+        follow the first-order lag in closed form over each sub-step
+        (:func:`iadrc.sim.actuators.motor_lagged`) and the wrench at each RK4
+        stage is eq. (1) of the speeds at the stage's time; else the wrench
+        ``held`` acts.
     omc, eff : float64[4]
         Commanded rotor speeds (rad/s) and rotor effectiveness, held.
     held : float64[4]
@@ -679,7 +703,7 @@ def rk4_world(x, omc, eff, held, wrow, wned, base_p, ptab, dtab, i0, nsub, h, p,
     base_p, ptab, dtab, i0, nsub, h, p, d, tn
         As :func:`rk4_hold`.
     k1, k2, k3, k4, xt : float64[16]
-        Work arrays.
+        Work arrays (the RK4 stages use the first 12).
     dd : float64[6]
         Work array (disturbance plus drag).
     wr : float64[4]
@@ -936,7 +960,7 @@ def _run_one_world(step, r, k_end, every, plant, refs, dtabs, ptabs, cparams, ns
     ground after it. The world state (rotor speeds, stuck speeds, Dryden and
     sensor states) is carried in ``wss[r]``. Called for active runs only.
     """
-    x = np.empty(16)           # the rigid body (12) and the rotor speeds (4), one RK4 state
+    x = np.empty(16)           # the rigid body (12, RK4) and the rotor speeds (4, closed form)
     cs = cstates[r].copy()
     p = pv[r].copy()
     d = dv[r].copy()
