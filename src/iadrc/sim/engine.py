@@ -818,7 +818,7 @@ def _apply_world(uses_rotors, limit_rotors, cmd, prec, wrow, k, seed, run, ftab,
     return 1 if n > 0 else 0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _record_world(record, r, kr, x, dtab, t_sub, drag, wned, wrow, cmd, om, y, drec, vb, fd,
                   commanded, omegas, meas):  # pragma: no cover - compiled
     """Disturbance (scheduled + drag) into ``drec``; the world's own series of step ``kr``."""
@@ -901,10 +901,13 @@ def _world_inputs(uses_rotors, limit_rotors, cmd, base_p, ptab, prec, wrow, k, s
     return n
 
 
-# _wind and _record_world are called, not inlined, and only when they have work: inlined,
-# their code made every control step of the realistic loop about 0.4 us slower even in a
-# world where neither had anything to do (measured)
-@njit(cache=True)
+# _wind and _record_world are inlined and called only when they have work. Called instead
+# (as before), their 20 and 18 array arguments cost an atomic incref and decref each per
+# control period: inlined, a realistic run with drag is about 8 % faster and one with its
+# series recorded about 3 % (single-threaded CPU time, alternating with the called version);
+# an earlier measurement, before the loop's reference counting was reduced, had found
+# inlining them 0.4 us per step slower
+@njit(cache=True, inline="always")
 def _wind(turbulent, drag, started, k, t_sub, seed, run, wrow, Ad, Bd, Cd, Dd, S0, axes, gtab,
           dstate, white, white6, turb, wned):  # pragma: no cover - compiled
     """The wind ``wned`` (NED, m/s) over the next period: steady, gusts, Dryden turbulence."""
