@@ -3,7 +3,9 @@
 Prints one JSON object as its last line. Every compiled figure is measured after
 compilation (a warm-up call), as the median of repeats; the plain-Python
 baseline runs the same 50 s closed loop in the same process, so the ratio is
-measured on the same machine at the same time.
+measured on the same machine at the same time. The figures of a ratio
+(realistic / ideal) are timed with their repeats alternating, so a drift of
+the machine's speed meets both alike.
 
 Keys
 ----
@@ -78,6 +80,22 @@ def _time(fn, repeats: int) -> list[float]:
         t0 = time.perf_counter()
         fn()
         out.append(time.perf_counter() - t0)
+    return out
+
+
+def _time_interleaved(fns, repeats: int) -> list[list[float]]:
+    """Wall times of each of ``fns``, their repeats alternating (a b c a b c ...).
+
+    On a shared machine whose speed drifts over seconds, timing one block of
+    repeats after another puts the drift into their ratio; alternating them
+    gives every figure of a ratio the same moments.
+    """
+    out: list[list[float]] = [[] for _ in fns]
+    for _ in range(repeats):
+        for i, fn in enumerate(fns):
+            t0 = time.perf_counter()
+            fn()
+            out[i].append(time.perf_counter() - t0)
     return out
 
 
@@ -294,11 +312,10 @@ def main() -> None:
         f()
     simulate(ctrl, duration=1.0, x0=np.tile(x0, (4, 1)), record=False)
     simulate(ctrl, duration=1.0, x0=np.tile(x0, (4, 1)), record=False, **real)
-    single_ms = statistics.median(_time(single, 15)) * 1e3
-    real_ms = statistics.median(_time(single_real, 15)) * 1e3
-    drag_ms = statistics.median(_time(single_drag, 15)) * 1e3
-    batch_s = statistics.median(_time(batch, 3))
-    real_batch_s = statistics.median(_time(batch_real, 3))
+    single_ms, real_ms, drag_ms = (statistics.median(t) * 1e3 for t in
+                                   _time_interleaved((single, single_real, single_drag), 15))
+    batch_s, real_batch_s = (statistics.median(t) for t in
+                             _time_interleaved((batch, batch_real), 3))
     py_ms = _time(python_loop, 1)[0] * 1e3
 
     figures = {

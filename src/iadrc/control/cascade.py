@@ -250,7 +250,7 @@ def _unit(c, kind, r, y, uff, s, p, T, law, obs, dmode, hold, itd_init, sig):  #
     return u
 
 
-@njit(**KERNEL)
+@njit(**KERNEL, inline="always")
 def _actuate(cmd, cstate, cparams, mixer):  # pragma: no cover - compiled
     """The applied wrench (priority mixer or per-rotor clipping) and saturation directions."""
     wa = cstate[A_WAPP:A_WAPP + 4]

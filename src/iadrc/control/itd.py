@@ -120,7 +120,7 @@ def itd_substeps(T, R, beta, gamma):  # pragma: no cover - compiled
     return int(min(itd_substeps_float(T, R, beta, gamma), ITD_MAX_SUBSTEPS))
 
 
-@njit(**KERNEL)
+@njit(**KERNEL, inline="always")
 def itd_step(s, r, T, R, alpha, beta, gamma, form, v):  # pragma: no cover - compiled
     """Advance the ITD state ``s = [r1, r2]`` (float64[2], in place) by T s, r held.
 

@@ -81,7 +81,7 @@ def current_gains(wo, T):  # pragma: no cover - compiled
     return 1.0 - c * c * c, 1.5 * oc * oc * (1.0 + c) / T, oc * oc * oc / (T * T)
 
 
-@njit(**KERNEL)
+@njit(**KERNEL, inline="always")
 def leso_estimate(zs, y, wo, T, mode):  # pragma: no cover - compiled
     """The estimate ``(z1, z2, z3)`` at instant k from the stored state and y(k).
 
@@ -108,7 +108,7 @@ def leso_estimate(zs, y, wo, T, mode):  # pragma: no cover - compiled
     return zs[0] + l1 * innov, zs[1] + l2 * innov, zs[2] + l3 * innov
 
 
-@njit(**KERNEL)
+@njit(**KERNEL, inline="always")
 def leso_advance(zs, z1, z2, z3, y, u, wo, T, b0, mode):  # pragma: no cover - compiled
     """Prepare the stored state for instant k + 1 from the estimate, y(k) and U(k).
 

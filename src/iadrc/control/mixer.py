@@ -71,7 +71,7 @@ FLAG_COLLECTIVE = 2
 FLAG_YAW = 4
 
 
-@njit(**KERNEL)
+@njit(**KERNEL, inline="always")
 def desaturate_kernel(w, p, o):  # pragma: no cover - compiled
     """Desaturate the wrench ``w[0:4]`` in place (module docstring, steps 1-3).
 
@@ -145,7 +145,7 @@ def desaturate_kernel(w, p, o):  # pragma: no cover - compiled
     return flags
 
 
-@njit(**KERNEL)
+@njit(**KERNEL, inline="always")
 def clip_rotors_kernel(w, p, o):  # pragma: no cover - compiled
     """The plant's per-rotor clipping of the wrench ``w[0:4]``, in place.
 

@@ -65,7 +65,7 @@ __all__ = ["pid_law", "pid_step", "pid_step_aw", "DERIV_GIVEN"]
 DERIV_GIVEN = len(OPTION_CHOICES["pid_derivative"])
 
 
-@njit(**KERNEL)
+@njit(**KERNEL, inline="always")
 def pid_law(nonlinear, p, e, ed, ie):  # pragma: no cover - compiled
     """PID output before limits.
 
@@ -86,7 +86,7 @@ def pid_law(nonlinear, p, e, ed, ie):  # pragma: no cover - compiled
     return p[P_KP] * e + p[P_KD] * ed + p[P_KI] * ie
 
 
-@njit(**KERNEL)
+@njit(**KERNEL, inline="always")
 def pid_step(nonlinear, r, y, s, p, T, dmode, u_ff):  # pragma: no cover - compiled
     """One period of a PID/NLPID channel; updates its state ``s`` in place.
 
