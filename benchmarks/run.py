@@ -39,6 +39,9 @@ campaign_10k_realistic_s
     the metrics and the Parquet files (target: at most 30).
 campaign_runs_per_s
     Its runs per second.
+campaign_10k_realistic_hT_s
+    The same campaign with the file's ``h = 0.01`` (the RK4 step at the
+    control period instead of the scenario's 1 ms; not the target's setting), s.
 c_step_ns, c_step_float_ns
     One control step of the exported C library (``iadrc export c``: the
     ``tuned`` IADRC on the paper vehicle, all four units, mixer and rotor
@@ -151,6 +154,10 @@ def campaign_benchmark() -> dict[str, float]:
         local = run_campaign(spec, OutputFolder(Path(d) / "local").check(), progress=False)
         out["campaign_10k_realistic_s"] = round(time.perf_counter() - t0, 2)
         out["campaign_runs_per_s"] = round(local.table.num_rows / out["campaign_10k_realistic_s"])
+        coarse = CampaignSpec.from_dict({**BENCH_CAMPAIGN, "h": T})
+        t0 = time.perf_counter()
+        run_campaign(coarse, OutputFolder(Path(d) / "coarse").check(), progress=False)
+        out["campaign_10k_realistic_hT_s"] = round(time.perf_counter() - t0, 2)
         try:
             import distributed
         except ImportError:

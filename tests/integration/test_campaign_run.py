@@ -171,6 +171,30 @@ def test_replay_is_bit_identical_and_a_changed_row_is_noticed(reference, tmp_pat
     assert replay(bad, 7).mismatched == ["max_tilt_deg"]
 
 
+def test_a_coarse_campaign_step_replays_exactly_and_stays_near_the_fine_one(reference, tmp_path):
+    """``h = T``: the runs replay bit for bit from the saved campaign file, and the
+    IADRC's runs keep their statuses with peak errors within 1 % of the scenario's
+    h = 1 ms (measured: at most 0.17 % over 300 runs). The PIDs amplify any
+    rounding-level change and are on the edge here: with 60 ms motors an LPID run
+    that hits the ground at h = 1 ms flies at h = T, so they are not pinned."""
+    _, _, fine = reference
+    res = _run(_spec(tmp_path, h=0.01), tmp_path / "coarse")
+    assert res.plan.scenarios[0].h == 0.01
+    for run in (0, 13):
+        assert replay(tmp_path / "coarse", run).mismatched == []
+    status = np.array(res.table.column("status").to_pylist())
+    fine_status = np.array(fine.table.column("status").to_pylist())
+    kind = np.array(res.table.column("controller").to_pylist())
+    assert np.array_equal(status[kind == "iadrc"], fine_status[kind == "iadrc"])
+    iadrc = (kind == "iadrc") & (status == "ok")
+    assert iadrc.sum() >= 3
+    for c in ("peak_error_phi", "peak_error_theta", "peak_error_z"):
+        a = res.table.column(c).to_numpy()[iadrc]
+        b = fine.table.column(c).to_numpy()[iadrc]
+        np.testing.assert_allclose(a, b, rtol=1e-2)
+        assert not np.array_equal(a, b)          # a different integration, not the same runs
+
+
 def test_csv_format_holds_the_same_numbers(reference, tmp_path):
     spec, _, res = reference
     other = _run(spec, tmp_path / "csv", fmt="csv")

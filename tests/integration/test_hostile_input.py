@@ -133,6 +133,7 @@ FILES: dict[str, str | bytes | Dir] = {
                                                           "high": 1.0}}),
     "camp_unknown_param.toml": campaign("vary", {"vehicle.mass": 1.0}),
     "camp_sampler.toml": campaign("sampler", "halton"),
+    "camp_step.toml": campaign("h", 0.003),
     "camp_key.toml": campaign("colour", "red"),
     "camp_grid3.toml": campaign("grid", {k: {"values": [1.0]} for k in
                                          ("vehicle.m", "vehicle.l", "vehicle.b")}),
@@ -708,6 +709,8 @@ ROWS: list[Row] = [
       "sobol", kind="campaign"),
     R("campaign-unknown-key", "campaign @camp_key.toml --out @out", "colour",
       kind="campaign"),
+    R("campaign-step-not-dividing-T", "campaign @camp_step.toml --out @out", "h = 0.003",
+      "divides every scenario's T", kind="campaign"),
     R("campaign-three-grid-axes", "campaign @camp_grid3.toml --out @out", "grid",
       "at most 2", kind="campaign"),
     R("campaign-w20-without-turbulence", "campaign @camp_no_turbulence.toml --out @out",

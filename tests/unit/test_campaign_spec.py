@@ -203,6 +203,11 @@ BASE = {"scenarios": ["disturbance-roll-pitch"], "samples": 4,
     ({"presets": ["no-such-preset"]}, "presets"),
     ({"cluster": {"scheduler": ""}}, r"cluster\.scheduler"),
     ({"samples": 10**7}, "samples"),
+    ({"h": 0.0}, "h"),
+    ({"h": -0.001}, "h"),
+    ({"h": "fast"}, "h"),
+    ({"h": 0.003}, r"h = 0\.003 .*divides every scenario's T"),
+    ({"h": 0.02}, "h"),
 ])
 def test_bad_campaign_files_name_the_key(change, key):
     with pytest.raises(ConfigError, match=key):
@@ -252,3 +257,14 @@ def test_plan_layout_common_random_numbers_and_chunks():
     # a different seed changes the draws
     other = make_plan(CampaignSpec.from_dict({**BASE, "seed": 9}))
     assert other.draws[0, 0] != make_plan(CampaignSpec.from_dict(BASE)).draws[0, 0]
+
+
+def test_a_campaign_step_replaces_every_scenarios_and_counts_in_the_digest():
+    own = CampaignSpec.from_dict(BASE)
+    coarse = CampaignSpec.from_dict({**BASE, "h": 0.005})
+    assert [sc.h for sc in own.load_scenarios()] == [0.001]
+    assert [sc.h for sc in coarse.load_scenarios()] == [0.005]
+    assert coarse.to_dict()["h"] == 0.005
+    assert "h" not in own.to_dict()
+    assert CampaignSpec.from_dict(coarse.to_dict()) == coarse     # the saved file keeps it
+    assert coarse.digest() != own.digest()                         # a resume notices it

@@ -690,6 +690,9 @@ def _campaign_tables(plan: Plan, table: pa.Table, folder: str) -> str:
         **provenance(plan), "description": spec.description, "sampler": spec.sampler,
         "samples (draws per cell)": spec.samples, "grid cells": plan.cells.shape[0],
         "runs per draw": plan.runs_per_draw, "scenarios": ", ".join(s.name for s in plan.scenarios),
+        "control period T, RK4 step h (s)": (f"{plan.scenarios[0].T:g}, {plan.scenarios[0].h:g}"
+                                             + (" (the campaign's h)" if spec.h is not None
+                                                else "")),
         "controllers": ", ".join(spec.controllers),
         "presets": ", ".join(p.name for p in plan.presets), "vehicle": spec.vehicle,
         "conditions": spec.conditions, "chunks": plan.n_chunks, "ran on": meta.get("where", ""),

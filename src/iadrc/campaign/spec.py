@@ -14,6 +14,8 @@ load by name, ``payload-and-motors`` and ``gusty-day``)::
     samples = 64                    # draws (per grid cell, when there is a grid)
     sampler = "sobol"               # random | sobol | lhs (default random)
     chunk_runs = 1000               # runs per chunk (default 1000)
+    h = 0.01                        # optional: the plant's RK4 step for every scenario, s
+                                    # (default: each scenario's own; T must be a multiple)
 
     [vary]                          # parameter = distribution (iadrc.campaign.params)
     "vehicle.m" = { dist = "uniform", low = 0.5, high = 1.5, relative = true }
@@ -39,13 +41,13 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from .. import validate
 from ..conditions import Conditions, Vehicle, load_conditions, load_vehicle
-from ..errors import config_error, in_file
+from ..errors import ConfigError, config_error, in_file
 from ..io import load_named_file, packaged_files
 from ..presets import Preset, as_preset
 from ..scenarios import Scenario, load_scenario
@@ -66,7 +68,7 @@ MAX_RUNS = 10_000_000
 MAX_GRID_VALUES = 200
 
 _TOP = ("name", "description", "seed", "scenarios", "controllers", "presets", "vehicle",
-        "conditions", "samples", "sampler", "chunk_runs", "vary", "grid", "cluster")
+        "conditions", "samples", "sampler", "chunk_runs", "h", "vary", "grid", "cluster")
 
 
 @dataclass(frozen=True)
@@ -157,6 +159,11 @@ class CampaignSpec:
     chunk_runs : int
         Runs per chunk (a chunk holds whole draws: all cases, controllers and
         presets of each).
+    h : float or None
+        The plant's integration (RK4) step for every scenario, s; None keeps
+        each scenario's own. Every scenario's T must be a multiple of it. A
+        coarser step is faster; its accuracy is the campaign author's choice
+        (the README's performance section measures h = T against 1 ms).
     vary : dict of str to Distribution
     grid : tuple of GridAxis
     scheduler : str or None
@@ -176,6 +183,7 @@ class CampaignSpec:
     samples: int = 100
     sampler: str = "random"
     chunk_runs: int = 1000
+    h: float | None = None
     vary: dict[str, Distribution] = field(default_factory=dict)
     grid: tuple[GridAxis, ...] = ()
     scheduler: str | None = None
@@ -191,8 +199,9 @@ class CampaignSpec:
         return load_conditions(_resolve(self.conditions, self.path))
 
     def load_scenarios(self) -> list[Scenario]:
-        """The scenarios, in file order."""
-        return [load_scenario(_resolve(s, self.path)) for s in self.scenarios]
+        """The scenarios, in file order (with the campaign's ``h`` when it sets one)."""
+        scs = [load_scenario(_resolve(s, self.path)) for s in self.scenarios]
+        return scs if self.h is None else [replace(sc, h=self.h) for sc in scs]
 
     def load_presets(self) -> list[Preset]:
         """The presets, in file order."""
@@ -225,6 +234,8 @@ class CampaignSpec:
             "chunk_runs": self.chunk_runs,
             "vary": {k: dist.to_dict() for k, dist in self.vary.items()},
         }
+        if self.h is not None:
+            d["h"] = self.h
         if self.grid:
             d["grid"] = {a.name: a.to_dict() for a in self.grid}
         if self.scheduler:
@@ -289,6 +300,8 @@ class CampaignSpec:
             samples=validate.integer("samples", d.get("samples", 100), 1, MAX_RUNS),
             sampler=sampler,
             chunk_runs=validate.integer("chunk_runs", d.get("chunk_runs", 1000), 1, 100_000),
+            h=(None if d.get("h") is None
+               else validate.positive("h", d["h"], "a positive number of seconds")),
             vary=_vary(d.get("vary", {})),
             grid=_grid(d.get("grid", {})),
             scheduler=_cluster(d.get("cluster")),
@@ -297,13 +310,23 @@ class CampaignSpec:
         spec._check_references()
         return spec
 
+    def _check_step(self, scs: list[Scenario]) -> None:
+        """The campaign's ``h`` divides every scenario's control period."""
+        if self.h is None:
+            return
+        for sc in scs:
+            try:
+                validate.multiple("T", sc.T, self.h, "h")
+            except ConfigError:
+                raise config_error("h", self.h, f"a step that divides every scenario's T "
+                                   f"(T = {sc.T:g} s in {sc.name!r})") from None
+
     def _check_references(self) -> None:
         for key, load in (("vehicle", self.load_vehicle), ("conditions", self.load_conditions),
                           ("scenarios", self.load_scenarios), ("presets", self.load_presets)):
             try:
                 load()
             except Exception as exc:
-                from ..errors import ConfigError
                 if isinstance(exc, ConfigError):
                     raise ConfigError(f"{key}: {exc}") from None
                 raise
@@ -316,6 +339,7 @@ class CampaignSpec:
                 raise config_error(f"grid.{a.name}", a.to_dict(),
                                    "a parameter that is not also in [vary]")
         scs = self.load_scenarios()
+        self._check_step(scs)
         if len({s.name for s in scs}) != len(scs):
             raise config_error("scenarios", list(self.scenarios), "distinct scenarios")
         if len({(s.duration, s.T, s.h, s.position_loop) for s in scs}) != 1:
