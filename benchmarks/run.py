@@ -39,6 +39,13 @@ campaign_10k_realistic_s
     the metrics and the Parquet files (target: at most 30).
 campaign_runs_per_s
     Its runs per second.
+campaign_10k_ideal_s, campaign_realistic_vs_ideal
+    The baseline of the target: the same 10,002 runs (same draws of the mass,
+    same controllers and preset, h = 1 ms) in the paper's ``ideal`` world (no
+    rotors, sensors, wind or ground; no drag), s, timed just before the
+    realistic campaign; and the ratio realistic / ideal. A campaign under
+    ``realistic`` cannot take less than the rigid body and the controllers
+    alone, so this is the floor the 30 s target is to be set against.
 campaign_10k_realistic_hT_s
     The same campaign with the file's ``h = 0.01`` (the RK4 step at the
     control period instead of the scenario's 1 ms; not the target's setting), s.
@@ -135,6 +142,11 @@ BENCH_CAMPAIGN = {
              "vehicle.tau": {"dist": "uniform", "low": 0.01, "high": 0.03}},
 }
 
+# the same runs in the paper's world, without the drag (its world has no wind); the motor lag
+# still varies (the ideal actuators ignore it) so that the mass draws are the same
+BENCH_IDEAL = {**BENCH_CAMPAIGN, "name": "bench-10k-ideal", "conditions": "ideal",
+               "vary": {k: v for k, v in BENCH_CAMPAIGN["vary"].items() if k != "vehicle.c_quad"}}
+
 
 def campaign_benchmark() -> dict[str, float]:
     """Time the 10k-run campaign locally and, with the dask extra, on a LocalCluster."""
@@ -150,10 +162,18 @@ def campaign_benchmark() -> dict[str, float]:
     out: dict[str, float] = {}
     with tempfile.TemporaryDirectory() as d:
         run_campaign(small, OutputFolder(Path(d) / "warm").check(), progress=False)
+        run_campaign(CampaignSpec.from_dict({**BENCH_IDEAL, "samples": 2}),
+                     OutputFolder(Path(d) / "warm-ideal").check(), progress=False)
+        t0 = time.perf_counter()
+        run_campaign(CampaignSpec.from_dict(BENCH_IDEAL), OutputFolder(Path(d) / "ideal").check(),
+                     progress=False)
+        ideal_s = time.perf_counter() - t0
         t0 = time.perf_counter()
         local = run_campaign(spec, OutputFolder(Path(d) / "local").check(), progress=False)
         out["campaign_10k_realistic_s"] = round(time.perf_counter() - t0, 2)
         out["campaign_runs_per_s"] = round(local.table.num_rows / out["campaign_10k_realistic_s"])
+        out["campaign_10k_ideal_s"] = round(ideal_s, 2)
+        out["campaign_realistic_vs_ideal"] = round(out["campaign_10k_realistic_s"] / ideal_s, 3)
         coarse = CampaignSpec.from_dict({**BENCH_CAMPAIGN, "h": T})
         t0 = time.perf_counter()
         run_campaign(coarse, OutputFolder(Path(d) / "coarse").check(), progress=False)

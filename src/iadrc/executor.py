@@ -17,9 +17,11 @@ on); on a cluster the pending tasks are cancelled. Either way
 
 from __future__ import annotations
 
+import uuid
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from . import __version__
 from .errors import config_error
 
 __all__ = ["run_chunks"]
@@ -53,7 +55,9 @@ def run_chunks(fn: Callable[[Any, int], Any], payload: Any, chunks: Sequence[int
     Raises
     ------
     ConfigError
-        When the ``distributed`` package is missing or the scheduler cannot be reached.
+        When the ``distributed`` package is missing, the scheduler cannot be
+        reached, or a worker cannot import iadrc or runs another version of it
+        (checked when the chunks are sent; a worker that joins later is not).
     """
     if scheduler is None:
         for c in chunks:
@@ -82,12 +86,37 @@ def _client(scheduler: str | Any) -> tuple[Any, bool]:
                            f"the address of a running Dask scheduler ({exc})") from None
 
 
+def _worker_version() -> str:
+    """The iadrc version a Dask worker imports (run on the workers)."""
+    from . import __version__ as v
+
+    return v
+
+
+def _check_workers(client: Any) -> None:
+    """Every worker of the cluster has this iadrc: the chunks' rows depend on its code."""
+    address = str(client.scheduler.address)
+    try:
+        versions = client.run(_worker_version)
+    except Exception as exc:
+        raise config_error("scheduler", address, "a cluster whose workers can import iadrc "
+                           f"(pip install iadrc on them; {type(exc).__name__}: {exc})") from None
+    bad = {w: v for w, v in versions.items() if v != __version__}
+    if bad:
+        raise config_error("scheduler", address, f"a cluster whose workers run iadrc "
+                           f"{__version__}, as this process does (these do not: {bad})")
+
+
 def _on_cluster(client: Any, fn: Callable[[Any, int], Any], payload: Any,
                 chunks: Sequence[int], on_done: Callable[[int, Any], None]) -> str:
     from distributed import as_completed
 
+    _check_workers(client)
     shared = client.scatter(payload, broadcast=True)
-    futures = {client.submit(fn, shared, c, pure=False, key=f"iadrc-chunk-{c}-{id(payload)}"): c
+    # keys unique to this call: on a shared scheduler another client's (or a later call's)
+    # task must never be taken for one of these
+    token = uuid.uuid4().hex
+    futures = {client.submit(fn, shared, c, pure=False, key=f"iadrc-chunk-{c}-{token}"): c
                for c in chunks}
     try:
         for fut, result in as_completed(list(futures), with_results=True):

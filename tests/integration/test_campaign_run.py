@@ -205,6 +205,82 @@ def test_csv_format_holds_the_same_numbers(reference, tmp_path):
     assert same_table(other.table, res.table)
 
 
+def test_a_failed_run_replays_from_a_csv_folder_and_its_digest_is_checked(reference, tmp_path):
+    """A CSV holds a stopped run's ITAE as ``nan``: read back as the number NaN (not a
+    missing value), the replay of a failed run matches its row; and a CSV folder's
+    campaign digest (from its chunks) is checked as a Parquet table's is."""
+    import json
+    import shutil
+
+    spec, _, res = reference
+    _run(spec, tmp_path / "csv", fmt="csv")
+    status = np.array(res.table.column("status").to_pylist())
+    failed = np.flatnonzero(status != "ok")
+    assert failed.size, "the reference campaign has no failed run to replay"
+    run = int(res.table.column("run").to_numpy()[failed[0]])
+    rep = replay(tmp_path / "csv", run)
+    assert rep.mismatched == [], rep.mismatched
+    assert rep.replayed["status"] != "ok"
+    assert np.isnan(rep.replayed["itae_phi"])
+    assert np.isnan(rep.row["itae_phi"])
+    # another campaign's chunks under the same CSV: refused by digest
+    shutil.copytree(tmp_path / "csv", tmp_path / "other")
+    chunk = tmp_path / "other" / "chunks" / "chunk-00000.parquet"
+    t = pq.read_table(chunk)
+    meta = {**table_meta(t), "digest": "0" * 64}
+    pq.write_table(t.replace_schema_metadata({b"iadrc": json.dumps(meta).encode()}), chunk)
+    assert table_meta(pq.read_table(chunk))["digest"] == "0" * 64
+    with pytest.raises(ConfigError, match="unchanged"):
+        replay(tmp_path / "other", run)
+
+
+def test_chunks_of_another_iadrc_version_are_flown_again_and_not_replayed(reference, tmp_path):
+    """A fix between versions may change a chunk's rows: a resume reuses only chunks of
+    this version, and a replay of another version's table is refused with both
+    versions named."""
+    import json
+    import shutil
+
+    from iadrc import __version__
+
+    spec, out, res = reference
+    shutil.copytree(out, tmp_path / "old")
+    for name in ("chunks/chunk-00002.parquet", "runs.parquet"):
+        path = tmp_path / "old" / name
+        t = pq.read_table(path)
+        meta = {**table_meta(t), "iadrc_version": "0.0.1"}
+        pq.write_table(t.replace_schema_metadata({b"iadrc": json.dumps(meta).encode()}), path)
+    with pytest.raises(ConfigError, match=rf"this iadrc \({__version__}\).*by iadrc 0\.0\.1"):
+        replay(tmp_path / "old", 0)
+    again = _run(spec, tmp_path / "old")
+    assert (again.chunks_reused, again.chunks_run) == (5, 1)
+    assert same_table(again.table, res.table)
+    assert replay(tmp_path / "old", 0).mismatched == []
+
+
+def test_a_worker_without_this_iadrc_version_is_refused_before_any_chunk_is_sent():
+    from iadrc import __version__
+    from iadrc.executor import _check_workers
+
+    class Client:                     # the two calls the check makes of a dask Client
+        class scheduler:
+            address = "tcp://cluster:8786"
+
+        def __init__(self, versions):
+            self.versions = versions
+
+        def run(self, fn):
+            if isinstance(self.versions, Exception):
+                raise self.versions
+            return self.versions
+
+    _check_workers(Client({"w1": __version__, "w2": __version__}))
+    with pytest.raises(ConfigError, match=r"scheduler.*w2.*0\.0\.1"):
+        _check_workers(Client({"w1": __version__, "w2": "0.0.1"}))
+    with pytest.raises(ConfigError, match="import iadrc"):
+        _check_workers(Client(ModuleNotFoundError("No module named 'iadrc'")))
+
+
 def test_dask_local_cluster_equals_local_run(reference):
     distributed = pytest.importorskip("distributed", reason="the dask extra is not installed")
     spec, _, res = reference

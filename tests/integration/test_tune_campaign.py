@@ -157,10 +157,15 @@ def test_campaign_seed_and_presets_overrides(spec_path, tmp_path, capsys, monkey
     small = tmp_path / "one.toml"
     small.write_bytes(tomli_w.dumps({**SPEC, "samples": 1, "grid": {}}).encode())
     preset = tmp_path / "mine.toml"
-    preset.write_text((Path(__file__).parents[2] / "src/iadrc/presets/robust.toml").read_text())
+    robust = (Path(__file__).parents[2] / "src/iadrc/presets/robust.toml").read_text()
+    preset.write_text(robust)
+    # two presets both named "robust": refused (one name would label both presets' runs)
+    assert main(["campaign", str(small), "--presets", "robust,mine.toml", "--quiet"]) == 2
+    assert "presets[1]" in capsys.readouterr().err
+    preset.write_text(robust.replace('name = "robust"', 'name = "mine"'))
     assert main(["campaign", str(small), "--seed", "5", "--presets", "robust,mine.toml",
                  "--quiet"]) == 0
-    saved = (tmp_path / "results/campaign/tiny-tune-seed5/campaign.toml").read_text()
+    saved = (tmp_path / "results/campaign/tiny-tune-seed5-robust+mine/campaign.toml").read_text()
     assert "seed = 5" in saved
     assert str(preset.resolve()) in saved
     a = make_plan(load_campaign(str(small)))

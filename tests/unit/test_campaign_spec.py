@@ -208,6 +208,9 @@ BASE = {"scenarios": ["disturbance-roll-pitch"], "samples": 4,
     ({"h": "fast"}, "h"),
     ({"h": 0.003}, r"h = 0\.003 .*divides every scenario's T"),
     ({"h": 0.02}, "h"),
+    ({"vehicle": ["paper", "hummingbird"]}, "vehicle"),
+    ({"conditions": ["ideal", "realistic"]}, "conditions"),
+    ({"vehicle": ""}, "vehicle"),
 ])
 def test_bad_campaign_files_name_the_key(change, key):
     with pytest.raises(ConfigError, match=key):
@@ -268,3 +271,41 @@ def test_a_campaign_step_replaces_every_scenarios_and_counts_in_the_digest():
     assert "h" not in own.to_dict()
     assert CampaignSpec.from_dict(coarse.to_dict()) == coarse     # the saved file keeps it
     assert coarse.digest() != own.digest()                         # a resume notices it
+
+
+def test_the_order_of_vary_and_grid_decides_the_runs_and_the_digest():
+    """Swapping two varied parameters (or the two grid axes) gives other runs: a draw's
+    columns of the unit cube, the cells' order; the digest, which a resume and a
+    replay trust, must see it although the file's tables are otherwise the same."""
+    vary = {"vehicle.m": {"dist": "uniform", "low": 0.8, "high": 1.2, "relative": True},
+            "vehicle.l": {"dist": "uniform", "low": 0.9, "high": 1.1, "relative": True}}
+    grid = {"vehicle.tau": {"values": [0.01, 0.02]},
+            "vehicle.thrust_to_weight": {"values": [2.0, 3.0]}}
+    a = CampaignSpec.from_dict({**BASE, "vary": vary, "grid": grid})
+    b = CampaignSpec.from_dict({**BASE, "vary": dict(reversed(vary.items())), "grid": grid})
+    c = CampaignSpec.from_dict({**BASE, "vary": vary, "grid": dict(reversed(grid.items()))})
+    pa_, pb = make_plan(a), make_plan(b)
+    assert pa_.values(0)["vehicle.m"] != pb.values(0)["vehicle.m"]    # other runs ...
+    assert len({a.digest(), b.digest(), c.digest()}) == 3            # ... other digests
+    assert CampaignSpec.from_dict(b.to_dict()).digest() == b.digest()  # the saved file's
+
+
+def test_two_presets_of_one_name_are_refused(tmp_path):
+    """Runs and summaries are labelled by the preset's name: two files both named
+    "tuned" (iadrc tune's default) would fly one preset's gains under both."""
+    from dataclasses import replace
+
+    from iadrc.presets import load_preset
+
+    for stem in ("r", "c"):
+        replace(load_preset("robust"), name="tuned").to_toml(tmp_path / f"{stem}.toml")
+    with pytest.raises(ConfigError, match=r"presets\[1\].*named 'tuned'"):
+        CampaignSpec.from_dict({**BASE, "presets": [str(tmp_path / "r.toml"),
+                                                    str(tmp_path / "c.toml")]})
+    CampaignSpec.from_dict({**BASE, "presets": ["robust", str(tmp_path / "c.toml")]})
+
+
+def test_sobol_with_a_sample_count_that_is_not_a_power_of_two_warns_nothing(recwarn):
+    pts = draw_unit("sobol", 6, 2, 3)
+    assert pts.shape == (6, 2)
+    assert not [w for w in recwarn if "Sobol" in str(w.message)]

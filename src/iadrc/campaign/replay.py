@@ -17,12 +17,13 @@ from typing import Any
 
 import numpy as np
 
+from .. import __version__
 from ..errors import config_error
 from ..io import read_toml
 from ..sim import SimResult
 from ..vocab import STATUS_NAMES
 from .plan import Plan, _fly, _metrics, make_plan, metric_names
-from .run import SPEC_FILE, read_table, table_meta
+from .run import SPEC_FILE, read_table, stored_provenance
 from .spec import CampaignSpec
 
 __all__ = ["Replay", "replay", "load_folder"]
@@ -80,10 +81,15 @@ def load_folder(folder: str | Path) -> tuple[Plan, Any]:
     spec = CampaignSpec.from_dict(read_toml(spec_path, "campaign"), path=str(spec_path))
     plan = make_plan(spec)
     table = read_table(table_path)
-    recorded = table_meta(table).get("digest") if table_path.suffix == ".parquet" else None
-    if recorded is not None and recorded != plan.digest:
+    meta = stored_provenance(root, table)
+    if meta.get("iadrc_version", __version__) != __version__:
+        raise config_error("DIR", str(root), f"a campaign run by this iadrc ({__version__}); "
+                           f"it was run by iadrc {meta['iadrc_version']}, whose runs may differ "
+                           "(run the campaign again, or replay with that version)")
+    if meta.get("digest") != plan.digest:
         raise config_error("DIR", str(root), "a campaign whose files are unchanged since it ran "
-                           "(its vehicle, conditions, scenarios or presets now differ)")
+                           "(its vehicle, conditions, scenarios or presets now differ, or "
+                           "its run table carries no digest)")
     return plan, table
 
 

@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 import shlex
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -49,19 +49,27 @@ from ..scenarios import channel_unit
 from ..vocab import STATUS_NAMES
 from .params import PARAMETERS
 from .plan import Plan
-from .run import provenance, table_meta
+from .run import campaign_provenance, table_meta
 from .sampling import wilson_interval
-from .summary import N_WORST, QUANTILES, attitude_peak, controller_label, map_arrays, summarise
+from .summary import (
+    ATTITUDE,
+    N_WORST,
+    QUANTILES,
+    attitude_peak,
+    column,
+    controller_label,
+    map_arrays,
+    scored,
+    summarise,
+)
 
 if TYPE_CHECKING:
     import pyarrow as pa
 
 __all__ = ["CampaignFigure", "Series", "campaign_figures", "controller_series", "ecdf_figure",
-           "parameter_figure", "render_html", "success_figure", "write_report", "ATTITUDE",
+           "parameter_figure", "render_html", "success_figure", "write_report",
            "N_BINS"]
 
-#: The error the figures and maps show: the largest peak attitude error of a run (deg).
-ATTITUDE = "peak_attitude_error_deg"
 #: Quantile bins of a varied parameter in the success-against-parameter figure.
 N_BINS = 8
 #: Above this many cells a heatmap's cells are not annotated (the numbers would not fit).
@@ -114,10 +122,6 @@ class Series:
     marker: str = "o"
 
 
-def _col(table: pa.Table, name: str) -> np.ndarray:
-    return table.column(name).to_numpy(zero_copy_only=False)
-
-
 def controller_series(plan: Plan, table: pa.Table) -> list[Series]:
     """The campaign's controllers (preset by preset, kinds in the campaign's order).
 
@@ -131,8 +135,8 @@ def controller_series(plan: Plan, table: pa.Table) -> list[Series]:
     -------
     list of Series
     """
-    kinds = _col(table, "controller")
-    presets = _col(table, "preset")
+    kinds = column(table, "controller")
+    presets = column(table, "preset")
     several = len(plan.presets) > 1
     out = []
     for j, pr in enumerate(plan.presets):
@@ -365,7 +369,7 @@ def parameter_figure(plan: Plan, table: pa.Table, series: Sequence[Series],
         return None
     fig, axes = _panels(len(names), 4.6, 3.2)
     for ax, name in zip(axes.flat, names, strict=False):
-        groups, centres = _bins(_col(table, name).astype(np.float64))
+        groups, centres = _bins(column(table, name).astype(np.float64))
         _rate_lines(ax, centres, series, ok, groups)
         ax.set_xlabel(_axis_label(name, plan.spec.vary[name].relative), fontsize=9)
         ax.tick_params(labelsize=8)
@@ -457,7 +461,7 @@ def _axis_lines(plan: Plan, series: Sequence[Series], maps: dict[str, dict[str, 
     fig = Figure(figsize=(10.0, 4.0))
     ax = fig.subplots()
     if kind == "success":
-        _rate_lines(ax, x, series, ok, _col(table, "cell").astype(np.int64))
+        _rate_lines(ax, x, series, ok, column(table, "cell").astype(np.int64))
         ax.set_ylabel("success rate (%)")
         extra: list[Line2D] = []
     else:
@@ -501,21 +505,25 @@ def _p90_lines(ax: Any, x: np.ndarray, series: Sequence[Series],
 
 
 def _map_figures(plan: Plan, table: pa.Table, series: Sequence[Series], ok: np.ndarray,
-                 maps: dict[str, dict[str, np.ndarray]]) -> list[tuple[str, str, str, Figure]]:
-    """``(file, title, caption, figure)`` of the success and p90 maps of a grid campaign."""
+                 maps: dict[str, dict[str, np.ndarray]], attitude: bool = True
+                 ) -> list[tuple[str, str, str, Figure]]:
+    """``(file, title, caption, figure)`` of the success and p90 maps of a grid campaign.
+
+    ``attitude``: whether the scenarios score an angle (else there is no p90 map).
+    """
     if not maps:
         return []
     per_cell = plan.spec.samples * plan.runs_per_draw // max(1, len(series))
     cells = " × ".join(str(len(a.values)) for a in plan.spec.grid)
+    kinds = ("success", "p90") if attitude else ("success",)
     if len(plan.spec.grid) == 2:
-        figs = [_grid_maps(plan, series, {k: m["success"] for k, m in maps.items()}, "success"),
-                _grid_maps(plan, series, {k: m["p90"] for k, m in maps.items()}, "p90")]
+        figs = [_grid_maps(plan, series, {k: m[what] for k, m in maps.items()}, what)
+                for what in kinds]
         how = "heatmap of the"
     else:
-        figs = [_axis_lines(plan, series, maps, table, ok, "success"),
-                _axis_lines(plan, series, maps, table, ok, "p90")]
+        figs = [_axis_lines(plan, series, maps, table, ok, what) for what in kinds]
         how = "line of the"
-    return [
+    out = [
         ("map-success.png", "Robustness map: success rate",
          f"Per controller, {how} success rate (%) of each of the {cells} grid cells, over its "
          f"{per_cell} runs (the same draws of the other parameters in every cell, so cells "
@@ -525,8 +533,9 @@ def _map_figures(plan: Plan, table: pa.Table, series: Sequence[Series], ok: np.n
         ("map-p90.png", "Robustness map: 90th percentile of the peak attitude error",
          f"Per controller, {how} 90th percentile of the peak attitude error (deg) of each "
          "cell, a failed run counting as an infinite error: a cell marked fail (grey, hatched, "
-         "or a cross) had more than 10 % of its runs fail.", figs[1]),
+         "or a cross) had more than 10 % of its runs fail.", figs[-1]),
     ]
+    return out[:len(figs)]
 
 
 def campaign_figures(plan: Plan, table: pa.Table,
@@ -549,23 +558,27 @@ def campaign_figures(plan: Plan, table: pa.Table,
         varied parameters) or ``map-success.png`` and ``map-p90.png`` (a grid).
     """
     series = controller_series(plan, table)
-    ok = _col(table, "status") == "ok"
+    ok = column(table, "status") == "ok"
     with np.errstate(invalid="ignore"):
         att = attitude_peak(table)
         maps = map_arrays(plan, table) if maps is None else maps
+    on = scored(plan, table)[ATTITUDE]     # the runs whose scenario scores an angle
     out = [
         CampaignFigure("success.png", "Success rate",
                        "Share of the runs of each controller that flew to the end (status ok); "
                        "the whisker is the Wilson 95 % interval, the label ok/runs.",
                        figure_png(success_figure(series, ok))),
-        CampaignFigure("ecdf.png", "Peak attitude error: empirical CDF",
+    ]
+    if on.any():
+        some = [replace(s, mask=s.mask[on]) for s in series]
+        out.append(CampaignFigure("ecdf.png", "Peak attitude error: empirical CDF",
                        "Share of all runs of each controller whose peak attitude error (the "
                        "largest of the roll, pitch and yaw peak |r − y| after the first event, "
                        "deg) is at most x; a failed run counts as an infinite error, so a "
                        "curve ends at its success rate (dotted), not at 100 %. Higher and "
-                       "further left is better.",
-                       figure_png(ecdf_figure(series, ok, att))),
-    ]
+                       "further left is better."
+                       + ("" if on.all() else " Over the runs whose scenario scores an angle."),
+                       figure_png(ecdf_figure(some, ok[on], att[on]))))
     pf = parameter_figure(plan, table, series, ok)
     if pf is not None:
         out.append(CampaignFigure(
@@ -575,7 +588,8 @@ def campaign_figures(plan: Plan, table: pa.Table,
             "rate at the bin's median value, the band its Wilson 95 % interval.",
             figure_png(pf)))
     out += [CampaignFigure(name, title, caption, figure_png(fig))
-            for name, title, caption, fig in _map_figures(plan, table, series, ok, maps)]
+            for name, title, caption, fig in _map_figures(plan, table, series, ok, maps,
+                                                          bool(on.any()))]
     return out
 
 
@@ -591,6 +605,10 @@ def _q(v: float | None) -> str:
 
 def _pct(v: float) -> str:
     return f"{100 * v:.1f}"
+
+
+#: Headings of the summary table's first metric groups (when the campaign has them).
+_LEAD = {ATTITUDE: "peak attitude error (deg)", "max_tilt_deg": "max tilt (deg)"}
 
 
 def _summary_metrics(summary: dict[str, Any]) -> list[tuple[str, str]]:
@@ -612,13 +630,14 @@ def _summary_table(summary: dict[str, Any], series: Sequence[Series],
     metrics = _summary_metrics(summary)
     qs = [f"p{round(q * 100)}" for q in QUANTILES]
     n_q = len(qs)
+    lead = [n for n, _ in metrics if n in _LEAD]
+    chans = [h for n, h in metrics if n not in _LEAD]
     top = ("<tr><th rowspan='3'>controller</th><th rowspan='3'>runs</th><th rowspan='3'>ok"
            "</th><th rowspan='3'>success rate %<br>[Wilson 95 %]</th>"
-           f"<th rowspan='2' colspan='{n_q}'>peak attitude error (deg)</th>"
-           f"<th rowspan='2' colspan='{n_q}'>max tilt (deg)</th>"
-           + (f"<th colspan='{n_q * (len(metrics) - 2)}'>peak error of each channel</th>"
-              if len(metrics) > 2 else "") + "</tr>")
-    mid = "<tr>" + "".join(f"<th colspan='{n_q}'>{_e(h)}</th>" for _, h in metrics[2:]) + "</tr>"
+           + "".join(f"<th rowspan='2' colspan='{n_q}'>{_LEAD[n]}</th>" for n in lead)
+           + (f"<th colspan='{n_q * len(chans)}'>peak error of each channel</th>"
+              if chans else "") + "</tr>")
+    mid = "<tr>" + "".join(f"<th colspan='{n_q}'>{_e(h)}</th>" for h in chans) + "</tr>"
     sub = "<tr>" + "".join(f"<th>{_e(q)}</th>" for _ in metrics for q in qs) + "</tr>"
     rows = []
     for s in series:
@@ -687,7 +706,7 @@ def _campaign_tables(plan: Plan, table: pa.Table, folder: str) -> str:
     spec = plan.spec
     meta = table_meta(table)
     prov: dict[str, Any] = {
-        **provenance(plan), "description": spec.description, "sampler": spec.sampler,
+        **campaign_provenance(plan), "description": spec.description, "sampler": spec.sampler,
         "samples (draws per cell)": spec.samples, "grid cells": plan.cells.shape[0],
         "runs per draw": plan.runs_per_draw, "scenarios": ", ".join(s.name for s in plan.scenarios),
         "control period T, RK4 step h (s)": (f"{plan.scenarios[0].T:g}, {plan.scenarios[0].h:g}"

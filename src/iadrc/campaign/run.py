@@ -13,7 +13,8 @@ Output folder (``--out``)::
 
 Every file is written atomically, and each Parquet file's schema metadata
 holds the provenance (campaign digest, seed, iadrc version, chunk). A chunk
-file whose digest and draws match the campaign is reused, so the same
+file whose digest, draws and iadrc version match the campaign is reused
+(another version's is flown again: a fix may change its rows), so the same
 command after a kill continues where it stopped and gives the same table as
 an uninterrupted run (the rows of a chunk do not depend on where or when it
 ran, see :func:`iadrc.campaign.plan.run_chunk`).
@@ -42,11 +43,11 @@ from ..vocab import CAMPAIGN_FORMATS
 from .plan import Plan, make_plan, run_chunk
 from .spec import CampaignSpec, _resolve, load_campaign
 
-__all__ = ["CampaignResult", "run_campaign", "read_table", "write_mat", "FORMATS", "SPEC_FILE"]
+__all__ = ["CampaignResult", "run_campaign", "read_table", "stored_provenance", "write_mat",
+           "SPEC_FILE"]
 
 #: Formats of the run table (``mat``: ``runs.mat`` beside ``runs.parquet``, which
 #: replay reads).
-FORMATS = CAMPAIGN_FORMATS
 #: The campaign as run, in the output folder.
 SPEC_FILE = "campaign.toml"
 _META_KEY = b"iadrc"
@@ -83,7 +84,7 @@ class CampaignResult:
     wall_s: float = 0.0
 
 
-def provenance(plan: Plan, **extra: Any) -> dict[str, Any]:
+def campaign_provenance(plan: Plan, **extra: Any) -> dict[str, Any]:
     """What produced a campaign file: the campaign's name, digest and seed, iadrc's version."""
     return {"campaign": plan.spec.name, "digest": plan.digest, "seed": plan.spec.seed,
             "iadrc_version": __version__, "runs": plan.n_runs, **extra}
@@ -123,7 +124,7 @@ def write_mat(path: Path, plan: Plan, table: pa.Table, prov: dict[str, Any]) -> 
     table : pyarrow.Table
         The run table.
     prov : dict
-        The provenance (:func:`provenance`).
+        The provenance (:func:`campaign_provenance`).
 
     Returns
     -------
@@ -156,9 +157,32 @@ def write_mat(path: Path, plan: Plan, table: pa.Table, prov: dict[str, Any]) -> 
 
 
 def read_table(path: str | Path) -> pa.Table:
-    """Read a run table (``.parquet`` or ``.csv``) written by a campaign."""
+    """Read a run table (``.parquet`` or ``.csv``) written by a campaign.
+
+    In a CSV, ``nan`` is the metric of a run that did not fly to the end (a
+    number, as in the Parquet table), not a missing value.
+    """
     p = Path(path)
-    return pacsv.read_csv(str(p)) if p.suffix == ".csv" else pq.read_table(str(p))
+    if p.suffix == ".csv":
+        return pacsv.read_csv(str(p), convert_options=pacsv.ConvertOptions(null_values=[""]))
+    return pq.read_table(str(p))
+
+
+def stored_provenance(folder: str | Path, table: pa.Table) -> dict[str, Any]:
+    """The provenance (:func:`campaign_provenance`) of a folder's run table, or an empty dict.
+
+    A Parquet table carries it in its metadata; a CSV cannot, so it is read
+    from the folder's first chunk (every chunk carries the campaign's).
+    """
+    meta = table_meta(table)
+    if meta:
+        return meta
+    chunk = Path(folder) / "chunks" / _chunk_name(0)
+    try:
+        md = pq.read_schema(str(chunk)).metadata or {}
+    except (OSError, pa.ArrowException):
+        return {}
+    return json.loads(md[_META_KEY]) if _META_KEY in md else {}
 
 
 def _chunk_name(c: int) -> str:
@@ -175,7 +199,8 @@ def _reusable(path: Path, plan: Plan, c: int) -> pa.Table | None:
         return None
     meta = table_meta(table)
     draws = plan.chunk_draws(c)
-    if (meta.get("digest") != plan.digest or meta.get("draws") != [draws.start, draws.stop]
+    if (meta.get("digest") != plan.digest or meta.get("iadrc_version") != __version__
+            or meta.get("draws") != [draws.start, draws.stop]
             or table.num_rows != len(draws) * plan.runs_per_draw):
         return None
     return table
@@ -238,9 +263,9 @@ def run_campaign(
     """
     t0 = time.perf_counter()
     spec = load_campaign(spec)
-    if fmt not in FORMATS:
+    if fmt not in CAMPAIGN_FORMATS:
         from ..errors import config_error
-        raise config_error("format", fmt, f"one of {list(FORMATS)}")
+        raise config_error("format", fmt, f"one of {list(CAMPAIGN_FORMATS)}")
     plan = make_plan(spec)
     files: list[Path] = []
     tables: dict[int, pa.Table] = {}
@@ -272,7 +297,7 @@ def run_campaign(
 
     def done(c: int, cols: dict[str, np.ndarray]) -> None:
         draws = plan.chunk_draws(c)
-        table = to_table(cols, provenance(plan, chunk=c, draws=[draws.start, draws.stop]))
+        table = to_table(cols, campaign_provenance(plan, chunk=c, draws=[draws.start, draws.stop]))
         path = out.path("chunks", _chunk_name(c))
         path.parent.mkdir(parents=True, exist_ok=True)
         _write_parquet(path, table)
@@ -287,7 +312,7 @@ def run_campaign(
         where = _run(plan, todo, done, sched)
     except KeyboardInterrupt:
         bar.close()
-        out.commit(provenance(plan, command=command, complete=False))
+        out.commit(campaign_provenance(plan, command=command, complete=False))
         empty = to_table({}, {}) if not tables else pa.concat_tables(
             [tables[c] for c in sorted(tables)])
         return CampaignResult(plan, empty, files, len(tables) - reused, reused, True, where,
@@ -295,17 +320,17 @@ def run_campaign(
     bar.close()
     files += [out.root / "chunks" / _chunk_name(c) for c in range(plan.n_chunks)]
     table = pa.concat_tables([tables[c] for c in range(plan.n_chunks)])
-    table = table.replace_schema_metadata({_META_KEY: json.dumps(provenance(
+    table = table.replace_schema_metadata({_META_KEY: json.dumps(campaign_provenance(
         plan, command=command, where=where)).encode()})
     tpath = out.path("runs.csv" if fmt == "csv" else "runs.parquet")
     (_write_csv if fmt == "csv" else _write_parquet)(tpath, table)
     files.append(tpath)
     if fmt == "mat":
         files.append(write_mat(out.path("runs.mat"), plan, table,
-                               provenance(plan, command=command, where=where)))
+                               campaign_provenance(plan, command=command, where=where)))
     if report is not None:
         files += report(plan, table, out)
-    out.commit(provenance(plan, command=command, complete=True, where=where))
+    out.commit(campaign_provenance(plan, command=command, complete=True, where=where))
     return CampaignResult(plan, table, files, plan.n_chunks - reused, reused, False, where,
                           time.perf_counter() - t0)
 

@@ -13,6 +13,7 @@ the machine.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -177,7 +178,8 @@ def draw_unit(sampler: str, n: int, d: int, seed: int) -> np.ndarray:
     sampler : str
         ``random`` (independent uniforms from numpy's PCG64), ``sobol``
         (scrambled Sobol, :class:`scipy.stats.qmc.Sobol`; balanced when ``n``
-        is a power of 2) or ``lhs`` (:class:`scipy.stats.qmc.LatinHypercube`).
+        is a power of 2, and without scipy's warning otherwise) or ``lhs``
+        (:class:`scipy.stats.qmc.LatinHypercube`).
     n, d : int
         Number of points and dimensions (``d = 0`` gives shape (n, 0)).
     seed : int
@@ -196,7 +198,13 @@ def draw_unit(sampler: str, n: int, d: int, seed: int) -> np.ndarray:
         return rng.random((n, d))
     engine: Any = (qmc.Sobol(d, scramble=True, rng=rng) if sampler == "sobol"
                    else qmc.LatinHypercube(d, rng=rng))
-    return np.asarray(engine.random(n), dtype=np.float64)
+    with warnings.catch_warnings():
+        # scipy warns when n is not a power of 2; the points are still a scrambled Sobol
+        # sequence (without the balance, as the docstring says), and a Python warning on
+        # stderr is not how the command talks to its user
+        warnings.filterwarnings("ignore", message="The balance properties of Sobol",
+                                category=UserWarning)
+        return np.asarray(engine.random(n), dtype=np.float64)
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.959963984540054

@@ -1,14 +1,16 @@
 """A campaign file: what to fly, under what, and what varies.
 
 Schema (a TOML file; the packaged ones are in ``iadrc/campaign/specs/`` and
-load by name, ``payload-and-motors`` and ``gusty-day``)::
+load by name: ``payload-and-motors``, ``gusty-day`` and ``payload-tuning``;
+``iadrc campaign`` lists them)::
 
     name = "payload-and-motors"     # optional, default the file's stem
     description = "one line"        # optional
     seed = 1                        # seed of the samples and of the runs' noise (>= 0)
     scenarios = ["disturbance-roll-pitch"]   # names or .toml paths (relative to this file)
     controllers = ["iadrc", "lpid", "nlpid"] # kinds (default all three)
-    presets = ["robust"]            # names or .toml paths (default ["robust"])
+    presets = ["robust"]            # names or .toml paths (default ["robust"]), each
+                                    # preset's own name distinct
     vehicle = "paper"               # the nominal vehicle (default paper)
     conditions = "realistic"        # the nominal conditions (default realistic)
     samples = 64                    # draws (per grid cell, when there is a grid)
@@ -17,12 +19,15 @@ load by name, ``payload-and-motors`` and ``gusty-day``)::
     h = 0.01                        # optional: the plant's RK4 step for every scenario, s
                                     # (default: each scenario's own; T must be a multiple)
 
-    [vary]                          # parameter = distribution (iadrc.campaign.params)
+    [vary]                          # parameter = distribution (iadrc.campaign.params); the
+                                    # order counts (a draw's coordinates; of two parameters
+                                    # that set the same value, the later one wins)
     "vehicle.m" = { dist = "uniform", low = 0.5, high = 1.5, relative = true }
     "sensors.delay" = { dist = "choice", values = [0, 1, 2] }
     "vehicle.c_quad" = 0.02         # a plain number: fixed for every run
 
     [grid]                          # optional, at most two parameters: a robustness map
+                                    # (the first is the map's x axis)
     "vehicle.thrust_to_weight" = { values = [1.8, 2.5, 3.2, 4.0] }
     "vehicle.tau" = { low = 0.005, high = 0.04, n = 8 }
 
@@ -131,6 +136,15 @@ def _names(where: str, v: Any, default: list[str]) -> tuple[str, ...]:
     if len(set(v)) != len(v):
         raise config_error(where, v, "distinct names")
     return tuple(v)
+
+
+def _name(where: str, v: Any, default: str) -> str:
+    """One name (the nominal vehicle or conditions: a campaign has one of each)."""
+    v = default if v is None else v
+    if not isinstance(v, str) or not v.strip():
+        raise config_error(where, v, "one name or .toml path (a campaign has one nominal "
+                           f"{where}; vary its parameters in [vary])")
+    return v
 
 
 def _resolve(value: str, base: str) -> str:
@@ -254,6 +268,10 @@ class CampaignSpec:
         for k in ("chunk_runs", "cluster", "name", "description", "vehicle", "conditions",
                   "scenarios", "presets"):
             d.pop(k, None)
+        # the order of [vary] and [grid] decides the runs (a draw's columns of the unit cube,
+        # the cells' order, which of two overlapping parameters is applied last), and
+        # json.dumps(sort_keys=True) below would forget it
+        d["order"] = {"vary": list(self.vary), "grid": [a.name for a in self.grid]}
         d["resolved"] = {
             "vehicle": self.load_vehicle().to_dict(),
             "conditions": self.load_conditions().to_dict(),
@@ -295,8 +313,8 @@ class CampaignSpec:
             scenarios=_names("scenarios", d.get("scenarios"), ["disturbance-roll-pitch"]),
             controllers=kinds,
             presets=_names("presets", d.get("presets"), ["robust"]),
-            vehicle=_names("vehicle", d.get("vehicle"), ["paper"])[0],
-            conditions=_names("conditions", d.get("conditions"), ["realistic"])[0],
+            vehicle=_name("vehicle", d.get("vehicle"), "paper"),
+            conditions=_name("conditions", d.get("conditions"), "realistic"),
             samples=validate.integer("samples", d.get("samples", 100), 1, MAX_RUNS),
             sampler=sampler,
             chunk_runs=validate.integer("chunk_runs", d.get("chunk_runs", 1000), 1, 100_000),
@@ -338,6 +356,14 @@ class CampaignSpec:
             if a.name in self.vary:
                 raise config_error(f"grid.{a.name}", a.to_dict(),
                                    "a parameter that is not also in [vary]")
+        names = [p.name for p in self.load_presets()]
+        for i, nm in enumerate(names):
+            if nm in names[:i]:
+                raise config_error(f"presets[{i}]", self.presets[i],
+                                   f"a preset whose name differs from the others' (it is named "
+                                   f"{nm!r}, as {self.presets[names.index(nm)]!r} is: runs and "
+                                   "summaries are labelled by name; set name = ... in the file, "
+                                   "or iadrc tune --name)")
         scs = self.load_scenarios()
         self._check_step(scs)
         if len({s.name for s in scs}) != len(scs):

@@ -5,7 +5,8 @@
 * The success rate comes with its Wilson 95 % interval
   (:func:`iadrc.campaign.sampling.wilson_interval`).
 * Metric quantiles (median, 90th and 99th percentile, numpy's linear
-  interpolation) are taken over **all** runs of a controller, a failed run
+  interpolation) are taken over **all** runs of a controller whose scenario
+  scores the metric (:func:`scored`; every run in a one-scenario campaign), a failed run
   counting as an infinite error: a quantile above the success rate is then
   infinite (reported as null, "failed" in the report), so a high percentile
   never looks better by leaving out the crashes. The same quantiles over the
@@ -29,14 +30,16 @@ import pyarrow as pa
 from .plan import Plan
 from .sampling import wilson_interval
 
-__all__ = ["QUANTILES", "summarise", "controller_label", "map_arrays", "N_WORST",
-           "attitude_peak", "quantile_with_failures"]
+__all__ = ["ATTITUDE", "QUANTILES", "summarise", "controller_label", "map_arrays", "N_WORST",
+           "attitude_peak", "column", "quantile_with_failures", "scored"]
 
 #: Quantiles of every metric in the summary.
 QUANTILES = (0.5, 0.9, 0.99)
 #: Worst runs listed per controller.
 N_WORST = 5
 _ANGLES = ("phi", "theta", "psi")
+#: The summary's name of the largest peak attitude error (:func:`attitude_peak`).
+ATTITUDE = "peak_attitude_error_deg"
 
 
 def controller_label(kind: str, preset: str) -> str:
@@ -44,17 +47,50 @@ def controller_label(kind: str, preset: str) -> str:
     return f"{kind}:{preset}"
 
 
-def _col(table: pa.Table, name: str) -> np.ndarray:
+def column(table: pa.Table, name: str) -> np.ndarray:
+    """A column of the run table as a numpy array (strings as objects), shape (n_runs,)."""
     return table.column(name).to_numpy(zero_copy_only=False)
 
 
 def attitude_peak(table: pa.Table) -> np.ndarray:
-    """Largest peak error of the attitude channels of each run, degrees (shape (n_runs,))."""
-    cols = [_col(table, f"peak_error_{c}") for c in _ANGLES
+    """Largest peak error of the attitude channels of each run, degrees (shape (n_runs,)).
+
+    NaN for a run whose scenario scores no attitude channel.
+    """
+    cols = [column(table, f"peak_error_{c}") for c in _ANGLES
             if f"peak_error_{c}" in table.column_names]
     if not cols:
         return np.full(table.num_rows, np.nan)
-    return np.nanmax(np.column_stack(cols), axis=1)
+    stacked = np.column_stack(cols)
+    out = np.full(table.num_rows, np.nan)
+    some = ~np.isnan(stacked).all(axis=1)
+    out[some] = np.nanmax(stacked[some], axis=1)
+    return out
+
+
+def scored(plan: Plan, table: pa.Table) -> dict[str, np.ndarray]:
+    """Which runs each metric column (and ``peak_attitude_error_deg``) is scored on.
+
+    A campaign's scenarios may score different channels; a run counts in a
+    metric's statistics only when its scenario scores that channel, whether
+    it succeeded or failed (a failed run counts as an infinite error only
+    where its scenario would have measured one).
+
+    Returns
+    -------
+    dict of str to ndarray of bool, shape (n_runs,)
+        Keyed by the metric columns of :func:`iadrc.campaign.plan.metric_names`
+        and ``peak_attitude_error_deg`` (runs whose scenario scores an angle).
+    """
+    scen = column(table, "scenario")
+    out: dict[str, np.ndarray] = {}
+    for name in _metric_columns(table):
+        ch = name.split("_")[-1] if name.startswith(("peak_error_", "itae_")) else None
+        names = [sc.name for sc in plan.scenarios if ch is None or ch in sc.channels]
+        out[name] = np.isin(scen, names)
+    att = [sc.name for sc in plan.scenarios if any(c in sc.channels for c in _ANGLES)]
+    out[ATTITUDE] = np.isin(scen, att)
+    return out
 
 
 def _metric_columns(table: pa.Table) -> list[str]:
@@ -126,15 +162,19 @@ def summarise(plan: Plan, table: pa.Table, json_safe: bool = True) -> dict[str, 
         ``worst`` (list of ``{run, run_id, status, stop_time, max_tilt_deg,
         parameters}``; ``iadrc campaign replay DIR RUN`` flies one again).
     """
-    kinds = _col(table, "controller")
-    presets = _col(table, "preset")
-    status = _col(table, "status")
-    stop = _col(table, "stop_time")
-    tilt = _col(table, "max_tilt_deg")
-    runs = _col(table, "run")
-    ids = _col(table, "run_id")
+    kinds = column(table, "controller")
+    presets = column(table, "preset")
+    status = column(table, "status")
+    stop = column(table, "stop_time")
+    tilt = column(table, "max_tilt_deg")
+    runs = column(table, "run")
+    ids = column(table, "run_id")
     att = attitude_peak(table)
     metrics = _metric_columns(table)
+    where = scored(plan, table)
+    cols = {name: column(table, name) for name in metrics}
+    if where[ATTITUDE].any():
+        cols[ATTITUDE] = att
     out: dict[str, Any] = {"campaign": plan.spec.name, "runs": int(table.num_rows),
                            "parameters": list(plan.names), "controllers": {}}
     for pr in plan.presets:
@@ -144,12 +184,14 @@ def summarise(plan: Plan, table: pa.Table, json_safe: bool = True) -> dict[str, 
             ok = status[m] == "ok"
             lo, hi = wilson_interval(int(ok.sum()), n)
             names, counts = np.unique(status[m], return_counts=True)
-            q = {name: _quantiles(_col(table, name)[m], ok, json_safe) for name in metrics}
-            q["peak_attitude_error_deg"] = _quantiles(att[m], ok, json_safe)
-            every = np.ones(int(ok.sum()), dtype=bool)
-            q_ok = {name: _quantiles(_col(table, name)[m][ok], every, json_safe)
-                    for name in metrics}
-            q_ok["peak_attitude_error_deg"] = _quantiles(att[m][ok], every, json_safe)
+            q = {}
+            q_ok = {}
+            for name, v in cols.items():
+                mm = m & where[name]
+                good = status[mm] == "ok"
+                q[name] = _quantiles(v[mm], good, json_safe)
+                q_ok[name] = _quantiles(v[mm][good], np.ones(int(good.sum()), dtype=bool),
+                                        json_safe)
             order = np.lexsort((-np.nan_to_num(tilt[m], nan=np.inf), stop[m], ok))
             worst = []
             for i in order[:N_WORST]:
@@ -157,7 +199,7 @@ def summarise(plan: Plan, table: pa.Table, json_safe: bool = True) -> dict[str, 
                 worst.append({
                     "run": int(runs[r]), "run_id": int(ids[r]), "status": str(status[r]),
                     "stop_time": float(stop[r]), "max_tilt_deg": float(tilt[r]),
-                    "parameters": {nm: float(_col(table, nm)[r]) for nm in plan.names},
+                    "parameters": {nm: float(column(table, nm)[r]) for nm in plan.names},
                 })
             out["controllers"][controller_label(k, pr.name)] = {
                 "runs": n, "ok": int(ok.sum()), "success_rate": float(ok.mean()) if n else None,
@@ -178,11 +220,12 @@ def map_arrays(plan: Plan, table: pa.Table) -> dict[str, dict[str, np.ndarray]]:
     if not plan.spec.grid:
         return {}
     shape = tuple(len(a.values) for a in plan.spec.grid)
-    kinds = _col(table, "controller")
-    presets = _col(table, "preset")
-    cell = _col(table, "cell")
-    ok = _col(table, "status") == "ok"
+    kinds = column(table, "controller")
+    presets = column(table, "preset")
+    cell = column(table, "cell")
+    ok = column(table, "status") == "ok"
     att = attitude_peak(table)
+    on = scored(plan, table)[ATTITUDE]
     out = {}
     for pr in plan.presets:
         for k in plan.spec.controllers:
@@ -193,7 +236,8 @@ def map_arrays(plan: Plan, table: pa.Table) -> dict[str, dict[str, np.ndarray]]:
                 mc = m & (cell == c)
                 if mc.any():
                     succ[c] = ok[mc].mean()
-                    p90[c] = quantile_with_failures(att[mc], ok[mc], 0.9)
+                    mc &= on
+                    p90[c] = quantile_with_failures(att[mc], ok[mc], 0.9) if mc.any() else np.nan
             out[controller_label(k, pr.name)] = {"success": succ.reshape(shape),
                                                  "p90": p90.reshape(shape)}
     return out

@@ -19,9 +19,8 @@ from ..errors import config_error
 from ..vocab import CAMPAIGN_FORMATS
 from ._common import add_budget_options, budget_limits, output_folder
 
-__all__ = ["register", "run", "FORMATS"]
+__all__ = ["register", "run"]
 
-FORMATS = CAMPAIGN_FORMATS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -43,7 +42,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="a campaign name or .toml file; or: replay DIR RUN")
     p.add_argument("--out", default=None, help="output folder (default results/campaign/<name>; "
                    "for replay: DIR/replay-<RUN>)")
-    p.add_argument("--format", choices=FORMATS, default="parquet",
+    p.add_argument("--format", choices=CAMPAIGN_FORMATS, default="parquet",
                    help="format of the run table: parquet (default), csv (runs.csv), or mat "
                    "(runs.mat for MATLAB, the table as a struct of columns and the summary, "
                    "beside runs.parquet)")
@@ -89,7 +88,10 @@ def _campaign(args: argparse.Namespace) -> int:
     from ..outdir import safe_name
 
     spec = _with_overrides(load_campaign(args.target[0]), args)
-    stem = spec.name + ("" if args.seed is None else f"-seed{args.seed}")
+    # a held-out or comparison campaign gets its own default folder: it never replaces the
+    # plain campaign's results
+    stem = (spec.name + ("" if args.seed is None else f"-seed{args.seed}")
+            + ("" if args.presets is None else "-" + "+".join(Path(p).stem for p in spec.presets)))
     out = args.out if args.out is not None else str(Path("results/campaign") / safe_name(stem))
     folder = output_folder(out, expect=("runs.parquet", "summary.json", "report.html"))
     command = " ".join(["iadrc", "campaign", args.target[0], "--out", out]
@@ -125,20 +127,22 @@ def _with_overrides(spec, args: argparse.Namespace):
 
 
 def _print_summary(res, out: str) -> None:
-    from ..campaign.summary import summarise
+    from ..campaign.summary import ATTITUDE, summarise
 
     s = summarise(res.plan, res.table)
     print(f"campaign {res.plan.spec.name}: {res.plan.n_runs} runs in {res.plan.n_chunks} chunks "
           f"({res.chunks_reused} reused) on {res.where}, {res.wall_s:.1f} s")
     for label, c in s["controllers"].items():
         lo, hi = c["wilson95"]
-        p90 = c["quantiles"]["peak_attitude_error_deg"]["p90"]
-        p90s = "failed" if p90 is None else f"{p90:.3g} deg"
-        p90ok = c["quantiles_ok"]["peak_attitude_error_deg"]["p90"]
-        p90oks = "-" if p90ok is None else f"{p90ok:.3g} deg"
-        print(f"  {label}: ok {c['ok']}/{c['runs']} = {100 * c['success_rate']:.1f} % "
-              f"(95 % {100 * lo:.1f}-{100 * hi:.1f} %); p90 peak attitude error {p90s} "
-              f"(over the runs that flew: {p90oks})")
+        line = (f"  {label}: ok {c['ok']}/{c['runs']} = {100 * c['success_rate']:.1f} % "
+                f"(95 % {100 * lo:.1f}-{100 * hi:.1f} %)")
+        if ATTITUDE in c["quantiles"]:     # the scenarios score an angle
+            p90 = c["quantiles"][ATTITUDE]["p90"]
+            p90s = "failed" if p90 is None else f"{p90:.3g} deg"
+            p90ok = c["quantiles_ok"][ATTITUDE]["p90"]
+            p90oks = "-" if p90ok is None else f"{p90ok:.3g} deg"
+            line += f"; p90 peak attitude error {p90s} (over the runs that flew: {p90oks})"
+        print(line)
     tables = [f.name for f in res.files if f.stem == "runs"]
     print("wrote " + ", ".join(f"{out}/{n}" for n in [*tables, "summary.json", "report.html"]))
 

@@ -48,7 +48,6 @@ DEMOS = {
 }
 
 #: Formats of the time series: ``result.csv`` or ``result.mat``.
-FORMATS = RESULT_FORMATS
 
 #: Columns of the printed metric table: (row key, header, format).
 TABLE = (
@@ -80,7 +79,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--preset", default="paper", help="preset name or .toml path (default paper)")
     p.add_argument("--plot", action="store_true",
                    help="also write one figure per case (and its 3-D path with the position loop)")
-    p.add_argument("--format", choices=FORMATS, default="csv",
+    p.add_argument("--format", choices=RESULT_FORMATS, default="csv",
                    help="format of the time series: csv (result.csv, the default) or mat "
                    "(result.mat for MATLAB: the struct array runs, one struct per run with "
                    "t, states, references, wrench, status and metrics, and a provenance struct)")
