@@ -24,7 +24,7 @@ from pathlib import Path
 
 from numba.core import caching
 
-__all__ = ["package_source_hash", "install"]
+__all__ = ["package_source_hash", "code_stamp", "install"]
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
 
@@ -37,6 +37,17 @@ def package_source_hash() -> str:
         h.update(str(path.relative_to(_PACKAGE_DIR)).encode())
         h.update(path.read_bytes())
     return h.hexdigest()
+
+
+def code_stamp() -> str:
+    """The running iadrc: its version and a hash of its sources (``"0.1.0+1a2b3c4d5e6f7a8b"``).
+
+    The version alone names no code between releases. A campaign's rows depend
+    on the code, so its resume, its replay and a cluster's workers compare this.
+    """
+    from . import __version__
+
+    return f"{__version__}+{package_source_hash()[:16]}"
 
 
 def _in_package(py_file: str) -> bool:

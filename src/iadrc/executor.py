@@ -21,7 +21,7 @@ import uuid
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from . import __version__
+from ._jitcache import code_stamp
 from .errors import config_error
 
 __all__ = ["run_chunks"]
@@ -56,7 +56,7 @@ def run_chunks(fn: Callable[[Any, int], Any], payload: Any, chunks: Sequence[int
     ------
     ConfigError
         When the ``distributed`` package is missing, the scheduler cannot be
-        reached, or a worker cannot import iadrc or runs another version of it
+        reached, or a worker cannot import iadrc or runs other code of it
         (checked when the chunks are sent; a worker that joins later is not).
     """
     if scheduler is None:
@@ -87,24 +87,25 @@ def _client(scheduler: str | Any) -> tuple[Any, bool]:
 
 
 def _worker_version() -> str:
-    """The iadrc version a Dask worker imports (run on the workers)."""
-    from . import __version__ as v
+    """The iadrc code a Dask worker imports: :func:`iadrc._jitcache.code_stamp` (run there)."""
+    from ._jitcache import code_stamp as stamp
 
-    return v
+    return stamp()
 
 
 def _check_workers(client: Any) -> None:
-    """Every worker of the cluster has this iadrc: the chunks' rows depend on its code."""
+    """Every worker of the cluster runs this iadrc's code: the chunks' rows depend on it."""
     address = str(client.scheduler.address)
     try:
         versions = client.run(_worker_version)
     except Exception as exc:
         raise config_error("scheduler", address, "a cluster whose workers can import iadrc "
                            f"(pip install iadrc on them; {type(exc).__name__}: {exc})") from None
-    bad = {w: v for w, v in versions.items() if v != __version__}
+    bad = {w: v for w, v in versions.items() if v != code_stamp()}
     if bad:
-        raise config_error("scheduler", address, f"a cluster whose workers run iadrc "
-                           f"{__version__}, as this process does (these do not: {bad})")
+        raise config_error("scheduler", address, f"a cluster whose workers run this iadrc "
+                           f"({code_stamp()}: version and source hash), as this process does "
+                           f"(these do not: {bad})")
 
 
 def _on_cluster(client: Any, fn: Callable[[Any, int], Any], payload: Any,

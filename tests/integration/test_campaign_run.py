@@ -223,43 +223,60 @@ def test_a_failed_run_replays_from_a_csv_folder_and_its_digest_is_checked(refere
     assert rep.replayed["status"] != "ok"
     assert np.isnan(rep.replayed["itae_phi"])
     assert np.isnan(rep.row["itae_phi"])
-    # another campaign's chunks under the same CSV: refused by digest
+    # a CSV's provenance is the manifest the finished run wrote after it: another
+    # campaign's is refused by digest, an unfinished run's (or none) as no provenance
+    from iadrc.outdir import MANIFEST
+
     shutil.copytree(tmp_path / "csv", tmp_path / "other")
-    chunk = tmp_path / "other" / "chunks" / "chunk-00000.parquet"
-    t = pq.read_table(chunk)
-    meta = {**table_meta(t), "digest": "0" * 64}
-    pq.write_table(t.replace_schema_metadata({b"iadrc": json.dumps(meta).encode()}), chunk)
-    assert table_meta(pq.read_table(chunk))["digest"] == "0" * 64
+    manifest = tmp_path / "other" / MANIFEST
+    doc = json.loads(manifest.read_text())
+    assert doc["complete"] is True
+    manifest.write_text(json.dumps({**doc, "digest": "0" * 64}))
     with pytest.raises(ConfigError, match="unchanged"):
+        replay(tmp_path / "other", run)
+    for broken in ({**doc, "complete": False}, [1, 2]):
+        manifest.write_text(json.dumps(broken))
+        with pytest.raises(ConfigError, match="provenance"):
+            replay(tmp_path / "other", run)
+    manifest.write_text("{not json")
+    with pytest.raises(ConfigError, match="provenance"):
         replay(tmp_path / "other", run)
 
 
-def test_chunks_of_another_iadrc_version_are_flown_again_and_not_replayed(reference, tmp_path):
-    """A fix between versions may change a chunk's rows: a resume reuses only chunks of
-    this version, and a replay of another version's table is refused with both
-    versions named."""
+def test_chunks_of_other_iadrc_code_are_flown_again_and_not_replayed(reference, tmp_path):
+    """A fix between two commits may change a chunk's rows, and the version names no
+    commit: a resume reuses only chunks of this code (version and source hash), a
+    replay of other code's table is refused with both named, and a chunk whose
+    provenance is not JSON is flown again, not a crash."""
     import json
+    import re
     import shutil
 
-    from iadrc import __version__
+    from iadrc._jitcache import code_stamp
 
     spec, out, res = reference
+    assert table_meta(res.table)["iadrc_code"] == code_stamp()
     shutil.copytree(out, tmp_path / "old")
+    other = code_stamp().split("+")[0] + "+" + "0" * 16
     for name in ("chunks/chunk-00002.parquet", "runs.parquet"):
         path = tmp_path / "old" / name
         t = pq.read_table(path)
-        meta = {**table_meta(t), "iadrc_version": "0.0.1"}
+        meta = {**table_meta(t), "iadrc_code": other}
         pq.write_table(t.replace_schema_metadata({b"iadrc": json.dumps(meta).encode()}), path)
-    with pytest.raises(ConfigError, match=rf"this iadrc \({__version__}\).*by iadrc 0\.0\.1"):
+    bad = tmp_path / "old" / "chunks" / "chunk-00004.parquet"
+    t = pq.read_table(bad)
+    pq.write_table(t.replace_schema_metadata({b"iadrc": b"{bad"}), bad)
+    with pytest.raises(ConfigError, match=re.escape(f"this iadrc ({code_stamp()}") + ".*"
+                       + re.escape(other)):
         replay(tmp_path / "old", 0)
     again = _run(spec, tmp_path / "old")
-    assert (again.chunks_reused, again.chunks_run) == (5, 1)
+    assert (again.chunks_reused, again.chunks_run) == (4, 2)
     assert same_table(again.table, res.table)
     assert replay(tmp_path / "old", 0).mismatched == []
 
 
-def test_a_worker_without_this_iadrc_version_is_refused_before_any_chunk_is_sent():
-    from iadrc import __version__
+def test_a_worker_without_this_iadrc_code_is_refused_before_any_chunk_is_sent():
+    from iadrc._jitcache import code_stamp
     from iadrc.executor import _check_workers
 
     class Client:                     # the two calls the check makes of a dask Client
@@ -274,9 +291,9 @@ def test_a_worker_without_this_iadrc_version_is_refused_before_any_chunk_is_sent
                 raise self.versions
             return self.versions
 
-    _check_workers(Client({"w1": __version__, "w2": __version__}))
-    with pytest.raises(ConfigError, match=r"scheduler.*w2.*0\.0\.1"):
-        _check_workers(Client({"w1": __version__, "w2": "0.0.1"}))
+    _check_workers(Client({"w1": code_stamp(), "w2": code_stamp()}))
+    with pytest.raises(ConfigError, match=r"scheduler.*w2.*0\.0\.1\+abc"):
+        _check_workers(Client({"w1": code_stamp(), "w2": "0.0.1+abc"}))
     with pytest.raises(ConfigError, match="import iadrc"):
         _check_workers(Client(ModuleNotFoundError("No module named 'iadrc'")))
 
@@ -362,3 +379,36 @@ def test_replay_command_with_a_relative_scenario_path_plots_and_notices_edits(tm
     assert (tmp_path / "out/replay-1/run.png").stat().st_size > 10_000
     (tmp_path / "short.toml").write_text(short.replace("value = 0.5", "value = 0.4"))
     assert main(["campaign", "replay", "out", "1", "--out", "again"]) == 2
+
+
+def test_a_campaign_that_scores_no_angle_has_no_attitude_figures_and_aligned_tables(tmp_path):
+    """A scenario scoring z only: no attitude CDF or p90 map (they would be empty or all
+    "failed"), no attitude column in the summary, and the summary table's header
+    has one column per cell of its rows."""
+    import re
+
+    from iadrc.campaign.report import write_report
+    from iadrc.io import packaged_files
+
+    src = packaged_files("iadrc.scenarios")["disturbance-roll-pitch"].read_text()
+    (tmp_path / "z.toml").write_text(
+        src.replace('name = "disturbance-roll-pitch"', 'name = "z-only"').replace(
+            "position_loop = false", 'position_loop = false\nchannels = ["z"]'))
+    spec = _spec(tmp_path, scenarios=[str(tmp_path / "z.toml")], h=0.01, samples=2,
+                 controllers=["iadrc", "lpid"])
+    res = run_campaign(spec, OutputFolder(tmp_path / "out").check(), progress=False,
+                       report=write_report)
+    figs = sorted(p.name for p in (tmp_path / "out" / "figures").glob("*.png"))
+    assert figs == ["map-success.png", "success.png"]
+    assert not [c for c in res.table.column_names if c.endswith(("_phi", "_theta", "_psi"))]
+    html = (tmp_path / "out" / "report.html").read_text()
+    table = re.search(r"<table class='summary' id='summary-table'>(.*?)</table>", html, re.S)
+    assert table is not None
+    head, body = table.group(1).split("</thead>")
+    assert "peak attitude error" not in head
+    assert "max tilt (deg)" in head
+    assert "z (m)" in head
+    sub = head.split("<tr>")[-1]
+    row = body.split("<tr class='controller'>")[1]
+    assert 4 + sub.count("<th>") == row.count("<td")
+    assert "peak attitude error" not in html.split("How to read")[1].split("</p>")[0]

@@ -17,9 +17,10 @@ from typing import Any
 
 import numpy as np
 
-from .. import __version__
+from .._jitcache import code_stamp
 from ..errors import config_error
 from ..io import read_toml
+from ..outdir import MANIFEST
 from ..sim import SimResult
 from ..vocab import STATUS_NAMES
 from .plan import Plan, _fly, _metrics, make_plan, metric_names
@@ -82,14 +83,19 @@ def load_folder(folder: str | Path) -> tuple[Plan, Any]:
     plan = make_plan(spec)
     table = read_table(table_path)
     meta = stored_provenance(root, table)
-    if meta.get("iadrc_version", __version__) != __version__:
-        raise config_error("DIR", str(root), f"a campaign run by this iadrc ({__version__}); "
-                           f"it was run by iadrc {meta['iadrc_version']}, whose runs may differ "
-                           "(run the campaign again, or replay with that version)")
+    if not meta:
+        raise config_error("DIR", str(root), "the output folder of a finished campaign whose "
+                           f"run table's provenance is there (in runs.parquet; for runs.csv, "
+                           f"in the folder's complete {MANIFEST})")
+    if meta.get("iadrc_code") != code_stamp():
+        raise config_error("DIR", str(root), f"a campaign run by this iadrc ({code_stamp()}: "
+                           f"version and source hash); it was run by "
+                           f"{meta.get('iadrc_code') or meta.get('iadrc_version')}, whose runs "
+                           "may differ (run the campaign again, or replay with that code)")
     if meta.get("digest") != plan.digest:
         raise config_error("DIR", str(root), "a campaign whose files are unchanged since it ran "
-                           "(its vehicle, conditions, scenarios or presets now differ, or "
-                           "its run table carries no digest)")
+                           "(its vehicle, conditions, scenarios or presets now differ, or the "
+                           "order of its [vary] or [grid] entries)")
     return plan, table
 
 

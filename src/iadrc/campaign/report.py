@@ -748,10 +748,14 @@ def _how_to_read(plan: Plan) -> str:
         "sampled vehicle and world (the controller is designed for the nominal vehicle and is "
         "not told the sampled values). A run succeeds when it flies to the end inside the "
         "scenario's bounds (status <code>ok</code>); the success rate comes with its Wilson "
-        "95 % interval, which is wide when there are few runs. The error is the peak "
-        "attitude error: the largest of the roll, pitch and yaw peak |r − y| after the first "
-        "disturbance or parameter change (deg). Quantiles are taken over all runs of a "
-        "controller, a failed run counting as an infinite error, so a bad tail is never "
+        "95 % interval, which is wide when there are few runs. "
+        + ("The error is the peak attitude error: the largest of the roll, pitch and yaw peak "
+           "|r − y| after the first disturbance or parameter change (deg). "
+           if any(c in sc.channels for sc in plan.scenarios for c in ("phi", "theta", "psi"))
+           else "The errors are the scored channels' peak |r − y| after the first "
+           "disturbance or parameter change. ")
+        + "Quantiles are taken over all runs of a controller (of the scenarios that score "
+        "the error), a failed run counting as an infinite error, so a bad tail is never "
         "hidden by leaving out the crashes: a quantile reads <span class='bad'>failed</span> "
         "when it falls among the failed runs (p90 failed: more than about 10 % failed)."
         + _e(grid) + "</p>")

@@ -13,8 +13,9 @@ Output folder (``--out``)::
 
 Every file is written atomically, and each Parquet file's schema metadata
 holds the provenance (campaign digest, seed, iadrc version, chunk). A chunk
-file whose digest, draws and iadrc version match the campaign is reused
-(another version's is flown again: a fix may change its rows), so the same
+file whose digest, draws and iadrc code (version and source hash,
+:func:`iadrc._jitcache.code_stamp`) match the campaign is reused (other code's is flown
+again: a fix may change its rows), so the same
 command after a kill continues where it stopped and gives the same table as
 an uninterrupted run (the rows of a chunk do not depend on where or when it
 ran, see :func:`iadrc.campaign.plan.run_chunk`).
@@ -36,8 +37,9 @@ import pyarrow.parquet as pq
 import tomli_w
 
 from .. import __version__, budget
+from .._jitcache import code_stamp
 from ..io import atomic_path, atomic_write
-from ..outdir import OutputFolder
+from ..outdir import MANIFEST, OutputFolder
 from ..progress import ProgressBar
 from ..vocab import CAMPAIGN_FORMATS
 from .plan import Plan, make_plan, run_chunk
@@ -46,8 +48,6 @@ from .spec import CampaignSpec, _resolve, load_campaign
 __all__ = ["CampaignResult", "run_campaign", "read_table", "stored_provenance", "write_mat",
            "SPEC_FILE"]
 
-#: Formats of the run table (``mat``: ``runs.mat`` beside ``runs.parquet``, which
-#: replay reads).
 #: The campaign as run, in the output folder.
 SPEC_FILE = "campaign.toml"
 _META_KEY = b"iadrc"
@@ -85,9 +85,13 @@ class CampaignResult:
 
 
 def campaign_provenance(plan: Plan, **extra: Any) -> dict[str, Any]:
-    """What produced a campaign file: the campaign's name, digest and seed, iadrc's version."""
+    """What produced a campaign file: the campaign's name, digest and seed, iadrc's version.
+
+    ``iadrc_code`` is :func:`iadrc._jitcache.code_stamp`.
+    """
     return {"campaign": plan.spec.name, "digest": plan.digest, "seed": plan.spec.seed,
-            "iadrc_version": __version__, "runs": plan.n_runs, **extra}
+            "iadrc_version": __version__, "iadrc_code": code_stamp(), "runs": plan.n_runs,
+            **extra}
 
 
 def to_table(cols: dict[str, np.ndarray], meta: dict[str, Any]) -> pa.Table:
@@ -100,7 +104,18 @@ def to_table(cols: dict[str, np.ndarray], meta: dict[str, Any]) -> pa.Table:
 def table_meta(table: pa.Table) -> dict[str, Any]:
     """The provenance stored by :func:`to_table` (empty when there is none)."""
     md = table.schema.metadata or {}
-    return json.loads(md[_META_KEY]) if _META_KEY in md else {}
+    return _meta_dict(md.get(_META_KEY))
+
+
+def _meta_dict(raw: Any) -> dict[str, Any]:
+    """A provenance document as stored, or an empty dict when it is missing or malformed."""
+    if raw is None:
+        return {}
+    try:
+        doc = json.loads(raw)
+    except ValueError:
+        return {}
+    return doc if isinstance(doc, dict) else {}
 
 
 def _write_parquet(path: Path, table: pa.Table) -> None:
@@ -171,18 +186,19 @@ def read_table(path: str | Path) -> pa.Table:
 def stored_provenance(folder: str | Path, table: pa.Table) -> dict[str, Any]:
     """The provenance (:func:`campaign_provenance`) of a folder's run table, or an empty dict.
 
-    A Parquet table carries it in its metadata; a CSV cannot, so it is read
-    from the folder's first chunk (every chunk carries the campaign's).
+    A Parquet table carries it in its metadata. A CSV cannot: it is the
+    folder's manifest's, written after the table by the same finished run
+    (:meth:`iadrc.outdir.OutputFolder.commit`; an interrupted run removes the
+    table and records ``complete = false``), and only a complete one counts.
     """
     meta = table_meta(table)
     if meta:
         return meta
-    chunk = Path(folder) / "chunks" / _chunk_name(0)
     try:
-        md = pq.read_schema(str(chunk)).metadata or {}
-    except (OSError, pa.ArrowException):
+        doc = _meta_dict((Path(folder) / MANIFEST).read_bytes())
+    except OSError:
         return {}
-    return json.loads(md[_META_KEY]) if _META_KEY in md else {}
+    return doc if doc.get("complete") is True else {}
 
 
 def _chunk_name(c: int) -> str:
@@ -199,7 +215,7 @@ def _reusable(path: Path, plan: Plan, c: int) -> pa.Table | None:
         return None
     meta = table_meta(table)
     draws = plan.chunk_draws(c)
-    if (meta.get("digest") != plan.digest or meta.get("iadrc_version") != __version__
+    if (meta.get("digest") != plan.digest or meta.get("iadrc_code") != code_stamp()
             or meta.get("draws") != [draws.start, draws.stop]
             or table.num_rows != len(draws) * plan.runs_per_draw):
         return None

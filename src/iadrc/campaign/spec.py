@@ -20,8 +20,8 @@ load by name: ``payload-and-motors``, ``gusty-day`` and ``payload-tuning``;
                                     # (default: each scenario's own; T must be a multiple)
 
     [vary]                          # parameter = distribution (iadrc.campaign.params); the
-                                    # order counts (a draw's coordinates; of two parameters
-                                    # that set the same value, the later one wins)
+                                    # order counts: it gives each parameter its coordinate
+                                    # of a draw
     "vehicle.m" = { dist = "uniform", low = 0.5, high = 1.5, relative = true }
     "sensors.delay" = { dist = "choice", values = [0, 1, 2] }
     "vehicle.c_quad" = 0.02         # a plain number: fixed for every run
@@ -269,7 +269,7 @@ class CampaignSpec:
                   "scenarios", "presets"):
             d.pop(k, None)
         # the order of [vary] and [grid] decides the runs (a draw's columns of the unit cube,
-        # the cells' order, which of two overlapping parameters is applied last), and
+        # the cells' order, the order in which the values are applied), and
         # json.dumps(sort_keys=True) below would forget it
         d["order"] = {"vary": list(self.vary), "grid": [a.name for a in self.grid]}
         d["resolved"] = {

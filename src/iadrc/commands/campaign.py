@@ -22,7 +22,6 @@ from ._common import add_budget_options, budget_limits, output_folder
 __all__ = ["register", "run"]
 
 
-
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``campaign`` sub-command."""
     p = sub.add_parser(

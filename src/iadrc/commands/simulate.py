@@ -47,8 +47,6 @@ DEMOS = {
     "slowed to keep the thrust (a pure yaw torque: the vehicle spins up in place)",
 }
 
-#: Formats of the time series: ``result.csv`` or ``result.mat``.
-
 #: Columns of the printed metric table: (row key, header, format).
 TABLE = (
     ("case", "case", "s"), ("channel", "ch", "s"), ("status", "status", "s"),
