@@ -381,7 +381,8 @@ def test_replay_command_with_a_relative_scenario_path_plots_and_notices_edits(tm
     assert main(["campaign", "replay", "out", "1", "--out", "again"]) == 2
 
 
-def test_a_campaign_that_scores_no_angle_has_no_attitude_figures_and_aligned_tables(tmp_path):
+def test_a_campaign_that_scores_no_angle_has_no_attitude_figures_and_aligned_tables(tmp_path,
+                                                                                    capsys):
     """A scenario scoring z only: no attitude CDF or p90 map (they would be empty or all
     "failed"), no attitude column in the summary, and the summary table's header
     has one column per cell of its rows."""
@@ -412,3 +413,11 @@ def test_a_campaign_that_scores_no_angle_has_no_attitude_figures_and_aligned_tab
     row = body.split("<tr class='controller'>")[1]
     assert 4 + sub.count("<th>") == row.count("<td")
     assert "peak attitude error" not in html.split("How to read")[1].split("</p>")[0]
+    # the command's summary lines: no attitude quantile to print (its chunks are reused)
+    from iadrc.cli import main
+
+    assert main(["campaign", str(spec), "--out", str(tmp_path / "out"), "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert f"({res.plan.n_chunks} reused)" in printed
+    assert "iadrc:robust: ok " in printed
+    assert "attitude" not in printed
