@@ -79,7 +79,7 @@ _private_dirs: dict[str, Path] = {}
 
 
 def fallback_cache_dir() -> Path:
-    """The cache folder used when neither the install nor the home folder is writable.
+    """The cache folder used when neither NUMBA_CACHE_DIR nor the user cache folder is writable.
 
     ``iadrc-numba-cache-<uid>`` in the temporary folder, made private (0700) by
     this user. A folder of that name that is a link, belongs to someone else or
@@ -109,7 +109,7 @@ _warned: list[bool] = []
 def _fallback_class(base: type) -> type:
     """A locator in a temporary folder, tried last (one-line warning when used).
 
-    A read-only install with no writable home folder then still runs,
+    A machine with no writable user cache folder then still runs,
     compiling into the temporary folder.
     """
 
@@ -134,8 +134,8 @@ def _fallback_class(base: type) -> type:
                 return None
             if not _warned:
                 _warned.append(True)
-                print(f"iadrc: warning: no writable numba cache beside the package or in the "
-                      f"home folder; caching compiled kernels in {fallback_cache_dir()}",
+                print(f"iadrc: warning: no writable numba cache in NUMBA_CACHE_DIR or the "
+                      f"user cache folder; caching compiled kernels in {fallback_cache_dir()}",
                       file=sys.stderr)
             return self
 
@@ -145,7 +145,10 @@ def _fallback_class(base: type) -> type:
 def install() -> None:
     """Put the package-wide locators first in numba's list (idempotent)."""
     impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)
-    names = ("UserProvidedCacheLocator", "InTreeCacheLocator", "UserWideCacheLocator")
+    # NUMBA_CACHE_DIR when set, else the platform's user cache folder (numba's
+    # user-wide locator: ~/.cache/numba on Linux); never beside the installed sources,
+    # which may be read-only, shared by several users, or a site-packages folder
+    names = ("UserProvidedCacheLocator", "UserWideCacheLocator")
     found = [getattr(caching, n, None) or getattr(caching, "_" + n, None) for n in names]
     bases = [b for b in found if b is not None]
     if impl is None or len(bases) < len(names):  # pragma: no cover - other numba

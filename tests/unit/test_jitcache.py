@@ -24,6 +24,25 @@ def test_package_kernels_use_the_package_hash():
         assert locator.get_source_stamp() == h.hexdigest()
 
 
+def test_kernels_are_cached_in_the_user_cache_folder_never_beside_the_sources(monkeypatch,
+                                                                             tmp_path):
+    from numba.misc.appdirs import AppDirs
+
+    pkg = Path(iadrc.__file__).resolve().parent
+    user_cache = Path(AppDirs(appname="numba", appauthor=False).user_cache_dir)
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setattr("numba.core.config.CACHE_DIR", "")
+    where = Path(njit(cache=True)(derivatives_kernel.py_func)._cache._impl.locator
+                 .get_cache_path())
+    assert not where.is_relative_to(pkg)
+    assert where.is_relative_to(user_cache)
+    # NUMBA_CACHE_DIR, when set, wins
+    monkeypatch.setattr("numba.core.config.CACHE_DIR", str(tmp_path))
+    where = Path(njit(cache=True)(derivatives_kernel.py_func)._cache._impl.locator
+                 .get_cache_path())
+    assert where.is_relative_to(tmp_path)
+
+
 def test_functions_outside_the_package_keep_numba_stamps(tmp_path):
     @njit(cache=True)
     def outside(x):

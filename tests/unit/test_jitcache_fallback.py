@@ -24,7 +24,7 @@ def _classes() -> tuple[list[type], type]:
                and c.__name__.startswith("Package")]
     fallback = [c for c in classes if getattr(c, "_iadrc", False)
                 and c.__name__ == "TempDirLocator"]
-    assert len(regular) == 3
+    assert len(regular) == 2   # NUMBA_CACHE_DIR, then the user cache folder
     assert len(fallback) == 1
     # the fallback is tried after the package's regular locators, before numba's own
     assert classes.index(fallback[0]) == max(classes.index(c) for c in regular) + 1
@@ -38,7 +38,7 @@ def _locator(py_func):
 
 @pytest.fixture
 def read_only_install(monkeypatch, tmp_path):
-    """Neither the install's __pycache__ nor the home cache can be written."""
+    """Neither NUMBA_CACHE_DIR nor the user cache folder can be written."""
     regular, fallback = _classes()
 
     def refuse(self):
