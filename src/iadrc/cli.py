@@ -171,9 +171,12 @@ def _main(argv: list[str] | None) -> int:
 
 def _run(args: argparse.Namespace, name: str) -> int:
     from .errors import ConfigError
+    from .outdir import release_at_end
 
     try:
-        return int(args.func(args) or 0)
+        # the output folders a command holds are let go before it reports
+        with release_at_end():
+            return int(args.func(args) or 0)
     except ConfigError as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)
         return 2

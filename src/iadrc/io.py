@@ -18,11 +18,13 @@ from typing import IO, Any
 
 from .errors import config_error
 
-__all__ = ["atomic_write", "atomic_path", "remove_live_temporaries", "packaged_files",
-           "resolve_named_file", "read_toml", "file_stamp", "load_named_file"]
+__all__ = ["atomic_write", "atomic_path", "at_hard_exit", "remove_live_temporaries",
+           "packaged_files", "resolve_named_file", "read_toml", "file_stamp", "load_named_file"]
 
 #: Temporary files of :func:`atomic_path` blocks still open (for a hard exit to remove).
 _LIVE: set[Path] = set()
+#: What else a hard exit undoes after the temporaries (see :func:`at_hard_exit`).
+_AT_HARD_EXIT: list[Callable[[], None]] = []
 
 
 @contextlib.contextmanager
@@ -57,12 +59,26 @@ def remove_live_temporaries() -> None:
     """Remove the temporary files of every :func:`atomic_path` block still open.
 
     For an exit that cannot unwind the stack (:func:`os._exit`): the targets
-    keep their previous contents, as after an exception.
+    keep their previous contents, as after an exception. Then runs what
+    :func:`at_hard_exit` registered (the output folders' holds are released).
     """
     for tmp in list(_LIVE):
         with contextlib.suppress(OSError):
             tmp.unlink()
     _LIVE.clear()
+    for fn in list(_AT_HARD_EXIT):
+        with contextlib.suppress(Exception):
+            fn()
+
+
+def at_hard_exit(fn: Callable[[], None]) -> Callable[[], None]:
+    """Register ``fn`` to run in :func:`remove_live_temporaries`, before a hard exit.
+
+    For what a ``with`` block would undo if the stack were unwound; ``fn``
+    must not raise (an exception is ignored) and must not block.
+    """
+    _AT_HARD_EXIT.append(fn)
+    return fn
 
 
 @contextlib.contextmanager

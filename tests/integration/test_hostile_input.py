@@ -524,6 +524,8 @@ ROWS: list[Row] = [
       "foreign", MANIFEST),
     R("simulate-mat-name-is-folder", "simulate hover --format mat --duration 0.1 "
       "--out @mat_is_dir", "--out", "result.mat", "folder"),
+    R("simulate-refused-after-holding-a-new-folder", "simulate hover --duration 1e9 "
+      "--out @out/a/b", "integration sub-steps", "--max-substeps"),
     # ---- stability: period, plant file, preset ------------------------------------------
     R("stability-T-1e-12", "stability --T 1e-12", "T = 1e-12", "not meaningful"),
     R("stability-T-nan", "stability --T nan", "T = nan", "a positive sampling period"),
@@ -668,6 +670,9 @@ ROWS: list[Row] = [
     R("tune-out-under-file", TUNE + " --out @afile/t.toml", "--out", "is a file"),
     R("tune-report-name-is-folder", TUNE + " --out @json_is_dir.toml", "--out",
       "json_is_dir.json", "existing folder", extra=("json_is_dir.json",)),
+    R("tune-refused-after-holding-a-new-folder",
+      TUNE.replace("--generations 2", "--generations 1000000000") + " --out @out/a/t.toml",
+      "integration sub-steps", "--max-substeps"),
     R("tune-population-100000-subprocess",
       TUNE_OUT.replace("--population 6", "--population 100000"), "--max-memory", sub=True),
     # ---- reproduce ---------------------------------------------------------------------
@@ -695,6 +700,8 @@ ROWS: list[Row] = [
     R("reproduce-out-is-file", "reproduce --out @afile", "--out", "an existing file"),
     R("reproduce-out-under-file", "reproduce --out @afile/results", "--out", "is a file"),
     R("reproduce-out-foreign-folder", "reproduce --out @foreign", "--out", MANIFEST),
+    R("reproduce-refused-after-holding-a-new-folder", "reproduce --scenario @s_huge.toml "
+      "--out @out/a/b", "GiB", "--max-memory", kind="scenario"),
     R("reproduce-report-name-is-folder",
       "reproduce --preset paper --scenario @short.toml --no-figures --no-data "
       "--out @report_is_dir", "--out", "report.html", "folder"),
@@ -734,6 +741,8 @@ ROWS: list[Row] = [
       "'parquet', 'csv', 'mat'"),
     R("campaign-out-is-file", "campaign @camp_ok.toml --out @afile", "--out", "existing file"),
     R("campaign-out-foreign-folder", "campaign @camp_ok.toml --out @foreign", "--out", MANIFEST),
+    R("campaign-refused-after-holding-a-new-folder", "campaign @camp_work.toml --out @out/a/b",
+      "campaign 'c'", "--max-substeps", kind="campaign"),
     R("campaign-seed-negative", "campaign @camp_ok.toml --seed -1 --out @out", "seed", "-1"),
     R("campaign-presets-missing", "campaign @camp_ok.toml --presets nosuch.toml --out @out",
       "presets", "nosuch.toml"),
@@ -741,6 +750,8 @@ ROWS: list[Row] = [
       "finished campaign"),
     R("campaign-replay-run-not-a-number", "campaign replay @foreign first", "RUN", "integer"),
     R("campaign-replay-missing-args", "campaign replay @foreign", "replay", "DIR RUN"),
+    R("campaign-replay-refused-after-holding-a-new-folder",
+      "campaign replay @foreign 0 --out @out/a", "DIR", "finished campaign"),
     R("campaign-bad-dist-console", "campaign @camp_bad_dist.toml --out @out",
       "vary.vehicle.m.dist", kind="campaign", sub=True),
     # ---- export: the C library --------------------------------------------------------
@@ -767,6 +778,8 @@ ROWS: list[Row] = [
       "existing file"),
     R("export-out-foreign-folder", "export c --controller iadrc --out @foreign", "--out",
       MANIFEST),
+    R("export-refused-after-holding-a-new-folder", "export c --controller iadrc "
+      "--preset @r_huge.toml --out @out/a/b", "RK4 sub-steps", kind="preset"),
     # ---- the command line itself -------------------------------------------------------
     R("cli-unknown-command", "fly", "invalid choice"),
     R("cli-unknown-option", "presets --colour", "unrecognized arguments"),

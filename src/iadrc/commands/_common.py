@@ -67,10 +67,12 @@ def budget_limits(args: argparse.Namespace) -> Iterator[budget.Limits]:
 
 def output_folder(path: Path | str, option: str = "--out",
                   expect: tuple[str, ...] = ()) -> OutputFolder:
-    """The checked output folder of a command (before any computing).
+    """The checked output folder of a command (before any computing), held while it runs.
 
     ``expect`` names the files the command writes, so one that exists as a
-    folder is refused before the work starts.
+    folder is refused before the work starts. A folder another run holds is
+    refused naming that run; the CLI releases the hold when the command ends
+    (:func:`iadrc.outdir.release_at_end`).
     """
     if path is None:
         raise config_error(option, path, "a folder path")

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from ..control import KINDS
 from ..errors import config_error
-from ..outdir import check_output_file
+from ..outdir import check_output_file, hold_output_file
 from ._common import add_budget_options, add_world_options, budget_limits
 
 __all__ = ["register", "run"]
@@ -109,11 +109,13 @@ def run(args: argparse.Namespace) -> int:
     else:
         scen = "+".join(Path(s).stem if s.endswith(".toml") else s
                         for s in (args.scenario or "tracking").split(",") if s.strip())
-    out = Path("results/tune") / f"{args.controller}-{scen}.toml" if args.out is None \
-        else check_output_file(args.out, "--out")
+    # held while the tuner runs: a second tune writing the same preset or checkpoint is refused
+    held = [hold_output_file(Path("results/tune") / f"{args.controller}-{scen}.toml"
+                             if args.out is None else args.out, "--out")]
+    out = held[0].path
     check_output_file(out.with_suffix(".json"), "--out")
     ckpt = default_checkpoint(out) if args.checkpoint is None else args.checkpoint
-    check_output_file(ckpt, "--checkpoint")
+    held.append(hold_output_file(ckpt, "--checkpoint"))
     config = TuneConfig(
         controller=args.controller,
         scenario=args.scenario,
