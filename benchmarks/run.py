@@ -57,6 +57,17 @@ c_step_ns, c_step_float_ns
 numba_step_ns, c_vs_numba_step
     The same step of the numba kernel ``quad_step`` in a compiled numba loop
     (the baseline, measured in the same run), ns, and the ratio C / numba.
+cli_help_cold_ms, cli_help_warm_ms
+    ``iadrc --help`` and ``iadrc simulate --help`` in a new interpreter
+    (``python -c "from iadrc.cli import main; main([...])"``), wall ms:
+    cold with an empty bytecode cache (``PYTHONPYCACHEPREFIX`` a new folder,
+    as after an install: every module, the standard library's too, is compiled
+    from source), warm the median of repeats after it; the larger of the two
+    commands (target: under 1000 ms cold). Building the parser imports no
+    numba, scipy, matplotlib or report module.
+python_startup_ms, cli_help_vs_python_startup
+    The baseline, measured in the same run: ``python -c pass``, warm, median
+    wall ms, and the ratio warm help / bare interpreter.
 campaign_dask_s, campaign_dask_overhead
     The same campaign on a two-worker ``distributed.LocalCluster`` (one
     thread each; the cluster's start-up not counted), s, and its ratio to the
@@ -288,6 +299,35 @@ def c_step_benchmark() -> dict[str, float]:
     return out
 
 
+def _wall_ms(code: str, env: dict | None = None) -> float:
+    import subprocess
+
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", code], check=True, env=env,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return (time.perf_counter() - t0) * 1e3
+
+
+def cli_help_benchmark() -> dict[str, float]:
+    """``--help`` latency of the command line, cold and warm, against a bare interpreter."""
+    import tempfile
+
+    cmds = [f"from iadrc.cli import main; main({argv!r})" for argv in (["--help"],
+                                                                       ["simulate", "--help"])]
+    with tempfile.TemporaryDirectory() as tmp:
+        cold = [_wall_ms(c, {**os.environ, "PYTHONPYCACHEPREFIX": f"{tmp}/{i}"})
+                for i, c in enumerate(cmds)]
+    for c in cmds:
+        _wall_ms(c)                      # bytecode written where it belongs
+    warm = [statistics.median(t) * 1e3 for t in
+            _time_interleaved([lambda c=c: _wall_ms(c) for c in cmds] + [lambda: _wall_ms("pass")],
+                              7)]
+    base = warm.pop()
+    return {"cli_help_cold_ms": round(max(cold), 1), "cli_help_warm_ms": round(max(warm), 1),
+            "python_startup_ms": round(base, 1),
+            "cli_help_vs_python_startup": round(max(warm) / base, 2)}
+
+
 def _optional_figures(argv: list[str]) -> dict:
     """The C step, campaign and tuning figures, unless ``--skip-c/-campaign/-tune``."""
     figures: dict = {}
@@ -358,6 +398,7 @@ def main() -> None:
         "python_loop_50s_ms": round(py_ms, 1),
         "speedup_single_vs_python": round(py_ms / single_ms, 1),
     }
+    figures.update(cli_help_benchmark())
     figures.update(_optional_figures(sys.argv))
     for k, v in figures.items():
         print(f"{k:>28}: {v}", file=sys.stderr)

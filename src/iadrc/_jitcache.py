@@ -11,6 +11,11 @@ an upgraded installation never runs a stale kernel.
 It must be imported before any ``@njit(cache=True)`` of the package is
 decorated; :mod:`iadrc` imports it first. Functions outside the package keep
 numba's own behaviour.
+
+A compile of one of the package's kernels (a cache miss: the first run after an
+install or an upgrade, or of a controller or world not flown before) is said
+once per process on stderr (:class:`CompileNotice`), with the elapsed time on a
+terminal, so a first command that is silent for a minute does not look hung.
 """
 
 from __future__ import annotations
@@ -19,12 +24,15 @@ import hashlib
 import os
 import sys
 import tempfile
+import threading
+import time
 from functools import lru_cache
 from pathlib import Path
 
 from numba.core import caching
+from numba.core import event as numba_event
 
-__all__ = ["package_source_hash", "code_stamp", "install"]
+__all__ = ["package_source_hash", "code_stamp", "install", "CompileNotice", "NOTICE"]
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
 
@@ -160,5 +168,83 @@ def install() -> None:
                              + [_fallback_class(bases[0])] + list(current))
 
 
+#: The line a compile of the package's kernels prints once per process (stderr).
+NOTICE = ("iadrc: compiling the simulator's kernels for this machine, once (a minute or two; "
+          "they are cached and later runs start at once)")
+
+
+class CompileNotice(numba_event.Listener):
+    """Says once per process, on stderr, that the package's kernels are being compiled.
+
+    A listener of numba's ``numba:compile`` event, which fires on a real
+    compile only (a kernel loaded from the cache fires none). The first compile
+    of a kernel of this package prints :data:`NOTICE`; on a terminal a line
+    below it counts the seconds while compiles go on and ends with the total.
+
+    Parameters
+    ----------
+    stream : file, optional
+        Where to write (default ``sys.stderr`` at the time of the compile).
+    """
+
+    def __init__(self, stream=None) -> None:
+        self.stream = stream
+        self.shown = False
+        self.depth = 0
+        self.compiles = 0          # the package's kernels compiled (outermost compiles)
+        self._t0 = 0.0
+        self._ticker: threading.Thread | None = None
+
+    def _out(self):
+        return self.stream if self.stream is not None else sys.stderr
+
+    def on_start(self, event) -> None:  # noqa: D401 - numba's API
+        disp = (event.data or {}).get("dispatcher")
+        module = getattr(getattr(disp, "py_func", None), "__module__", "") or ""
+        if self.depth == 0 and not module.startswith("iadrc"):
+            return                 # another package's kernel: not ours to announce
+        if self.depth == 0:
+            self.compiles += 1
+        self.depth += 1
+        if self.shown:
+            return
+        self.shown = True
+        self._t0 = time.monotonic()
+        out = self._out()
+        try:
+            print(NOTICE, file=out, flush=True)
+            tty = out.isatty()
+        except (OSError, ValueError, AttributeError):
+            return
+        if tty:
+            self._ticker = threading.Thread(target=self._tick, name="iadrc-compile-notice",
+                                            daemon=True)
+            self._ticker.start()
+
+    def on_end(self, event) -> None:  # noqa: D401 - numba's API
+        if self.depth > 0:
+            self.depth -= 1
+
+    def _tick(self) -> None:
+        """On a terminal: the seconds spent compiling, until a second passes with none."""
+        out, idle = self._out(), 0
+        while idle < 2:
+            time.sleep(0.5)
+            idle = idle + 1 if self.depth == 0 else 0
+            try:
+                out.write(f"\r  compiling ... {time.monotonic() - self._t0:.0f} s")
+                out.flush()
+            except (OSError, ValueError):
+                return
+        try:
+            out.write(f"\r  compiled in {time.monotonic() - self._t0:.0f} s\n")
+            out.flush()
+        except (OSError, ValueError):
+            return
+
+
+_notice = CompileNotice()
+
 if os.environ.get("IADRC_NUMBA_FILE_STAMPS") != "1":
     install()
+numba_event.register("numba:compile", _notice)

@@ -14,6 +14,9 @@ from typing import Final
 
 __all__ = [
     "RESULT_FORMATS",
+    "DEFAULT_SCENARIOS",
+    "CLAIMS_TABLE_START",
+    "CLAIMS_TABLE_END",
     "CAMPAIGN_FORMATS",
     "STATE_NAMES",
     "STATE_UNITS",
@@ -209,3 +212,14 @@ RESULT_FORMATS: Final = ("csv", "mat")
 #: ``--format`` of ``campaign``: the run table as Parquet or CSV, or ``runs.mat`` beside
 #: ``runs.parquet`` (which resume and replay read).
 CAMPAIGN_FORMATS: Final = ("parquet", "csv", "mat")
+
+
+# --- the study (``iadrc reproduce``) ------------------------------------------------
+#: The paper's study cases, in the paper's order, plus the trajectory case and the
+#: disturbance case without its yaw torque (what a real vehicle can hold,
+#: docs/readings.md#realistic-world).
+DEFAULT_SCENARIOS: Final = ("tracking", "disturbance", "disturbance-roll-pitch",
+                            "mass", "decoupling", "trajectory")
+#: Marker lines around the generated claims table in the README.
+CLAIMS_TABLE_START: Final = "<!-- claims-table:start -->"
+CLAIMS_TABLE_END: Final = "<!-- claims-table:end -->"

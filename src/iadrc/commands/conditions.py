@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
-from ..conditions import Conditions, list_conditions, load_conditions
 from ..vocab import STATE_NAMES
+
+if TYPE_CHECKING:  # the simulator stack is imported when the command runs, not for --help
+    from ..conditions import Conditions
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -49,6 +52,8 @@ def _show(c: Conditions) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """List the conditions, or show one; an invalid file raises ConfigError (exit 2)."""
+    from ..conditions import list_conditions, load_conditions
+
     if args.conditions is None:
         items = list_conditions()
         width = max((len(c.name) for c in items), default=0)

@@ -4,10 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-import tomli_w
-
-from ..presets import list_presets, load_preset
-
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``presets`` sub-command."""
@@ -24,6 +20,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """List presets, or print one; invalid presets raise ConfigError (exit 2 in the CLI)."""
+    import tomli_w
+
+    from ..presets import list_presets, load_preset
+
     if args.preset is None:
         items = list_presets()
         width = max((len(n) for n, _ in items), default=0)

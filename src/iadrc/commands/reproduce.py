@@ -5,10 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..report import DEFAULT_SCENARIOS, reproduce
-from ..report.grid import claim_grid, count_line
-from ..report.markdown import CLAIMS_TABLE_END, CLAIMS_TABLE_START, claims_markdown
-from ..report.reproduce import FORMATS
+from ..vocab import CLAIMS_TABLE_END, CLAIMS_TABLE_START, DEFAULT_SCENARIOS, RESULT_FORMATS
 from ._common import add_budget_options, add_world_options, budget_limits, output_folder
 
 
@@ -35,7 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "(default results/)")
     p.add_argument("--no-data", action="store_true", help="skip the time series (data/*.csv, "
                    "or the runs of study.mat)")
-    p.add_argument("--format", choices=FORMATS, default="csv",
+    p.add_argument("--format", choices=RESULT_FORMATS, default="csv",
                    help="format of the time series: csv (data/*.csv, the default) or mat "
                    "(study.mat for MATLAB: every run as a struct, the metrics and the claims)")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
@@ -73,6 +70,11 @@ def _command(args: argparse.Namespace) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run the study and print the claims (and with ``--markdown`` their table); 0 when it ran."""
+    # the report stack (numba, matplotlib) is imported here, not for --help
+    from ..report import reproduce
+    from ..report.grid import claim_grid, count_line
+    from ..report.markdown import claims_markdown
+
     folder = output_folder(args.out, expect=("report.html", "metrics.json", "metrics.csv")
                            + (("study.mat",) if args.format == "mat" else ()))
     with budget_limits(args):

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
-from ..scenarios import Scenario, list_scenarios, load_scenario
-from ..sim import REF_NAMES
 from ._common import add_budget_options, budget_limits
+
+if TYPE_CHECKING:  # the simulator stack is imported when the command runs, not for --help
+    from ..scenarios import Scenario
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -25,6 +27,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _show(sc: Scenario) -> None:
+    from ..sim import REF_NAMES
+
     print(f"scenario {sc.name} ({sc.source})")
     print(f"  {sc.description}")
     if sc.paper:
@@ -55,6 +59,8 @@ def _show(sc: Scenario) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """List scenarios, or show one; an invalid file raises ConfigError (exit 2 in the CLI)."""
+    from ..scenarios import list_scenarios, load_scenario
+
     if args.scenario is None:
         items = list_scenarios()
         width = max((len(s.name) for s in items), default=0)

@@ -21,18 +21,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from .. import defaults
 from ..errors import config_error
-from ..matfile import mat_provenance, run_structs, save_mat, study_runs
 from ..outdir import OutputFolder, safe_name
-from ..params import QuadrotorParams
-from ..presets import as_preset
-from ..scenarios import load_scenario
-from ..sim import hover_controller, open_loop_rotor_controller, simulate
-from ..study import KINDS, metric_rows, run_study
-from ..vocab import RESULT_FORMATS
+from ..vocab import KINDS, RESULT_FORMATS
 from ._common import (
     add_budget_options,
     add_world_options,
@@ -104,7 +96,15 @@ def _world(args: argparse.Namespace) -> tuple[Any, Any]:
     return load_vehicle(args.vehicle), load_conditions(args.conditions)
 
 
+# The simulator and report stacks (numba, scipy, matplotlib) are imported inside the
+# functions that run, so ``iadrc --help`` and ``iadrc simulate --help`` answer at once.
 def _demo(args: argparse.Namespace, folder: OutputFolder) -> int:
+    import numpy as np
+
+    from ..matfile import run_structs
+    from ..params import QuadrotorParams
+    from ..sim import hover_controller, open_loop_rotor_controller, simulate
+
     veh, cond = _world(args)
     plant = QuadrotorParams() if cond.is_ideal else veh.to_params()
     world: dict[str, Any] = {"params": plant} if cond.is_ideal else {
@@ -164,6 +164,8 @@ def run(args: argparse.Namespace) -> int:
 def _series_file(args: argparse.Namespace, folder: OutputFolder, res: Any,
                  runs: Callable[[], list[dict[str, Any]]], facts: dict[str, Any]) -> Path:
     """Write ``result.csv``, or ``result.mat`` (``runs``, ``provenance``) for ``--format mat``."""
+    from ..matfile import mat_provenance, save_mat
+
     if args.format == "csv":
         return res.save_csv(folder.path("result.csv"))
     return save_mat(folder.path("result.mat"), {
@@ -176,7 +178,11 @@ def _scenario(args: argparse.Namespace, folder: OutputFolder) -> int:
         if getattr(args, opt) is not None:
             raise config_error(f"--{opt}", getattr(args, opt),
                                "left out for a scenario (its file sets duration, T and h)")
+    from ..matfile import study_runs
+    from ..presets import as_preset
     from ..report.data import write_json
+    from ..scenarios import load_scenario
+    from ..study import metric_rows, run_study
 
     sc = load_scenario(args.case)
     pre = as_preset(args.preset)

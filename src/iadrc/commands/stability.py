@@ -12,10 +12,12 @@ import json
 import math
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from ..analysis.stability import UnitStability, check_preset
 from ..errors import ConfigError, config_error
-from ..params import QuadrotorParams
+
+if TYPE_CHECKING:  # the analysis stack is imported when the command runs, not for --help
+    from ..analysis.stability import UnitStability
 
 __all__ = ["register", "run", "format_report", "json_report"]
 
@@ -79,6 +81,9 @@ def run(args: argparse.Namespace) -> int:
     int
         The exit code.
     """
+    from ..analysis.stability import check_preset
+    from ..params import QuadrotorParams
+
     try:
         if not (math.isfinite(args.T) and args.T > 0):
             raise config_error("T", args.T, "a positive sampling period in s")

@@ -7,9 +7,9 @@ import sys
 from collections import Counter
 from pathlib import Path
 
-from ..control import KINDS
 from ..errors import config_error
 from ..outdir import check_output_file, hold_output_file
+from ..vocab import KINDS
 from ._common import add_budget_options, add_world_options, budget_limits
 
 __all__ = ["register", "run"]

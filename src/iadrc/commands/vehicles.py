@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
-from ..conditions import Vehicle, list_vehicles, load_vehicle
+if TYPE_CHECKING:  # the simulator stack is imported when the command runs, not for --help
+    from ..conditions import Vehicle
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -40,6 +42,8 @@ def _show(v: Vehicle) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """List the vehicles, or show one; an invalid file raises ConfigError (exit 2 in the CLI)."""
+    from ..conditions import list_vehicles, load_vehicle
+
     if args.vehicle is None:
         items = list_vehicles()
         width = max((len(v.name) for v in items), default=0)

@@ -17,13 +17,11 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 from ..study import Claim
+from ..vocab import CLAIMS_TABLE_END, CLAIMS_TABLE_START
 from .grid import claim_grid, grid_markdown
 
 __all__ = ["claims_markdown", "CLAIMS_TABLE_START", "CLAIMS_TABLE_END"]
 
-#: Marker lines around the generated claims table in the README.
-CLAIMS_TABLE_START = "<!-- claims-table:start -->"
-CLAIMS_TABLE_END = "<!-- claims-table:end -->"
 
 
 def claims_markdown(claims: Mapping[str, Sequence[Claim]] | Sequence[Claim]) -> str:

@@ -48,7 +48,7 @@ from ..study import (
     metric_rows,
     run_study,
 )
-from ..vocab import RESULT_FORMATS
+from ..vocab import DEFAULT_SCENARIOS, RESULT_FORMATS
 from .data import write_json, write_metrics_csv, write_series_csv
 from .figures import case_figure, figure_png, observer_figure, path_figure, save_png
 from .html import render_report, write_report
@@ -62,11 +62,6 @@ FORMATS: tuple[str, ...] = RESULT_FORMATS
 #: The worlds every preset is flown in: the paper's, and the realistic vehicle's.
 DEFAULT_CONDITIONS: tuple[str, ...] = ("ideal", "realistic")
 
-#: The paper's study cases, in the paper's order, plus the trajectory case and the
-#: disturbance case without its yaw torque (what a real vehicle can hold,
-#: docs/readings.md#realistic-world).
-DEFAULT_SCENARIOS: tuple[str, ...] = ("tracking", "disturbance", "disturbance-roll-pitch",
-                                      "mass", "decoupling", "trajectory")
 
 _PAPER_FIG = {"tracking": {"z": "Fig. 4", "phi": "Fig. 5", "theta": "Fig. 6", "psi": "Fig. 7"},
               "disturbance": "Figs. 8-10", "mass": "Fig. 11", "decoupling": "Fig. 12"}
