@@ -24,6 +24,7 @@ import signal
 import sys
 import threading
 import time
+import warnings
 from types import FrameType
 
 from . import __version__
@@ -173,9 +174,19 @@ def _run(args: argparse.Namespace, name: str) -> int:
     from .errors import ConfigError
     from .outdir import release_at_end
 
+    said: set[str] = set()
+
+    def one_line(message, category, filename, lineno, file=None, line=None) -> None:
+        # a warning is one line naming the command, like an error, and said once
+        text = " ".join(str(message).split())
+        if text not in said:
+            said.add(text)
+            print(f"{name}: warning: {text}", file=sys.stderr if file is None else file)
+
     try:
         # the output folders a command holds are let go before it reports
-        with release_at_end():
+        with release_at_end(), warnings.catch_warnings():
+            warnings.showwarning = one_line
             return int(args.func(args) or 0)
     except ConfigError as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)

@@ -14,6 +14,7 @@ from .vocab import UNIT_CHANNELS
 __all__ = [
     "T",
     "H",
+    "VEHICLE",
     "TIME_TOL",
     "SETTLING_BAND",
     "OPI_UNIT_WEIGHT",
@@ -49,3 +50,6 @@ SUBSTEPS_PER_SECOND: Final = 2e7
 #: Largest number of the controller's inner sub-steps (ITD) in one control step of
 #: the per-step API: one compiled call cannot be interrupted (Ctrl-C).
 MAX_STEP_SUBSTEPS: Final = 1e6
+#: The vehicle of ``--vehicle`` when none is named, and the one a preset's gains were
+#: made for when its ``[meta]`` does not say (the paper's airframe, Table A).
+VEHICLE: Final = "paper"

@@ -10,11 +10,21 @@ import contextlib
 from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["ConfigError", "MissingExtraError", "config_error", "in_file", "missing_extra"]
+__all__ = ["ConfigError", "MissingExtraError", "VehicleMismatchWarning", "config_error",
+           "in_file", "missing_extra"]
 
 
 class ConfigError(ValueError):
     """A configuration value (parameter, preset, scenario, schedule) is invalid."""
+
+
+class VehicleMismatchWarning(UserWarning):
+    """A preset's gains, made for one vehicle, are flown on another.
+
+    The gains of a preset are absolute numbers for the airframe they were
+    designed or tuned for (``[meta] vehicle``); on another one they may ring,
+    limit-cycle or crash. The command line prints it as one line.
+    """
 
 
 class MissingExtraError(ConfigError, ImportError):

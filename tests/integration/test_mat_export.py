@@ -106,9 +106,11 @@ def test_simulate_mat_holds_each_run_and_its_metrics(tmp_path, short, capsys, mo
     assert prov.args.controller == "iadrc"
     # the reading from Python the README documents: simplify_cells gives dicts and lists
     doc = loadmat(out / "result.mat", simplify_cells=True)
-    assert isinstance(doc["runs"], list) and len(doc["runs"]) == 2
+    assert isinstance(doc["runs"], list)
+    assert len(doc["runs"]) == 2
     for r, plain in zip(runs, doc["runs"], strict=True):
-        assert plain["status"] == r.status and plain["case"] == r.case
+        assert plain["status"] == r.status
+        assert plain["case"] == r.case
         assert plain["metrics"]["phi"]["itae"] == r.metrics.phi.itae
     assert doc["provenance"]["iadrc_version"] == iadrc.__version__
     # the same folder again in CSV: the .mat of the previous run is removed

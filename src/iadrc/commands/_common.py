@@ -8,7 +8,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from .. import __version__, budget
-from ..defaults import MAX_MEMORY_GIB, MAX_SUBSTEPS
+from ..defaults import MAX_MEMORY_GIB, MAX_SUBSTEPS, VEHICLE
 from ..errors import config_error
 from ..outdir import OutputFolder
 
@@ -43,7 +43,7 @@ def add_world_options(p: argparse.ArgumentParser, conditions: str = "ideal",
 
     ``many``: ``--conditions`` takes several (repeatable), each a column of a comparison.
     """
-    p.add_argument("--vehicle", default="paper", metavar="NAME",
+    p.add_argument("--vehicle", default=VEHICLE, metavar="NAME",
                    help="vehicle name or .toml path, flown outside the ideal world "
                    "(default paper; packaged: crazyflie, hummingbird, paper)")
     if many:

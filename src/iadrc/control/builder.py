@@ -34,6 +34,7 @@ low-pass (and, with ``itd_start = "output"``, the ITD) from its own measurement.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -42,7 +43,7 @@ import numpy as np
 from numba import njit
 
 from .. import defaults, validate
-from ..errors import config_error
+from ..errors import VehicleMismatchWarning, config_error
 from ..params import PARAM_INDEX, QuadrotorParams
 from ..presets import PositionADRCAxis, Preset, as_preset
 from ..presets.schema import OPTION_NUMBERS
@@ -63,6 +64,7 @@ __all__ = [
     "init_state",
     "build_controller",
     "controller_plant",
+    "warn_other_vehicle",
     "itd_work",
 ]
 
@@ -208,6 +210,8 @@ def pack_params(
     units = pre.require(kind)
     if position_loop:
         pre.require("position")
+    if vehicle is not None:
+        warn_other_vehicle(pre, load_vehicle_name(vehicle))
     plant = controller_plant(plant, vehicle)
     opts = pre.options
     row = np.zeros(L.N_PARAMS)
@@ -434,6 +438,26 @@ def build_controller(
         },
         work_per_period=itd_work,
     )
+
+
+def warn_other_vehicle(preset: Preset, vehicle: str) -> None:
+    """Warn (:class:`~iadrc.errors.VehicleMismatchWarning`) if ``preset`` is for another vehicle.
+
+    Parameters
+    ----------
+    preset : Preset
+        Its ``vehicle`` names the airframe its gains were made for.
+    vehicle : str
+        The name of the vehicle the controller is built for.
+    """
+    if vehicle == preset.vehicle:
+        return
+    warnings.warn(
+        f"preset {preset.name!r} holds gains made for the vehicle {preset.vehicle!r}, flown "
+        f"here on {vehicle!r}: they may ring or crash on it; tune them for it (iadrc tune "
+        f"--vehicle {vehicle} --conditions realistic --preset {preset.name} ...), or, if they "
+        f"were made for it, say so in the preset ([meta] vehicle = \"{vehicle}\")",
+        VehicleMismatchWarning, stacklevel=3)
 
 
 def load_vehicle_name(vehicle: Vehicle | str | Path) -> str:

@@ -10,6 +10,9 @@ any other file is loaded by path. Schema::
     [meta]                       # optional
     name = "paper"               # default: the file's stem
     description = "one line"     # default: ""
+    vehicle = "paper"            # the vehicle its gains were made (designed or tuned) for;
+                                 # default "paper": flown on another vehicle, the
+                                 # controller builder warns (iadrc.control.builder)
 
     [options]                    # optional, every key has a default
     itd_form = "error"           # eq. (3): "error" m = beta (r1 - r)
@@ -125,6 +128,7 @@ from typing import Any
 
 import tomli_w
 
+from ..defaults import VEHICLE as DEFAULT_VEHICLE
 from ..errors import ConfigError, config_error
 from ..io import packaged_files, read_toml, resolve_named_file
 from ..vocab import OPTION_CHOICES, POSITION_CONTROLLERS, UNIT_CHANNELS
@@ -687,6 +691,10 @@ class Preset:
         The x-y outer loop, None when absent.
     source : str
         Where the preset was read from ("" when built in memory).
+    vehicle : str
+        The vehicle (name) its gains were made for (``[meta] vehicle``,
+        default ``"paper"``: the absolute gains of every preset that does not
+        say otherwise are the paper airframe's).
     """
 
     name: str
@@ -697,6 +705,7 @@ class Preset:
     nlpid: Channels | None = None
     position: PositionLoop | None = None
     source: str = field(default="", compare=False)
+    vehicle: str = DEFAULT_VEHICLE
 
     @classmethod
     def from_dict(cls, data: Any, name: str = "preset", source: str = "") -> Preset:
@@ -710,14 +719,19 @@ class Preset:
         if not isinstance(meta, dict):
             raise config_error("meta", meta, "a table with keys name, description")
         for key in meta:
-            if key not in ("name", "description"):
-                raise config_error(f"meta.{key}", meta[key], "a key among ['description', 'name']")
+            if key not in ("name", "description", "vehicle"):
+                raise config_error(f"meta.{key}", meta[key],
+                                   "a key among ['description', 'name', 'vehicle']")
         pname = meta.get("name", name)
         desc = meta.get("description", "")
         if not isinstance(pname, str) or not pname:
             raise config_error("meta.name", pname, "a non-empty string")
         if not isinstance(desc, str):
             raise config_error("meta.description", desc, "a string")
+        made_for = meta.get("vehicle", DEFAULT_VEHICLE)
+        if not isinstance(made_for, str) or not made_for.strip() or "\n" in made_for:
+            raise config_error("meta.vehicle", made_for, "the name of the vehicle the gains "
+                               "were made for (one line, e.g. \"paper\")")
         units = {
             sec: Channels.from_dict(data[sec], sec, ucls) if sec in data else None
             for sec, ucls in _SECTIONS.items()
@@ -732,13 +746,15 @@ class Preset:
             options=Options.from_dict(data.get("options", {})),
             position=pos,
             source=source,
+            vehicle=made_for,
             **units,
         )
 
     def to_dict(self) -> dict[str, Any]:
         """Nested mapping in the file schema (round-trips through :meth:`from_dict`)."""
         out: dict[str, Any] = {
-            "meta": {"name": self.name, "description": self.description},
+            "meta": {"name": self.name, "description": self.description,
+                     "vehicle": self.vehicle},
             "options": self.options.to_dict(),
         }
         for sec in _SECTIONS:

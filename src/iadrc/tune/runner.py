@@ -44,7 +44,7 @@ from pymoo.core.termination import NoTermination
 from pymoo.operators.sampling.lhs import LatinHypercubeSampling
 from pymoo.problems.static import StaticProblem
 
-from .. import __version__, budget, validate
+from .. import __version__, budget, defaults, validate
 from ..analysis import check_preset
 from ..conditions import Conditions, Vehicle, load_conditions, load_vehicle
 from ..control import KINDS, preset_with
@@ -329,7 +329,12 @@ def prepare(config: TuneConfig) -> _Setup:
     plan = _campaign_plan(config)
     scenarios = plan.scenarios if plan is not None else _scenarios(
         "tracking" if config.scenario is None else config.scenario)
+    conditions = plan.conditions if plan is not None else load_conditions(config.conditions)
+    vehicle = plan.vehicle if plan is not None else load_vehicle(config.vehicle)
+    # the candidates are made for the vehicle they fly (the ideal world flies the
+    # scenario's plant, Table A: the paper vehicle), and so is the tuned preset
     start = as_preset(config.preset)
+    start = replace(start, vehicle=defaults.VEHICLE if conditions.is_ideal else vehicle.name)
     start.require(config.controller)
     xy = [u for u in units if u in POSITION_CHANNELS]
     if xy:
@@ -363,9 +368,7 @@ def prepare(config: TuneConfig) -> _Setup:
     objective = Objective(
         config.controller, start, scenarios, space, weights, sim_bounds,
         reference=reference, pareto=config.pareto,
-        conditions=plan.conditions if plan is not None else load_conditions(config.conditions),
-        vehicle=plan.vehicle if plan is not None else load_vehicle(config.vehicle),
-        campaign=plan, risk=risk)
+        conditions=conditions, vehicle=vehicle, campaign=plan, risk=risk)
     ref_kind, ref_preset = objective.reference
     n_steps = round(objective.duration / objective.T)
     nsub = round(objective.T / objective.h)
