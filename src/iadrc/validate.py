@@ -8,6 +8,7 @@ given and what is allowed (:func:`iadrc.errors.config_error`).
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Sequence
 from typing import Any
 
@@ -15,7 +16,8 @@ import numpy as np
 
 from .errors import config_error
 
-__all__ = ["real", "positive", "nonnegative", "integer", "multiple", "time_in", "table"]
+__all__ = ["real", "positive", "nonnegative", "integer", "multiple", "time_in", "table",
+           "real_array"]
 
 _REAL_TYPES = (int, float, np.integer, np.floating)
 
@@ -132,3 +134,52 @@ def table(where: str, v: Any, keys: Sequence[str], required: Sequence[str] = (),
         if k not in v:
             raise config_error(f"{pre}{k}", None, "a required key (missing)")
     return v
+
+
+#: What :func:`real_array` accepts, for its message.
+_REAL_ARRAY = ("real numbers (int or float): not complex (numpy would drop the imaginary "
+               "part), not strings (no parsing of '1e3'), not booleans or other objects")
+
+
+def real_array(where: str, v: Any) -> np.ndarray:
+    """User numbers as a float64 array, refusing what numpy would silently coerce.
+
+    ``np.asarray(v, dtype=float)`` drops the imaginary part of complex values
+    (with a warning only) and parses strings (``'1e3'`` becomes 1000.0); both are
+    refused here, as are booleans, ``None`` and other objects. The shape and the
+    finiteness are left to the caller.
+
+    Parameters
+    ----------
+    where : str
+        Name of the argument, for the message (``"x0"``, ``"measurement"``).
+    v : array_like
+        The value given: a number, a nested sequence or an array.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``v`` as float64 (a new array, or ``v`` itself when it already is one).
+
+    Raises
+    ------
+    ConfigError
+        If ``v`` holds anything but ints and floats, or is ragged.
+    """
+    try:
+        a = np.asarray(v)
+    except (ValueError, TypeError):
+        raise config_error(where, "a ragged sequence", _REAL_ARRAY) from None
+    kind = a.dtype.kind
+    if kind == "O":
+        for x in a.flat:
+            if isinstance(x, bool) or not isinstance(x, numbers.Real):
+                raise config_error(where, f"an entry {x!r} of type {type(x).__name__}",
+                                   _REAL_ARRAY)
+    elif kind not in "iuf":
+        first = a.flat[0] if a.size else None
+        what = {"c": "complex", "U": "string", "S": "bytes", "b": "boolean"}.get(
+            kind, a.dtype.name)
+        raise config_error(where, f"{what} entries" + (f" (first: {first!r})" if a.size else ""),
+                           _REAL_ARRAY)
+    return np.asarray(a, dtype=np.float64)

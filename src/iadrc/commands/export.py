@@ -1,7 +1,8 @@
 """``iadrc export c``: the controller of a preset as a dependency-free C99 library.
 
 Writes ``iadrc.h`` and ``iadrc.c`` (:func:`iadrc.interop.c.generate`) into
-``--out``, each atomically, with the folder's manifest. Exit 0 on success, 2 for
+``--out``, each atomically, with the folder's manifest (which names the preset
+and the vehicle by name and sha256 of their content, not by path). Exit 0 on success, 2 for
 invalid input (an unknown preset, controller, vehicle or precision, a bad
 ``--T``, an unusable ``--out``).
 """
@@ -69,7 +70,9 @@ def run(args: argparse.Namespace) -> int:
     int
         0 (invalid input raises :class:`~iadrc.errors.ConfigError`: exit 2).
     """
-    from ..interop.c import HEADER, SOURCE, generate
+    from ..conditions import load_vehicle
+    from ..interop.c import HEADER, SOURCE, content_digest, generate
+    from ..presets import as_preset
 
     if not (math.isfinite(args.T) and args.T > 0):
         raise config_error("--T", args.T, "a positive control period in s")
@@ -79,7 +82,13 @@ def run(args: argparse.Namespace) -> int:
     for name, text in files.items():
         with atomic_write(folder.path(name), encoding="utf-8") as fh:
             fh.write(text)
-    folder.commit({**provenance("export c"), "preset": str(args.preset),
-                   "controller": args.controller, "precision": args.precision})
+    # the preset and the vehicle by name and content, never by a path of this machine
+    pre = as_preset(args.preset)
+    named = {"preset": pre.name, "preset_sha256": content_digest(pre.to_dict())}
+    if args.vehicle is not None:
+        veh = load_vehicle(args.vehicle)
+        named |= {"vehicle": veh.name, "vehicle_sha256": content_digest(veh.to_dict())}
+    folder.commit({**provenance("export c"), **named, "controller": args.controller,
+                   "precision": args.precision})
     print(f"wrote {', '.join(str(folder.root / n) for n in files)}")
     return 0

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .. import defaults
+from .. import defaults, validate
 from ..errors import config_error
 from ..params import QuadrotorParams
 from ..presets import Preset
@@ -28,7 +28,14 @@ from .itd import itd_substeps_float
 if TYPE_CHECKING:
     from ..conditions import Vehicle
 
-__all__ = ["StepController", "make_controller"]
+__all__ = ["StepController", "make_controller", "RESET_BOUND"]
+
+#: The largest magnitude of an ``x0`` or ``ref0`` entry a reset accepts (m, m/s, rad,
+#: rad/s): far beyond any flight (1000 km, 1000 km/s), and small enough that a
+#: controller's squares and products of it stay finite, in float as in double
+#: (1e12 against 3.4e38), so the first step from an accepted state does not overflow
+#: with any gains a preset accepts. The C library's ``IADRC_RESET_BOUND``.
+RESET_BOUND = 1e6
 
 
 class StepController:
@@ -40,11 +47,17 @@ class StepController:
     :meth:`step` without it resets from its own measurement and reference.
 
     Inputs are checked strictly: a measurement must have shape (12,) and a
-    reference (6,) exactly (no reshaping of a (3, 4) array). A NaN or infinite
-    entry raises ``ValueError`` by default (``on_nonfinite="raise"``); with
-    ``on_nonfinite="hold"`` the step instead returns the last good command and
-    leaves the controller state untouched, so one bad sample cannot leave the
-    observer NaN for ever (:attr:`n_held` counts such steps).
+    reference (6,) exactly (no reshaping of a (3, 4) array), of real numbers
+    (complex values and strings are refused, :func:`iadrc.validate.real_array`).
+    A NaN or infinite entry raises ``ValueError`` by default
+    (``on_nonfinite="raise"``); with ``on_nonfinite="hold"`` the step instead
+    returns the last good command and leaves the controller state untouched, so
+    one bad sample cannot leave the observer NaN for ever (:attr:`n_held` counts
+    such steps). A finite input so large that the step overflows (its command,
+    state or signals not finite: a measurement of 1e308) is non-finite input
+    too: it raises or holds the same way, and the state, command and signals
+    stay as before the step. The C library of ``iadrc export c`` applies the
+    same rule.
 
     Attributes
     ----------
@@ -87,14 +100,27 @@ class StepController:
         """Initial state from the plant state ``x0`` (12,) and reference ``ref0`` (6,).
 
         Both default to zeros (hover at the origin, zero references).
+
+        Raises
+        ------
+        ValueError
+            For a wrong shape, an entry that is NaN, infinite or above
+            :data:`RESET_BOUND` in magnitude, or a reset state that is not
+            finite; the controller is then left as it was (the C library's
+            ``iadrc_reset`` returns ``IADRC_E_INPUT`` for the same inputs).
         """
         x0 = np.zeros(12) if x0 is None else _vec("x0", x0, 12)
         ref0 = np.zeros(6) if ref0 is None else _vec("ref0", ref0, 6)
         for name, v in (("x0", x0), ("ref0", ref0)):
-            bad = np.flatnonzero(~np.isfinite(v))
+            bad = np.flatnonzero(~(np.abs(v) <= RESET_BOUND))
             if bad.size:
-                raise ValueError(f"{name} has non-finite entries at indices {bad.tolist()}")
-        self.state = np.ascontiguousarray(self.compiled.init_state(x0[None], ref0[None])[0])
+                raise ValueError(f"{name} has entries at indices {bad.tolist()} that are "
+                                 f"NaN, infinite or above {RESET_BOUND:g} in magnitude "
+                                 f"({v[bad].tolist()}): not a starting state")
+        state = np.ascontiguousarray(self.compiled.init_state(x0[None], ref0[None])[0])
+        if not np.all(np.isfinite(state)):
+            raise ValueError("x0 and ref0 give a reset state that is not finite")
+        self.state = state
         self._sig[:] = 0.0
         self._cmd[:] = 0.0
         self.k = 0
@@ -118,7 +144,8 @@ class StepController:
         Raises
         ------
         ValueError
-            For a wrong shape, or a NaN/inf entry with ``on_nonfinite="raise"``.
+            For a wrong shape, an entry that is not a real number, or a NaN/inf
+            entry or a step that overflows with ``on_nonfinite="raise"``.
         """
         x = _vec("measurement", measurement, 12)
         ref = _vec("reference", reference, 6).copy()
@@ -130,14 +157,28 @@ class StepController:
                 raise ValueError("non-finite input: " + "; ".join(
                     f"{name} entries {idx}" for name, idx in bad)
                     + ("" if self.state is not None else " (before the first good step)"))
-            self.k += 1
-            self.n_held += 1
-            return self._cmd.copy()
+            return self._hold()
         if self.state is None:
             self.reset(x, ref)
+        assert self.state is not None
+        before = (self.state.copy(), self._cmd.copy(), self._sig.copy())
         quad_step(self.k * self.T, x, ref, self.state, self.params, self._cmd, self._sig)
+        if not (np.all(np.isfinite(self._cmd)) and np.all(np.isfinite(self.state))
+                and np.all(np.isfinite(self._sig))):
+            # a finite input the arithmetic overflowed on: as if it had been non-finite
+            self.state[:], self._cmd[:], self._sig[:] = before
+            if self.on_nonfinite == "raise":
+                raise ValueError("non-finite step: the measurement or reference overflowed "
+                                 "the controller's arithmetic (the state is as before the step)")
+            return self._hold()
         self.k += 1
         self.last_reference = ref
+        return self._cmd.copy()
+
+    def _hold(self) -> np.ndarray:
+        """A held step: time passes, the command and the state stay."""
+        self.k += 1
+        self.n_held += 1
         return self._cmd.copy()
 
     @property
@@ -175,9 +216,10 @@ def _check_step_work(row: np.ndarray) -> None:
 
 
 def _vec(name: str, v: np.ndarray, n: int) -> np.ndarray:
-    if np.shape(v) != (n,):
-        raise ValueError(f"{name} must have shape ({n},), got {np.shape(v)}")
-    return np.ascontiguousarray(v, dtype=np.float64)
+    a = validate.real_array(name, v)
+    if a.shape != (n,):
+        raise ValueError(f"{name} must have shape ({n},), got {a.shape}")
+    return np.ascontiguousarray(a)
 
 
 def make_controller(

@@ -13,10 +13,10 @@ struct naming every slot (``iadrc_parameters.named.phi_k11``).
 The header declares exactly::
 
     size_t iadrc_state_size(void);                 /* bytes of controller state */
-    void iadrc_reset(void *state, const double x0[12], const double ref0[6]);
+    int iadrc_reset(void *state, const double x0[12], const double ref0[6]);
     void iadrc_step(void *state, double t, const double meas[12],
                     const double ref[6], double wrench[4]);   /* [f_t, tau_x, tau_y, tau_z] */
-    void iadrc_rotor_speeds(const double wrench[4], double omega[4], int *saturated);
+    int iadrc_rotor_speeds(const double wrench[4], double omega[4], int *saturated);
 
 with the vectors of the Python per-step API (:class:`iadrc.control.StepController`):
 ``meas`` and ``x0`` the state ``[x, y, z, u, v, w, phi, theta, psi, p, q, r]``
@@ -24,8 +24,21 @@ with the vectors of the Python per-step API (:class:`iadrc.control.StepControlle
 the wrench in N and N m; ``omega`` the rotor speeds in rad/s and
 ``*saturated`` the number of rotors clipped to [omega_min, omega_max] (the
 controller's plant model; NULL allowed). A step whose ``meas`` or ``ref`` holds a
-NaN or an infinity returns the last command and leaves the state untouched
-(``StepController(on_nonfinite="hold")``).
+NaN or an infinity, or whose result does (a finite input so large that the
+arithmetic overflows), returns the last command and leaves the state as it was
+(``StepController(on_nonfinite="hold")``, the same rule). ``iadrc_reset``
+refuses what the Python reset refuses (an entry that is not finite or exceeds
+:data:`iadrc.control.stepper.RESET_BOUND` in magnitude, or a reset state that
+is not finite): it returns ``IADRC_E_INPUT`` and leaves the state as it was;
+``iadrc_rotor_speeds`` returns ``IADRC_E_INPUT`` for a wrench that is not finite
+or whose speeds are not, with every speed 0 and ``*saturated`` 4. Both return
+``IADRC_OK`` (0) otherwise.
+
+Every text of the user's files that the files carry (the preset's and the
+vehicle's names and descriptions) and the date pass through
+:func:`iadrc.interop.cgen.c_text`, so no name can end a comment; the preset
+and the vehicle are named with the sha256 of their content
+(:func:`content_digest`), never by a path.
 
 Precision ``"float"`` computes and stores everything in ``float`` behind the
 same double interface, for microcontrollers with a single-precision FPU; flown
@@ -43,6 +56,7 @@ from __future__ import annotations
 import ctypes
 import datetime as _dt
 import hashlib
+import json
 import os
 import shutil
 import subprocess
@@ -55,19 +69,20 @@ from .. import __version__, defaults
 from ..control import layout as L
 from ..control import pack_params, param_layout
 from ..control.cascade import quad_reset, quad_step
-from ..control.stepper import _check_step_work
+from ..control.stepper import RESET_BOUND, _check_step_work
 from ..errors import config_error
 from ..model import unmix_kernel
 from ..presets import as_preset
 from ..vocab import KINDS, POSITION_CONTROLLERS
-from .cgen import Entry, translate
+from .cgen import Entry, c_text, translate
 
 if TYPE_CHECKING:
     from ..conditions import Vehicle
     from ..presets import Preset
 
-__all__ = ["PRECISIONS", "FLOAT_BOUND", "T_RANGE", "CFLAGS", "HEADER", "SOURCE",
-           "generate", "find_compiler", "build_library", "CLibrary"]
+__all__ = ["PRECISIONS", "FLOAT_BOUND", "T_RANGE", "CFLAGS", "HEADER", "SOURCE", "OK",
+           "E_INPUT", "content_digest", "generate", "find_compiler", "build_library",
+           "CLibrary"]
 
 #: Precisions of the generated arithmetic.
 PRECISIONS = ("double", "float")
@@ -85,13 +100,16 @@ CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2")
 #: File names of a generated library.
 HEADER = "iadrc.h"
 SOURCE = "iadrc.c"
+#: ``IADRC_OK``, ``IADRC_E_INPUT``: what ``iadrc_reset`` and ``iadrc_rotor_speeds`` return.
+OK = 0
+E_INPUT = 1
 
 _PROTOTYPES = """\
 size_t iadrc_state_size(void);                 /* bytes of controller state */
-void iadrc_reset(void *state, const double x0[12], const double ref0[6]);
+int iadrc_reset(void *state, const double x0[12], const double ref0[6]);
 void iadrc_step(void *state, double t, const double meas[12],
                 const double ref[6], double wrench[4]);   /* [f_t, tau_x, tau_y, tau_z] */
-void iadrc_rotor_speeds(const double wrench[4], double omega[4], int *saturated);
+int iadrc_rotor_speeds(const double wrench[4], double omega[4], int *saturated);
 """
 
 _ENTRIES = (
@@ -119,6 +137,23 @@ def _c_literal(v: float, precision: str) -> str:
         return "INFINITY" if v > 0 else "(-INFINITY)"
     s = repr(float(v))
     return s + ("f" if precision == "float" else "")
+
+
+def content_digest(doc: object) -> str:
+    """The sha256 (hex) of a document's canonical JSON (sorted keys): a file's identity.
+
+    Parameters
+    ----------
+    doc : object
+        E.g. ``preset.to_dict()`` or ``vehicle.to_dict()``.
+
+    Returns
+    -------
+    str
+        64 hexadecimal digits.
+    """
+    blob = json.dumps(doc, sort_keys=True, ensure_ascii=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()
 
 
 def generate(
@@ -187,19 +222,25 @@ def generate(
     needs = tr.needs_len["iadrc.control.cascade.quad_step"]
     if needs not in ((), ("sig",)):  # pragma: no cover - a kernel edit the wrapper misses
         raise RuntimeError(f"quad_step needs lengths of {needs}: update iadrc.interop.c")
-    vname = None
-    if vehicle is not None:
-        from ..control.builder import load_vehicle_name
-
-        vname = load_vehicle_name(vehicle)
     when = date or _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
     digest = hashlib.sha256(np.ascontiguousarray(row).tobytes()).hexdigest()[:16]
+    # names and digests, never paths: a path is a machine's, and the content is the identity
     prov = [
         f"Generated by iadrc {__version__} (iadrc export c) on {when}; do not edit.",
-        f"controller {kind}, preset {pre.name!r} ({pre.source or 'in memory'}),",
-        f"vehicle {vname or 'none (Table A, no rotor limits)'}, T = {float(T):g} s, "
-        f"position loop {'on' if position_loop else 'off'}, precision {precision},",
-        f"parameter row sha256 {digest}.",
+        f"controller {kind}, preset '{pre.name}' (sha256 {content_digest(pre.to_dict())})"
+        + (f": {pre.description}" if pre.description else ""),
+    ]
+    if vehicle is not None:
+        from ..conditions import load_vehicle
+
+        veh = load_vehicle(vehicle)
+        prov.append(f"vehicle '{veh.name}' (sha256 {content_digest(veh.to_dict())})"
+                    + (f": {veh.description}" if veh.description else ""))
+    else:
+        prov.append("vehicle none (Table A, no rotor limits)")
+    prov += [
+        f"T = {float(T):g} s, position loop {'on' if position_loop else 'off'}, "
+        f"precision {precision}, parameter row sha256 {digest}.",
         "Translated from the kernels " + ", ".join(q.rsplit(".", 1)[-1] for q in tr.sources)
         + ".",
     ]
@@ -210,8 +251,9 @@ def generate(
 
 
 def _comment(lines: list[str]) -> str:
+    """A block comment of ``lines``, each made inert by :func:`~iadrc.interop.cgen.c_text`."""
     out = ["/*"]
-    for line in lines:
+    for line in map(c_text, lines):
         while len(line) > 76:
             cut = line.rfind(" ", 0, 76)
             cut = cut if cut > 0 else 76
@@ -246,6 +288,13 @@ typedef {precision} iadrc_real;
 /* This export's identity: iadrc.c refuses to compile with another export's header. */
 #define IADRC_GENERATION {gen_id:#x}
 
+/* What iadrc_reset and iadrc_rotor_speeds return. */
+#define IADRC_OK 0
+#define IADRC_E_INPUT 1
+
+/* The largest |entry| of x0 and ref0 iadrc_reset accepts (m, m/s, rad, rad/s). */
+#define IADRC_RESET_BOUND {RESET_BOUND!r}
+
 /*
  * The controller's parameters: the flat row the step indexes, and the same slots
  * by name (<channel>_<field> for the units z, phi, theta, psi; x_, y_ for the
@@ -271,10 +320,16 @@ extern const iadrc_params iadrc_parameters_default;
  * [x, y, z, u, v, w, phi, theta, psi, p, q, r] (NED; m, m/s, rad, rad/s);
  * ref0, ref: [x, y, altitude (up), phi, theta, psi] (m, rad); t in s; one step
  * per control period T. A step with a NaN or infinite input (after conversion to
- * iadrc_real) returns the last command and leaves the state as it was (nothing
- * counts these holds); iadrc_reset takes x0 and ref0 as given, so give it finite
- * values. omega: rotor speeds, rad/s; *saturated: the number of rotors clipped to
- * the plant model's limits (may be NULL). Results equal the simulator's to the
+ * iadrc_real), or whose command or new state is not finite (a finite input so
+ * large that the arithmetic overflows), returns the last command and leaves the
+ * state as it was (nothing counts these holds). iadrc_reset returns IADRC_OK, or
+ * IADRC_E_INPUT and leaves the state as it was when an entry of x0 or ref0 is
+ * NaN, infinite or above IADRC_RESET_BOUND in magnitude, or the reset state is
+ * not finite: a state no reset has accepted must not be stepped. omega: rotor
+ * speeds, rad/s; *saturated: the number of rotors clipped to the plant model's
+ * limits (may be NULL); iadrc_rotor_speeds returns IADRC_OK, or IADRC_E_INPUT
+ * with every speed 0 and *saturated 4 for a wrench or speeds not finite (a NaN,
+ * an infinity, an overflow). Results equal the simulator's to the
  * last bit when compiled without floating-point contraction (gcc -std=c99 does
  * not contract; with clang, or gnu modes on FMA hardware, add -ffp-contract=off).
  */
@@ -335,16 +390,33 @@ size_t iadrc_state_size(void) {{
     return sizeof(ik_state);
 }}
 
-void iadrc_reset(void *state, const double x0[12], const double ref0[6]) {{
+/* 1 when every one of the n values is finite */
+static int ik_finite(const ik_real *v, int n) {{
+    int i;
+    int ok = 1;
+    for (i = 0; i < n; ++i) ok &= isfinite(v[i]) != 0;
+    return ok;
+}}
+
+int iadrc_reset(void *state, const double x0[12], const double ref0[6]) {{
     ik_state *s = (ik_state *)state;
     ik_real x[12];
     ik_real r[6];
+    ik_real cs[IK_N_STATE];
     int i;
+    int bad = 0;
+    /* !(|v| <= bound) also holds for a NaN */
+    for (i = 0; i < 12; ++i) bad |= !(fabs(x0[i]) <= IADRC_RESET_BOUND);
+    for (i = 0; i < 6; ++i) bad |= !(fabs(ref0[i]) <= IADRC_RESET_BOUND);
+    if (bad) return IADRC_E_INPUT;
     for (i = 0; i < 12; ++i) x[i] = (ik_real)x0[i];
     for (i = 0; i < 6; ++i) r[i] = (ik_real)ref0[i];
-    {reset}(x, r, s->cstate);
+    {reset}(x, r, cs);
+    if (!ik_finite(cs, IK_N_STATE)) return IADRC_E_INPUT;
+    for (i = 0; i < IK_N_STATE; ++i) s->cstate[i] = cs[i];
     for (i = 0; i < IK_N_SIG; ++i) s->sig[i] = 0;
     for (i = 0; i < 4; ++i) s->last[i] = 0.0;
+    return IADRC_OK;
 }}
 
 void iadrc_step(void *state, double t, const double meas[12],
@@ -353,6 +425,8 @@ void iadrc_step(void *state, double t, const double meas[12],
     ik_real x[12];
     ik_real r[6];
     ik_real cmd[4];
+    ik_real cs[IK_N_STATE];
+    ik_real sg[IK_N_SIG];
     int i;
     int bad = 0;
     for (i = 0; i < 12; ++i) {{
@@ -364,22 +438,42 @@ void iadrc_step(void *state, double t, const double meas[12],
         bad |= !isfinite(r[i]);
     }}
     if (!bad) {{
-        {step}((ik_real)t, x, r, s->cstate, iadrc_parameters.row, cmd, s->sig{sig_len});
-        for (i = 0; i < 4; ++i) s->last[i] = (double)cmd[i];
+        /* stepped on a copy, kept only when everything it produced is finite */
+        for (i = 0; i < IK_N_STATE; ++i) cs[i] = s->cstate[i];
+        for (i = 0; i < IK_N_SIG; ++i) sg[i] = s->sig[i];
+        {step}((ik_real)t, x, r, cs, iadrc_parameters.row, cmd, sg{sig_len});
+        if (ik_finite(cmd, 4) && ik_finite(cs, IK_N_STATE) && ik_finite(sg, IK_N_SIG)) {{
+            for (i = 0; i < IK_N_STATE; ++i) s->cstate[i] = cs[i];
+            for (i = 0; i < IK_N_SIG; ++i) s->sig[i] = sg[i];
+            for (i = 0; i < 4; ++i) s->last[i] = (double)cmd[i];
+        }}
     }}
     for (i = 0; i < 4; ++i) wrench[i] = s->last[i];
 }}
 
-void iadrc_rotor_speeds(const double wrench[4], double omega[4], int *saturated) {{
+int iadrc_rotor_speeds(const double wrench[4], double omega[4], int *saturated) {{
     ik_real w[4];
     ik_real om[4];
     int sat[4];
     int i;
-    int64_t n;
-    for (i = 0; i < 4; ++i) w[i] = (ik_real)wrench[i];
-    n = {unmix}(w, iadrc_parameters.row + IK_PLANT_OFF, om, sat);
+    int bad = 0;
+    int64_t n = 4;
+    for (i = 0; i < 4; ++i) {{
+        w[i] = (ik_real)wrench[i];
+        bad |= !isfinite(w[i]);
+    }}
+    if (!bad) {{
+        n = {unmix}(w, iadrc_parameters.row + IK_PLANT_OFF, om, sat);
+        bad = !ik_finite(om, 4);
+    }}
+    if (bad) {{
+        for (i = 0; i < 4; ++i) omega[i] = 0.0;
+        if (saturated != NULL) *saturated = 4;
+        return IADRC_E_INPUT;
+    }}
     for (i = 0; i < 4; ++i) omega[i] = (double)om[i];
     if (saturated != NULL) *saturated = (int)n;
+    return IADRC_OK;
 }}
 """
 
@@ -457,11 +551,11 @@ class CLibrary:
         lib.iadrc_state_size.restype = ctypes.c_size_t
         lib.iadrc_state_size.argtypes = []
         lib.iadrc_reset.argtypes = [ctypes.c_void_p, _D, _D]
-        lib.iadrc_reset.restype = None
+        lib.iadrc_reset.restype = ctypes.c_int
         lib.iadrc_step.argtypes = [ctypes.c_void_p, ctypes.c_double, _D, _D, _D]
         lib.iadrc_step.restype = None
         lib.iadrc_rotor_speeds.argtypes = [_D, _D, ctypes.POINTER(ctypes.c_int)]
-        lib.iadrc_rotor_speeds.restype = None
+        lib.iadrc_rotor_speeds.restype = ctypes.c_int
         real = ctypes.c_double if precision == "double" else ctypes.c_float
         row_t = real * L.N_PARAMS
         self.params = np.ctypeslib.as_array(row_t.in_dll(lib, "iadrc_parameters"))
@@ -476,11 +570,12 @@ class CLibrary:
         """``iadrc_state_size()``, bytes."""
         return int(self.lib.iadrc_state_size())
 
-    def reset(self, x0: np.ndarray, ref0: np.ndarray) -> None:
-        """``iadrc_reset`` with ``x0`` (12,) and ``ref0`` (6,)."""
+    def reset(self, x0: np.ndarray, ref0: np.ndarray) -> int:
+        """``iadrc_reset`` with ``x0`` (12,) and ``ref0`` (6,): :data:`OK` or :data:`E_INPUT`."""
         x = np.ascontiguousarray(x0, dtype=np.float64).reshape(12)
         r = np.ascontiguousarray(ref0, dtype=np.float64).reshape(6)
-        self.lib.iadrc_reset(self._state.ctypes.data, x.ctypes.data_as(_D), r.ctypes.data_as(_D))
+        return int(self.lib.iadrc_reset(self._state.ctypes.data, x.ctypes.data_as(_D),
+                                        r.ctypes.data_as(_D)))
 
     def step(self, t: float, meas: np.ndarray, ref: np.ndarray) -> np.ndarray:
         """``iadrc_step``: the wrench (4,) in N and N m for ``meas`` (12,) and ``ref`` (6,)."""
@@ -490,11 +585,14 @@ class CLibrary:
                             r.ctypes.data_as(_D), self._w.ctypes.data_as(_D))
         return self._w.copy()
 
-    def rotor_speeds(self, wrench: np.ndarray) -> tuple[np.ndarray, int]:
-        """``iadrc_rotor_speeds``: rotor speeds (4,) in rad/s and the number clipped."""
+    def rotor_speeds(self, wrench: np.ndarray) -> tuple[np.ndarray, int, int]:
+        """``iadrc_rotor_speeds``: rotor speeds (4,) in rad/s, the number clipped, the code.
+
+        The code is :data:`OK` or :data:`E_INPUT` (then the speeds are 0 and the count 4).
+        """
         w = np.ascontiguousarray(wrench, dtype=np.float64).reshape(4)
-        om = np.zeros(4)
+        om = np.full(4, np.nan)
         sat = ctypes.c_int(-1)
-        self.lib.iadrc_rotor_speeds(w.ctypes.data_as(_D), om.ctypes.data_as(_D),
-                                    ctypes.byref(sat))
-        return om, int(sat.value)
+        code = self.lib.iadrc_rotor_speeds(w.ctypes.data_as(_D), om.ctypes.data_as(_D),
+                                           ctypes.byref(sat))
+        return om, int(sat.value), int(code)

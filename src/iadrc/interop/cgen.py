@@ -32,16 +32,20 @@ time, never silently.
 from __future__ import annotations
 
 import ast
+import contextlib
 import inspect
 import math
+import sys
 import textwrap
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from numba.core.dispatcher import Dispatcher
 
-__all__ = ["UnsupportedKernel", "Entry", "Translation", "translate", "C_REAL", "TYPES"]
+__all__ = ["UnsupportedKernel", "Entry", "Translation", "translate", "c_text", "C_REAL",
+           "TYPES"]
 
 #: Type codes: int (int64_t), real (double or float), bool (int), real array,
 #: int array; tuples of n reals are ``"t<n>"``.
@@ -65,6 +69,35 @@ _MATH_BOOL = {"isfinite": "isfinite", "isnan": "isnan", "isinf": "isinf"}
 _BIN = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.BitAnd: "&",
         ast.BitOr: "|", ast.BitXor: "^", ast.LShift: "<<", ast.RShift: ">>"}
 _CMP = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=", ast.Eq: "==", ast.NotEq: "!="}
+
+
+#: The characters :func:`c_text` keeps as they are: printable ASCII but ``*`` (which ends
+#: or opens a comment beside a ``/``), ``?`` (trigraphs: ``??/`` is a backslash), ``\``
+#: (line splices, escapes) and ``"`` (ends a string literal).
+_C_TEXT_SAFE = frozenset(chr(c) for c in range(0x20, 0x7F)) - set('*?\\"')
+
+
+def c_text(text: str) -> str:
+    """Arbitrary text as one line that is inert inside a C comment and a C string literal.
+
+    Every character outside :data:`_C_TEXT_SAFE` (``*``, ``?``, ``\\``, ``"``,
+    newlines, control characters and all non-ASCII, such as a right-to-left
+    override) is written as ``<U+XXXX>``, so no text can close or open a
+    comment, start a preprocessor line, form a trigraph or a line splice, or
+    hide what a compiler sees from a reader. Everything generated C holds of a
+    user's text goes through this function.
+
+    Parameters
+    ----------
+    text : str
+        Any text (a name, a description, a date).
+
+    Returns
+    -------
+    str
+        Printable ASCII without ``*``, ``?``, ``\\`` or ``"``.
+    """
+    return "".join(ch if ch in _C_TEXT_SAFE else f"<U+{ord(ch):04X}>" for ch in str(text))
 
 
 class UnsupportedKernel(ValueError):
@@ -613,8 +646,8 @@ class _Translator:
         self.tmp = 0
         doc = ast.get_docstring(f.node)
         head = doc.strip().splitlines()[0] if doc else ""
-        src = f"{f.qualname} ({f.file.rsplit('/src/', 1)[-1]}:{f.line0})"
-        lines = [f"/* {src}" + (f"\n * {head}" if head else "") + " */",
+        src = f"{f.qualname} ({_package_path(f.file, f.py.__module__)}:{f.line0})"
+        lines = [f"/* {c_text(src)}" + (f"\n * {c_text(head)}" if head else "") + " */",
                  self.signature(f) + " {"]
         reads = {n.id for n in ast.walk(f.node) if isinstance(n, ast.Name)
                  and isinstance(n.ctx, ast.Load)}
@@ -917,6 +950,17 @@ def _check_loop_variable(f: _Fn, loop: ast.For, name: str) -> None:
         if isinstance(n, ast.Name) and n.id == name and id(n) not in allowed:
             raise UnsupportedKernel(f"{f.where(n)}: {name!r} is a loop variable used outside "
                                     "its loop")
+
+
+def _package_path(file: str, module: str) -> str:
+    """``file`` relative to the folder holding ``module``'s top package (no machine path)."""
+    top = sys.modules.get(module.split(".", 1)[0])
+    top_file = getattr(top, "__file__", None)
+    if top_file:
+        with contextlib.suppress(ValueError):
+            return Path(file).resolve().relative_to(
+                Path(top_file).resolve().parent.parent).as_posix()
+    return Path(file).name
 
 
 def _balanced(s: str) -> bool:

@@ -91,7 +91,7 @@ def time_grid(duration: float, T: float = defaults.T) -> np.ndarray:
 
 
 def _rows(name: str, arr: np.ndarray, width: int) -> np.ndarray:
-    arr = np.asarray(arr, dtype=np.float64)
+    arr = validate.real_array(name, arr)
     if arr.ndim == 1:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != width or arr.shape[0] == 0:
@@ -153,7 +153,8 @@ def _references(
     n_steps = t.shape[0] - 1
     if references is None:
         return np.zeros((1, n_steps + 1, 6))
-    refs = np.asarray(references(t) if callable(references) else references, dtype=np.float64)
+    refs = validate.real_array("references", references(t) if callable(references)
+                               else references)
     if refs.ndim == 2:
         refs = refs[None]
     if refs.ndim != 3 or refs.shape[1:] != (n_steps + 1, 6) or refs.shape[0] == 0:
@@ -475,7 +476,8 @@ def _run_python(controller, n, every, plant, refs, dtabs, ptabs, nsub, h, n_step
             if code:
                 break
             ref = refs[r % refs.shape[0], k].copy()
-            cmd = np.asarray(controller(k * T, x.copy(), ref), dtype=np.float64).reshape(4)
+            cmd = validate.real_array("controller(t, x, ref)",
+                                      controller(k * T, x.copy(), ref)).reshape(4)
             if not np.all(np.isfinite(cmd)):
                 code = Status.NONFINITE_COMMAND
                 break
