@@ -151,7 +151,8 @@ def test_hostile_text_in_every_field_stays_a_comment(text, clean, tmp_path):
         assert all(" " <= ch <= "~" or ch == "\n" for ch in body), name
         for comment in _comments(body):
             assert not set(comment) & set('?\\"'), comment
-        assert str(tmp_path) not in body and "dir<U+002A>" not in body
+        assert str(tmp_path) not in body
+        assert "dir<U+002A>" not in body
     head = _head(files[HEADER])
     # the escaped text is there, in the name, the description and the date
     assert head.count(c_text(text)) >= 3
@@ -165,7 +166,8 @@ def test_the_header_names_the_preset_and_vehicle_by_name_and_digest_not_path(tmp
     pre, veh = as_preset(ppath), load_vehicle(vpath)
     assert f"preset 'my preset' (sha256 {content_digest(pre.to_dict())})" in head
     assert f"vehicle 'my preset' (sha256 {content_digest(veh.to_dict())})" in head
-    assert "dir<U+002A>" not in head and str(tmp_path) not in h
+    assert "dir<U+002A>" not in head
+    assert str(tmp_path) not in h
     # the digest is the content's: an edit of one gain changes it, moving the file does not
     moved = tmp_path / "elsewhere.toml"
     moved.write_text(ppath.read_text())
@@ -200,6 +202,7 @@ def test_export_c_of_hostile_files_writes_no_path_and_no_code(text, tmp_path, ca
     clean = generate("nlpid", "tuned", 0.01, "paper", date=DATE)
     for name in (HEADER, SOURCE, MANIFEST):
         body = (out / name).read_text(encoding="utf-8")
-        assert str(tmp_path) not in body and "dir*" not in body, name
+        assert str(tmp_path) not in body, name
+        assert "dir*" not in body, name
         if name != MANIFEST:
             assert _code(body) == _code(clean[name])

@@ -78,9 +78,9 @@ _C_TEXT_SAFE = frozenset(chr(c) for c in range(0x20, 0x7F)) - set('*?\\"')
 
 
 def c_text(text: str) -> str:
-    """Arbitrary text as one line that is inert inside a C comment and a C string literal.
+    r"""Arbitrary text as one line that is inert inside a C comment and a C string literal.
 
-    Every character outside :data:`_C_TEXT_SAFE` (``*``, ``?``, ``\\``, ``"``,
+    Every character outside :data:`_C_TEXT_SAFE` (``*``, ``?``, ``\``, ``"``,
     newlines, control characters and all non-ASCII, such as a right-to-left
     override) is written as ``<U+XXXX>``, so no text can close or open a
     comment, start a preprocessor line, form a trigraph or a line splice, or
@@ -95,7 +95,7 @@ def c_text(text: str) -> str:
     Returns
     -------
     str
-        Printable ASCII without ``*``, ``?``, ``\\`` or ``"``.
+        Printable ASCII without ``*``, ``?``, ``\`` or ``"``.
     """
     return "".join(ch if ch in _C_TEXT_SAFE else f"<U+{ord(ch):04X}>" for ch in str(text))
 
