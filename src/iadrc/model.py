@@ -23,6 +23,7 @@ import numpy as np
 from numba import njit
 
 from . import _jitcache  # noqa: F401  (the package-wide cache stamp, before any @njit)
+from . import validate
 from .params import N_PLANT, QuadrotorParams
 from .vocab import DISTURBANCE_NAMES, STATE_NAMES, WRENCH_NAMES
 
@@ -276,8 +277,8 @@ def thrust_ned(f_t: np.ndarray, angles: np.ndarray) -> np.ndarray:
     numpy.ndarray, shape (..., 3)
         ``[F_x, F_y, F_z]`` in N, NED (the rotation of :func:`ned_velocity`).
     """
-    f = np.asarray(f_t, dtype=np.float64)
-    ang = np.asarray(angles, dtype=np.float64)
+    f = validate.real_array("f_t", f_t)
+    ang = validate.real_array("angles", angles)
     shape = np.broadcast_shapes(f.shape, ang.shape[:-1])
     ff = np.ascontiguousarray(np.broadcast_to(f, shape)).reshape(-1)
     aa = np.ascontiguousarray(np.broadcast_to(ang, (*shape, 3))).reshape(-1, 3)
@@ -289,7 +290,7 @@ def thrust_ned(f_t: np.ndarray, angles: np.ndarray) -> np.ndarray:
 def _plant_array(params: QuadrotorParams | np.ndarray) -> np.ndarray:
     if isinstance(params, QuadrotorParams):
         return params.to_array()
-    arr = np.asarray(params, dtype=float)
+    arr = validate.real_array("params", params)
     if arr.shape[-1:] != (N_PLANT,):
         raise ValueError(
             f"params must be a QuadrotorParams or an array of shape (..., {N_PLANT}), "
@@ -308,7 +309,7 @@ def _broadcast(*arrays_and_widths: tuple[np.ndarray, int]) -> tuple[tuple[int, .
 
 
 def _check_last(name: str, arr: np.ndarray, width: int) -> np.ndarray:
-    arr = np.asarray(arr, dtype=float)
+    arr = validate.real_array(name, arr)
     if arr.ndim == 0 or arr.shape[-1] != width:
         raise ValueError(f"{name} must have shape (..., {width}), got shape {arr.shape}")
     return arr

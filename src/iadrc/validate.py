@@ -137,8 +137,9 @@ def table(where: str, v: Any, keys: Sequence[str], required: Sequence[str] = (),
 
 
 #: What :func:`real_array` accepts, for its message.
-_REAL_ARRAY = ("real numbers (int or float): not complex (numpy would drop the imaginary "
-               "part), not strings (no parsing of '1e3'), not booleans or other objects")
+_REAL_ARRAY = ("real numbers (int or float; complex numbers, whose imaginary part numpy "
+               "would drop, strings such as '1e3', which it would parse, and booleans are "
+               "refused)")
 
 
 def real_array(where: str, v: Any) -> np.ndarray:
@@ -173,13 +174,12 @@ def real_array(where: str, v: Any) -> np.ndarray:
     kind = a.dtype.kind
     if kind == "O":
         for x in a.flat:
-            if isinstance(x, bool) or not isinstance(x, numbers.Real):
+            if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real):
                 raise config_error(where, f"an entry {x!r} of type {type(x).__name__}",
                                    _REAL_ARRAY)
     elif kind not in "iuf":
-        first = a.flat[0] if a.size else None
         what = {"c": "complex", "U": "string", "S": "bytes", "b": "boolean"}.get(
             kind, a.dtype.name)
-        raise config_error(where, f"{what} entries" + (f" (first: {first!r})" if a.size else ""),
-                           _REAL_ARRAY)
+        first = f" (first: {a.flat[0].item()!r})" if a.size else ""
+        raise config_error(where, f"{what} entries{first}", _REAL_ARRAY)
     return np.asarray(a, dtype=np.float64)

@@ -27,6 +27,7 @@ from iadrc.interop.c import (
     CFLAGS,
     FLOAT_BOUND,
     HEADER,
+    OK,
     SOURCE,
     CLibrary,
     build_library,
@@ -46,13 +47,14 @@ pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler on this machin
 STUDY = ("tracking", "disturbance", "mass", "decoupling")
 POSITION = ("trajectory", "figure-eight")
 KINDS = ("iadrc", "lpid", "nlpid")
-#: the issue's interface, verbatim
+#: the issue's interface, verbatim (issue 25: reset and rotor_speeds return IADRC_OK or
+#: IADRC_E_INPUT)
 INTERFACE = """\
 size_t iadrc_state_size(void);                 /* bytes of controller state */
-void iadrc_reset(void *state, const double x0[12], const double ref0[6]);
+int iadrc_reset(void *state, const double x0[12], const double ref0[6]);
 void iadrc_step(void *state, double t, const double meas[12],
                 const double ref[6], double wrench[4]);   /* [f_t, tau_x, tau_y, tau_z] */
-void iadrc_rotor_speeds(const double wrench[4], double omega[4], int *saturated);
+int iadrc_rotor_speeds(const double wrench[4], double omega[4], int *saturated);
 """
 
 _LIBS: dict[tuple, tuple[CLibrary, Path]] = {}
@@ -348,10 +350,11 @@ def test_rotor_speeds_are_the_inverse_of_eq_1_with_the_vehicles_limits(libdir):
     hover = plant.hover_thrust
     for _ in range(200):
         w = np.array([hover, 0, 0, 0]) * rng.uniform(0, 3) + rng.normal(0, [0, .3, .3, .03])
-        om, n = lib.rotor_speeds(w)
+        om, n, code = lib.rotor_speeds(w)
         om_py, sat = wrench_to_rotor_speeds(w, plant)
         np.testing.assert_array_equal(om, om_py)
         assert n == int(sat.sum())
+        assert code == OK
     assert np.isfinite(plant.omega_max)
 
 
@@ -442,7 +445,7 @@ def test_export_c_writes_the_library_with_its_manifest(tmp_path, capsys):
     h = (out / HEADER).read_text()
     assert "typedef float iadrc_real;" in h
     assert "controller nlpid" in h
-    assert "vehicle hummingbird" in h
+    assert "vehicle 'hummingbird' (sha256 " in h
     lib = CLibrary(build_library(out), "float")
     ctl = make_controller("nlpid", "tuned", vehicle="hummingbird")
     np.testing.assert_allclose(lib.params, ctl.params.astype(np.float32))

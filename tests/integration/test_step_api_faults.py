@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
 
 from iadrc import QuadrotorParams
 from iadrc.control import make_controller
+from iadrc.control.stepper import INPUT_BOUND
 from iadrc.errors import ConfigError
 from iadrc.presets import load_preset
 from iadrc.sim import simulate
@@ -154,3 +156,156 @@ def test_a_step_of_unbounded_work_is_refused_up_front():
     huge = load_preset("paper").with_values({"iadrc.z.R": 1e12})
     with pytest.raises(ConfigError, match="ITD R"):
         make_controller("iadrc", huge, T=T)
+
+
+# ---------------------------------------------------------------------------
+# issue 25: finite overflow is non-finite input; numbers only
+# ---------------------------------------------------------------------------
+#: finite entries no step may take: beyond INPUT_BOUND, up to the largest double
+HUGE = (1e308, -1e308, -1e200, 2.0 * INPUT_BOUND)
+
+
+@pytest.mark.parametrize("value", HUGE)
+@pytest.mark.parametrize("kind", ["iadrc", "lpid", "nlpid"])
+def test_a_finite_overflowing_input_raises_by_default_and_leaves_the_state(kind, value):
+    c = make_controller(kind, "tuned", T=T)
+    c.reset(HOVER, REF)
+    for _ in range(5):
+        c.step(HOVER, REF)
+    state, k = c.state.copy(), c.k
+    x = HOVER.copy()
+    x[2] = value
+    with pytest.raises(ValueError, match=r"non-finite input: measurement entries \[2\] above "
+                       r"1e\+06 in magnitude"):
+        c.step(x, REF)
+    r = REF.copy()
+    r[0] = value
+    with pytest.raises(ValueError, match=r"reference entries \[0\] above 1e\+06"):
+        c.step(HOVER, r)
+    np.testing.assert_array_equal(c.state, state)
+    assert c.k == k
+    for name, args in (("x0", (x, REF)), ("ref0", (HOVER, r))):
+        with pytest.raises(ValueError, match=rf"{name} has entries at indices \[\d\] above "
+                           r"1e\+06 in magnitude"):
+            c.reset(*args)
+        np.testing.assert_array_equal(c.state, state)
+    # the bound itself is a starting state, and its first step is finite
+    edge = HOVER.copy()
+    edge[:3] = [INPUT_BOUND, -INPUT_BOUND, -INPUT_BOUND]
+    c.reset(edge, np.r_[INPUT_BOUND, -INPUT_BOUND, INPUT_BOUND, 0.0, 0.0, 0.0])
+    assert np.all(np.isfinite(c.step(edge, REF)))
+
+
+@pytest.mark.parametrize("kind", ["iadrc", "lpid", "nlpid"])
+def test_a_held_1e308_sample_is_as_if_it_had_never_been_given(kind):
+    """The issue's case: -inf for that step and NaN for every later good step, before."""
+    xs, rs = _clean_inputs(300)
+    held = make_controller(kind, "tuned", T=T, on_nonfinite="hold")
+    fresh = make_controller(kind, "tuned", T=T)
+    held.reset(xs[0], rs[0])
+    fresh.reset(xs[0], rs[0])
+    bad = {20: ("x", 2, 1e308), 21: ("x", 9, -1e308), 40: ("r", 2, 1e308), 41: ("r", 3, 1e200)}
+    last = None
+    for k in range(300):
+        x, r = xs[k].copy(), rs[k].copy()
+        if k in bad:
+            which, i, v = bad[k]
+            (x if which == "x" else r)[i] = v
+            np.testing.assert_array_equal(held.step(x, r), last)
+            continue
+        last = held.step(x, r)
+        np.testing.assert_array_equal(last, fresh.step(x, r))
+    assert held.n_held == len(bad)
+    np.testing.assert_array_equal(held.state, fresh.state)
+
+
+def _overflowing_gain(c) -> np.ndarray:
+    """Edit the roll gain of an LPID so that a 10 rad roll error overflows the torque."""
+    from iadrc.control import param_layout
+
+    c.params[param_layout("lpid")["phi.kp"]] = 1e308
+    return np.r_[REF[:3], 10.0, 0.0, 0.0]
+
+
+def test_a_step_whose_arithmetic_overflows_raises_or_holds_with_the_state_kept():
+    c = make_controller("lpid", "tuned", T=T)
+    c.reset(HOVER, REF)
+    good = c.step(HOVER, REF)
+    state, sig = c.state.copy(), c.last_signals
+    ref = _overflowing_gain(c)
+    with pytest.raises(ValueError, match="non-finite step: the command, state or signals"):
+        c.step(HOVER, ref)
+    np.testing.assert_array_equal(c.state, state)
+    np.testing.assert_array_equal(c.last_signals, sig)
+    h = make_controller("lpid", "tuned", T=T, on_nonfinite="hold")
+    h.reset(HOVER, REF)
+    np.testing.assert_array_equal(h.step(HOVER, REF), good)
+    ref = _overflowing_gain(h)
+    np.testing.assert_array_equal(h.step(HOVER, ref), good)
+    assert h.n_held == 1
+    assert np.all(np.isfinite(h.state))
+
+
+def test_a_first_step_that_overflows_raises_even_in_hold_mode_and_resets_nothing():
+    c = make_controller("lpid", "tuned", T=T, on_nonfinite="hold")
+    ref = _overflowing_gain(c)
+    with pytest.raises(ValueError, match=r"before the first good step"):
+        c.step(HOVER, ref)
+    assert c.state is None
+    x = HOVER.copy()
+    x[0] = 1e308
+    with pytest.raises(ValueError, match=r"above 1e\+06 in magnitude \(before the first good"):
+        c.step(x, REF)
+
+
+#: values numpy would coerce to float silently (or with a warning only)
+NOT_REAL = {
+    "complex": lambda n: np.zeros(n) + 1j,
+    "complex-list": lambda n: [0.0] * (n - 1) + [1 + 2j],
+    "strings": lambda n: ["1e3"] * n,
+    "string-array": lambda n: np.array(["0"] * n),
+    "mixed-objects": lambda n: [0.0] * (n - 1) + ["1e3"],
+    "booleans": lambda n: [True] * n,
+    "none": lambda n: [None] * n,
+}
+
+
+@pytest.mark.filterwarnings("error")    # not even a ComplexWarning on the way
+@pytest.mark.parametrize("what", list(NOT_REAL))
+def test_the_step_api_refuses_complex_and_string_input_naming_the_argument(what):
+    make = NOT_REAL[what]
+    c = make_controller("iadrc", "tuned", T=T)
+    with pytest.raises(ConfigError, match=r"^x0 = .* is invalid: real numbers"):
+        c.reset(make(12), REF)
+    with pytest.raises(ConfigError, match=r"^ref0 = .* is invalid: real numbers"):
+        c.reset(HOVER, make(6))
+    c.reset(HOVER, REF)
+    state = c.state.copy()
+    with pytest.raises(ConfigError, match=r"^measurement = .* is invalid: real numbers"):
+        c.step(make(12), REF)
+    with pytest.raises(ConfigError, match=r"^reference = .* is invalid: real numbers"):
+        c.step(HOVER, make(6))
+    np.testing.assert_array_equal(c.state, state)
+    assert c.k == 0
+
+
+@pytest.mark.filterwarnings("error")
+@pytest.mark.parametrize("what", ["complex", "strings", "mixed-objects"])
+def test_the_python_api_refuses_complex_and_string_arrays_naming_the_argument(what):
+    from iadrc.control import build_controller, init_state
+    from iadrc.model import derivatives, wrench_to_rotor_speeds
+
+    make = NOT_REAL[what]
+    ctrl = build_controller("lpid", "tuned", T=T)
+    calls = [
+        ("x0", lambda: simulate(ctrl, duration=0.05, x0=make(12))),
+        ("references", lambda: simulate(ctrl, duration=0.05, references=[make(6)] * 6)),
+        ("controller(t, x, ref)", lambda: simulate(lambda t, x, r: make(4), duration=0.05)),
+        ("x0", lambda: init_state(make(12), REF)),
+        ("ref0", lambda: init_state(HOVER, make(6))),
+        ("wrench", lambda: wrench_to_rotor_speeds(make(4), QuadrotorParams())),
+        ("x", lambda: derivatives(make(12), np.zeros(4), QuadrotorParams())),
+    ]
+    for name, call in calls:
+        with pytest.raises(ConfigError, match=rf"^{re.escape(name)} = .* is invalid: real "):
+            call()

@@ -363,9 +363,15 @@ def init_state(x0: np.ndarray, ref0: np.ndarray) -> np.ndarray:
         error = r(0) - y(0). Independent of the kind and the gains. Each row is
         :func:`iadrc.control.cascade.quad_reset` (the kernel the generated C
         library's ``iadrc_reset`` is translated from).
+
+    Raises
+    ------
+    ConfigError
+        If ``x0`` or ``ref0`` holds anything but real numbers (complex values,
+        strings: :func:`iadrc.validate.real_array`).
     """
-    x0 = np.atleast_2d(np.asarray(x0, dtype=np.float64))
-    ref0 = np.atleast_2d(np.asarray(ref0, dtype=np.float64))
+    x0 = np.atleast_2d(validate.real_array("x0", x0))
+    ref0 = np.atleast_2d(validate.real_array("ref0", ref0))
     n = max(x0.shape[0], ref0.shape[0])
     x0 = np.ascontiguousarray(np.broadcast_to(x0, (n, 12)))
     ref0 = np.ascontiguousarray(np.broadcast_to(ref0, (n, 6)))

@@ -57,6 +57,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .. import validate
 from ..params import N_PLANT, QuadrotorParams
 from .layout import KERNEL
 
@@ -213,11 +214,11 @@ def _clip_batch(ws, ps, n):  # pragma: no cover - compiled
 
 def _inputs(wrench: np.ndarray, params: QuadrotorParams | np.ndarray
             ) -> tuple[tuple[int, ...], np.ndarray, np.ndarray]:
-    w = np.asarray(wrench, dtype=np.float64)
+    w = validate.real_array("wrench", wrench)
     if w.ndim == 0 or w.shape[-1] != 4:
         raise ValueError(f"wrench must have shape (..., 4), got shape {w.shape}")
-    p = params.to_array() if isinstance(params, QuadrotorParams) else np.asarray(
-        params, dtype=np.float64)
+    p = params.to_array() if isinstance(params, QuadrotorParams) else validate.real_array(
+        "params", params)
     if p.ndim == 0 or p.shape[-1] != N_PLANT:
         raise ValueError(f"params must be a QuadrotorParams or an array of shape "
                          f"(..., {N_PLANT}), got shape {p.shape}")

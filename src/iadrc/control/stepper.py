@@ -28,14 +28,17 @@ from .itd import itd_substeps_float
 if TYPE_CHECKING:
     from ..conditions import Vehicle
 
-__all__ = ["StepController", "make_controller", "RESET_BOUND"]
+__all__ = ["StepController", "make_controller", "INPUT_BOUND"]
 
-#: The largest magnitude of an ``x0`` or ``ref0`` entry a reset accepts (m, m/s, rad,
-#: rad/s): far beyond any flight (1000 km, 1000 km/s), and small enough that a
-#: controller's squares and products of it stay finite, in float as in double
-#: (1e12 against 3.4e38), so the first step from an accepted state does not overflow
-#: with any gains a preset accepts. The C library's ``IADRC_RESET_BOUND``.
-RESET_BOUND = 1e6
+#: The largest magnitude of an entry of ``x0``, ``ref0``, a measurement or a
+#: reference that the per-step API (and the C library of ``iadrc export c``, as
+#: ``IADRC_INPUT_BOUND``) takes as input (m, m/s, rad, rad/s): far beyond any
+#: flight (1000 km, 1000 km/s), and small enough that the controller's squares
+#: and products of it stay finite in float as in double (1e12 against 3.4e38). A
+#: larger entry is treated as a non-finite one: a reset refuses it, a step raises
+#: or holds. Without this bound a finite 1e200 would be stepped into the state and
+#: overflow every later step.
+INPUT_BOUND = 1e6
 
 
 class StepController:
@@ -53,11 +56,11 @@ class StepController:
     (``on_nonfinite="raise"``); with ``on_nonfinite="hold"`` the step instead
     returns the last good command and leaves the controller state untouched, so
     one bad sample cannot leave the observer NaN for ever (:attr:`n_held` counts
-    such steps). A finite input so large that the step overflows (its command,
-    state or signals not finite: a measurement of 1e308) is non-finite input
-    too: it raises or holds the same way, and the state, command and signals
-    stay as before the step. The C library of ``iadrc export c`` applies the
-    same rule.
+    such steps). Finite overflow is non-finite input too: an entry above
+    :data:`INPUT_BOUND` in magnitude (a measurement of 1e308), and any step
+    whose command, state or signals come out non-finite, raise or hold the same
+    way, with the state, command and signals as before the step. The C library
+    of ``iadrc export c`` applies the same rule.
 
     Attributes
     ----------
@@ -104,19 +107,22 @@ class StepController:
         Raises
         ------
         ValueError
-            For a wrong shape, an entry that is NaN, infinite or above
-            :data:`RESET_BOUND` in magnitude, or a reset state that is not
+            For a wrong shape, an entry that is not a real number, is NaN,
+            infinite or above :data:`INPUT_BOUND` in magnitude, or a reset state that is not
             finite; the controller is then left as it was (the C library's
             ``iadrc_reset`` returns ``IADRC_E_INPUT`` for the same inputs).
         """
         x0 = np.zeros(12) if x0 is None else _vec("x0", x0, 12)
         ref0 = np.zeros(6) if ref0 is None else _vec("ref0", ref0, 6)
         for name, v in (("x0", x0), ("ref0", ref0)):
-            bad = np.flatnonzero(~(np.abs(v) <= RESET_BOUND))
+            bad = np.flatnonzero(~np.isfinite(v))
             if bad.size:
-                raise ValueError(f"{name} has entries at indices {bad.tolist()} that are "
-                                 f"NaN, infinite or above {RESET_BOUND:g} in magnitude "
-                                 f"({v[bad].tolist()}): not a starting state")
+                raise ValueError(f"{name} has non-finite entries at indices {bad.tolist()}")
+            bad = np.flatnonzero(~(np.abs(v) <= INPUT_BOUND))
+            if bad.size:
+                raise ValueError(f"{name} has entries at indices {bad.tolist()} above "
+                                 f"{INPUT_BOUND:g} in magnitude ({v[bad].tolist()}): not a "
+                                 f"starting state (|entry| <= {INPUT_BOUND:g} allowed)")
         state = np.ascontiguousarray(self.compiled.init_state(x0[None], ref0[None])[0])
         if not np.all(np.isfinite(state)):
             raise ValueError("x0 and ref0 give a reset state that is not finite")
@@ -149,27 +155,38 @@ class StepController:
         """
         x = _vec("measurement", measurement, 12)
         ref = _vec("reference", reference, 6).copy()
-        bad = [(name, np.flatnonzero(~np.isfinite(v)).tolist())
-               for name, v in (("measurement", x), ("reference", ref))]
-        bad = [(name, idx) for name, idx in bad if idx]
+        bad = []
+        for name, v in (("measurement", x), ("reference", ref)):
+            nonfinite = np.flatnonzero(~np.isfinite(v)).tolist()
+            large = np.flatnonzero(np.isfinite(v) & (np.abs(v) > INPUT_BOUND)).tolist()
+            if nonfinite:
+                bad.append(f"{name} entries {nonfinite}")
+            if large:
+                bad.append(f"{name} entries {large} above {INPUT_BOUND:g} in magnitude")
         if bad:
             if self.on_nonfinite == "raise" or self.state is None:
-                raise ValueError("non-finite input: " + "; ".join(
-                    f"{name} entries {idx}" for name, idx in bad)
-                    + ("" if self.state is not None else " (before the first good step)"))
+                raise ValueError("non-finite input: " + "; ".join(bad)
+                                 + ("" if self.state is not None else
+                                    " (before the first good step)"))
             return self._hold()
-        if self.state is None:
+        fresh = self.state is None
+        if fresh:
             self.reset(x, ref)
         assert self.state is not None
         before = (self.state.copy(), self._cmd.copy(), self._sig.copy())
         quad_step(self.k * self.T, x, ref, self.state, self.params, self._cmd, self._sig)
         if not (np.all(np.isfinite(self._cmd)) and np.all(np.isfinite(self.state))
                 and np.all(np.isfinite(self._sig))):
-            # a finite input the arithmetic overflowed on: as if it had been non-finite
+            # the arithmetic overflowed (a state driven far away, parameters edited out
+            # of range): as if the input had been non-finite
             self.state[:], self._cmd[:], self._sig[:] = before
-            if self.on_nonfinite == "raise":
-                raise ValueError("non-finite step: the measurement or reference overflowed "
-                                 "the controller's arithmetic (the state is as before the step)")
+            if fresh:
+                self.state = None
+            if self.on_nonfinite == "raise" or fresh:
+                raise ValueError("non-finite step: the command, state or signals came out "
+                                 "NaN or infinite (the arithmetic overflowed, or params hold "
+                                 "values out of range); the state is as before the step"
+                                 + (" (before the first good step)" if fresh else ""))
             return self._hold()
         self.k += 1
         self.last_reference = ref

@@ -24,12 +24,12 @@ with the vectors of the Python per-step API (:class:`iadrc.control.StepControlle
 the wrench in N and N m; ``omega`` the rotor speeds in rad/s and
 ``*saturated`` the number of rotors clipped to [omega_min, omega_max] (the
 controller's plant model; NULL allowed). A step whose ``meas`` or ``ref`` holds a
-NaN or an infinity, or whose result does (a finite input so large that the
-arithmetic overflows), returns the last command and leaves the state as it was
+NaN, an infinity or an entry above :data:`iadrc.control.stepper.INPUT_BOUND` in
+magnitude (``IADRC_INPUT_BOUND``), or whose command, state or signals come out
+non-finite (overflow), returns the last command and leaves the state as it was
 (``StepController(on_nonfinite="hold")``, the same rule). ``iadrc_reset``
-refuses what the Python reset refuses (an entry that is not finite or exceeds
-:data:`iadrc.control.stepper.RESET_BOUND` in magnitude, or a reset state that
-is not finite): it returns ``IADRC_E_INPUT`` and leaves the state as it was;
+refuses what the Python reset refuses (such an entry, or a reset state that is
+not finite): it returns ``IADRC_E_INPUT`` and leaves the state as it was;
 ``iadrc_rotor_speeds`` returns ``IADRC_E_INPUT`` for a wrench that is not finite
 or whose speeds are not, with every speed 0 and ``*saturated`` 4. Both return
 ``IADRC_OK`` (0) otherwise.
@@ -69,7 +69,7 @@ from .. import __version__, defaults
 from ..control import layout as L
 from ..control import pack_params, param_layout
 from ..control.cascade import quad_reset, quad_step
-from ..control.stepper import RESET_BOUND, _check_step_work
+from ..control.stepper import INPUT_BOUND, _check_step_work
 from ..errors import config_error
 from ..model import unmix_kernel
 from ..presets import as_preset
@@ -292,8 +292,8 @@ typedef {precision} iadrc_real;
 #define IADRC_OK 0
 #define IADRC_E_INPUT 1
 
-/* The largest |entry| of x0 and ref0 iadrc_reset accepts (m, m/s, rad, rad/s). */
-#define IADRC_RESET_BOUND {RESET_BOUND!r}
+/* The largest |entry| of x0, ref0, meas and ref taken as input (m, m/s, rad, rad/s). */
+#define IADRC_INPUT_BOUND {INPUT_BOUND!r}
 
 /*
  * The controller's parameters: the flat row the step indexes, and the same slots
@@ -319,12 +319,12 @@ extern const iadrc_params iadrc_parameters_default;
  * double), set by iadrc_reset before the first step. x0, meas: state
  * [x, y, z, u, v, w, phi, theta, psi, p, q, r] (NED; m, m/s, rad, rad/s);
  * ref0, ref: [x, y, altitude (up), phi, theta, psi] (m, rad); t in s; one step
- * per control period T. A step with a NaN or infinite input (after conversion to
- * iadrc_real), or whose command or new state is not finite (a finite input so
- * large that the arithmetic overflows), returns the last command and leaves the
- * state as it was (nothing counts these holds). iadrc_reset returns IADRC_OK, or
+ * per control period T. A step with an input entry that is NaN, infinite or
+ * above IADRC_INPUT_BOUND in magnitude, or whose command or new state is not
+ * finite (overflow), returns the last command and leaves the state as it was
+ * (nothing counts these holds). iadrc_reset returns IADRC_OK, or
  * IADRC_E_INPUT and leaves the state as it was when an entry of x0 or ref0 is
- * NaN, infinite or above IADRC_RESET_BOUND in magnitude, or the reset state is
+ * NaN, infinite or above IADRC_INPUT_BOUND in magnitude, or the reset state is
  * not finite: a state no reset has accepted must not be stepped. omega: rotor
  * speeds, rad/s; *saturated: the number of rotors clipped to the plant model's
  * limits (may be NULL); iadrc_rotor_speeds returns IADRC_OK, or IADRC_E_INPUT
@@ -348,6 +348,7 @@ def _source(row: np.ndarray, precision: str, prov: list[str], code: str, step: s
     sig_len = ", IK_N_SIG" if needs else ""
     title = "iadrc.c: the controller step, its reset and the rotor-speed inverse."
     return f"""{_comment([title, *prov])}
+#include <float.h>
 #include <math.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -363,6 +364,7 @@ typedef iadrc_real ik_real;
 #define IK_N_STATE {L.N_STATE}
 #define IK_N_SIG {n_sig}
 #define IK_PLANT_OFF {L.PLANT_OFF}
+#define IK_REAL_MAX {"DBL_MAX" if precision == "double" else "FLT_MAX"}
 
 /* the union's struct has one field per slot, without padding */
 typedef char ik_params_layout_check[
@@ -406,8 +408,8 @@ int iadrc_reset(void *state, const double x0[12], const double ref0[6]) {{
     int i;
     int bad = 0;
     /* !(|v| <= bound) also holds for a NaN */
-    for (i = 0; i < 12; ++i) bad |= !(fabs(x0[i]) <= IADRC_RESET_BOUND);
-    for (i = 0; i < 6; ++i) bad |= !(fabs(ref0[i]) <= IADRC_RESET_BOUND);
+    for (i = 0; i < 12; ++i) bad |= !(fabs(x0[i]) <= IADRC_INPUT_BOUND);
+    for (i = 0; i < 6; ++i) bad |= !(fabs(ref0[i]) <= IADRC_INPUT_BOUND);
     if (bad) return IADRC_E_INPUT;
     for (i = 0; i < 12; ++i) x[i] = (ik_real)x0[i];
     for (i = 0; i < 6; ++i) r[i] = (ik_real)ref0[i];
@@ -429,15 +431,12 @@ void iadrc_step(void *state, double t, const double meas[12],
     ik_real sg[IK_N_SIG];
     int i;
     int bad = 0;
-    for (i = 0; i < 12; ++i) {{
-        x[i] = (ik_real)meas[i];
-        bad |= !isfinite(x[i]);
-    }}
-    for (i = 0; i < 6; ++i) {{
-        r[i] = (ik_real)ref[i];
-        bad |= !isfinite(r[i]);
-    }}
+    /* !(|v| <= bound) also holds for a NaN; within the bound, iadrc_real holds v */
+    for (i = 0; i < 12; ++i) bad |= !(fabs(meas[i]) <= IADRC_INPUT_BOUND);
+    for (i = 0; i < 6; ++i) bad |= !(fabs(ref[i]) <= IADRC_INPUT_BOUND);
     if (!bad) {{
+        for (i = 0; i < 12; ++i) x[i] = (ik_real)meas[i];
+        for (i = 0; i < 6; ++i) r[i] = (ik_real)ref[i];
         /* stepped on a copy, kept only when everything it produced is finite */
         for (i = 0; i < IK_N_STATE; ++i) cs[i] = s->cstate[i];
         for (i = 0; i < IK_N_SIG; ++i) sg[i] = s->sig[i];
@@ -458,11 +457,10 @@ int iadrc_rotor_speeds(const double wrench[4], double omega[4], int *saturated) 
     int i;
     int bad = 0;
     int64_t n = 4;
-    for (i = 0; i < 4; ++i) {{
-        w[i] = (ik_real)wrench[i];
-        bad |= !isfinite(w[i]);
-    }}
+    /* finite and within iadrc_real: converted without overflow */
+    for (i = 0; i < 4; ++i) bad |= !(fabs(wrench[i]) <= IK_REAL_MAX);
     if (!bad) {{
+        for (i = 0; i < 4; ++i) w[i] = (ik_real)wrench[i];
         n = {unmix}(w, iadrc_parameters.row + IK_PLANT_OFF, om, sat);
         bad = !ik_finite(om, 4);
     }}
