@@ -22,8 +22,10 @@ import math
 import numpy as np
 from numba import njit
 
-from . import _jitcache  # noqa: F401  (the package-wide cache stamp, before any @njit)
-from . import validate
+from . import (
+    _jitcache,  # noqa: F401  (the package-wide cache stamp, before any @njit)
+    validate,
+)
 from .params import N_PLANT, QuadrotorParams
 from .vocab import DISTURBANCE_NAMES, STATE_NAMES, WRENCH_NAMES
 
