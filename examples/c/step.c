@@ -22,7 +22,10 @@ int main(void) {
     int clipped = 0, k;
     void *ctl = malloc(iadrc_state_size());   /* malloc: aligned for double */
     if (ctl == NULL) return 1;
-    iadrc_reset(ctl, meas, ref);
+    if (iadrc_reset(ctl, meas, ref) != IADRC_OK) {   /* NaN, or beyond IADRC_INPUT_BOUND */
+        free(ctl);
+        return 1;
+    }
     ref[2] = 1.0;                             /* climb 1 m */
     for (k = 0; k < 3; ++k) {
         iadrc_step(ctl, k * iadrc_parameters.named.T, meas, ref, wrench);

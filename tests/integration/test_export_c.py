@@ -23,9 +23,11 @@ from iadrc.cli import main
 from iadrc.control import build_controller, make_controller, param_layout, preset_with
 from iadrc.control import layout as L
 from iadrc.control.builder import controller_plant
+from iadrc.control.stepper import INPUT_BOUND
 from iadrc.interop.c import (
     CFLAGS,
     FLOAT_BOUND,
+    E_INPUT,
     HEADER,
     OK,
     SOURCE,
@@ -376,6 +378,128 @@ def test_a_non_finite_input_holds_the_last_command_as_the_step_api_does(libdir):
     assert ctl.n_held == 6
 
 
+#: issue 25: finite entries no step may take (beyond INPUT_BOUND, up to the largest double)
+HUGE = (1e308, -1e308, -1e200, 2.0 * INPUT_BOUND)
+
+
+@pytest.mark.parametrize(("kind", "precision"), [*((k, "double") for k in KINDS),
+                                                 ("iadrc", "float")])
+def test_a_finite_overflowing_input_holds_the_last_command_as_the_step_api_does(
+        kind, precision, libdir):
+    """1e308 used to give -inf for that step and NaN for every later good step."""
+    lib, _ = _lib(libdir, kind, "tuned", precision=precision)
+    ctl = make_controller(kind, "tuned", on_nonfinite="hold")
+    x, ref = np.zeros(12), np.array([0, 0, 1.0, 0.1, 0, 0])
+    assert lib.reset(x, ref) == OK
+    ctl.reset(x, ref)
+    rng = np.random.default_rng(5)
+    bad = {10: 0, 11: 1, 25: 2, 40: 3, 41: 0, 50: 2}      # step: HUGE entry
+    last_c = None
+    for k in range(80):
+        meas, r = rng.normal(0, 0.01, 12), ref.copy()
+        if k in bad:
+            v = HUGE[bad[k]]
+            if k < 30:
+                meas[rng.integers(12)] = v
+            else:
+                r[rng.integers(6)] = v
+        c, p = lib.step(k * 0.01, meas, r), ctl.step(meas, r)
+        assert np.all(np.isfinite(c)), k
+        if k in bad:
+            np.testing.assert_array_equal(c, last_c)     # held, as the Python step holds
+        if precision == "double":
+            np.testing.assert_array_equal(c, p)
+        else:
+            np.testing.assert_allclose(c, p, rtol=1e-4, atol=1e-4)
+        last_c = c
+    assert ctl.n_held == len(bad)
+
+
+def test_a_step_whose_arithmetic_overflows_holds_in_c_and_in_python(libdir):
+    """A gain edited to 1e308 and a 10 rad roll error: the torque overflows, both hold."""
+    lib, _ = _lib(libdir, "lpid", "tuned")
+    ctl = make_controller("lpid", "tuned", on_nonfinite="hold")
+    x, ref = np.zeros(12), np.array([0, 0, 1.0, 0.1, 0, 0])
+    lib.reset(x, ref)
+    ctl.reset(x, ref)
+    good = lib.step(0.0, x, ref)
+    np.testing.assert_array_equal(good, ctl.step(x, ref))
+    slot = param_layout("lpid")["phi.kp"]
+    try:
+        lib.params[slot] = ctl.params[slot] = 1e308
+        far = np.array([0, 0, 1.0, 10.0, 0, 0])
+        np.testing.assert_array_equal(lib.step(0.01, x, far), good)
+        np.testing.assert_array_equal(ctl.step(x, far), good)
+        assert ctl.n_held == 1
+    finally:
+        lib.params[:] = lib.default_params
+    ctl.params[slot] = lib.default_params[slot]
+    # the state was kept: both go on as if the overflowing step had not been given
+    np.testing.assert_array_equal(lib.step(0.02, x, ref), ctl.step(x, ref))
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_reset_refuses_what_the_python_reset_refuses_and_keeps_the_state(precision, libdir):
+    lib, d = _lib(libdir, "iadrc", "tuned", precision=precision)
+    h = (d / HEADER).read_text()
+    assert f"#define IADRC_E_INPUT {E_INPUT}" in h
+    assert f"#define IADRC_INPUT_BOUND {INPUT_BOUND!r}" in h
+    assert "iadrc_reset returns IADRC_OK, or\n * IADRC_E_INPUT" in h
+    ctl = make_controller("iadrc", "tuned")
+    x, ref = np.zeros(12), np.array([0, 0, 1.0, 0.1, 0, 0])
+    assert lib.reset(x, ref) == OK
+    steps = [lib.step(k * 0.01, x, ref) for k in range(3)]
+    for which, i, v in [("x0", 2, np.nan), ("x0", 0, np.inf), ("x0", 6, 1e308),
+                        ("x0", 11, -np.inf), ("ref0", 2, -1e308), ("ref0", 5, 2 * INPUT_BOUND),
+                        ("ref0", 3, np.nan)]:
+        xb, rb = x.copy(), ref.copy()
+        (xb if which == "x0" else rb)[i] = v
+        with pytest.raises(ValueError, match=rf"{which} has"):
+            ctl.reset(xb, rb)
+        assert lib.reset(xb, rb) == E_INPUT, (which, i, v)
+    # nothing was reset: the fourth step continues the first three
+    fourth = lib.step(0.03, x, ref)
+    assert lib.reset(x, ref) == OK
+    again = [lib.step(k * 0.01, x, ref) for k in range(4)]
+    np.testing.assert_array_equal(np.array(again), np.array([*steps, fourth]))
+    assert not np.array_equal(again[0], again[3])     # the state moves: the check can fail
+    # the bound itself is a starting state for both
+    edge = x.copy()
+    edge[0] = -INPUT_BOUND
+    assert lib.reset(edge, ref) == OK
+    ctl.reset(edge, ref)
+    assert np.all(np.isfinite(lib.step(0.0, edge, ref)))
+
+
+@pytest.mark.parametrize(("vehicle", "precision"), [(None, "double"), ("paper", "double"),
+                                                    ("paper", "float")])
+def test_rotor_speeds_never_return_nan(vehicle, precision, libdir):
+    lib, _ = _lib(libdir, "iadrc", "tuned", vehicle, precision=precision)
+    refused = [[np.nan, 0, 0, 0], [0, np.inf, 0, 0], [0, 0, 0, -np.inf],
+               [1e308, 1e308, -1e308, 1e308], [-1e308, 0, 1e308, 0]]
+    if vehicle is None or precision == "float":   # no limit to clip to, or beyond FLT_MAX
+        refused += [[1e308, 0, 0, 0], [5.0, 1e308, 0, 0]]
+    for w in refused:
+        om, n, code = lib.rotor_speeds(np.array(w, dtype=float))
+        assert code == E_INPUT, w
+        np.testing.assert_array_equal(om, 0.0)
+        assert n == 4
+    for w in ([5.0, 0, 0, 0], [-5.0, 0, 0, 0], [1e30, 1e30, 0, 0], [1e308, 0, 0, 0]):
+        om, n, code = lib.rotor_speeds(np.array(w))
+        assert not np.any(np.isnan(om)), w
+        if code == OK:
+            assert np.all(np.isfinite(om))
+            assert np.all(om >= 0.0)
+            assert 0 <= n <= 4
+        else:
+            assert w[0] == 1e308
+    if vehicle == "paper":     # a huge thrust is clipped to the rotors' limit, all four
+        om, n, code = lib.rotor_speeds(np.array([1e30, 0, 0, 0]))
+        assert code == OK
+        assert n == 4
+        np.testing.assert_allclose(om, controller_plant(vehicle="paper").omega_max, rtol=1e-6)
+
+
 def test_the_parameter_struct_retunes_the_library(libdir):
     lib, _ = _lib(libdir, "lpid", "tuned")
     slot = param_layout("lpid")["phi.kp"]
@@ -445,7 +569,7 @@ def test_export_c_writes_the_library_with_its_manifest(tmp_path, capsys):
     h = (out / HEADER).read_text()
     assert "typedef float iadrc_real;" in h
     assert "controller nlpid" in h
-    assert "vehicle 'hummingbird' (sha256 " in h
+    assert "vehicle 'hummingbird' (sha256 " in h.split("*/", 1)[0].replace("\n * ", " ")
     lib = CLibrary(build_library(out), "float")
     ctl = make_controller("nlpid", "tuned", vehicle="hummingbird")
     np.testing.assert_allclose(lib.params, ctl.params.astype(np.float32))
