@@ -26,8 +26,8 @@ from iadrc.control.builder import controller_plant
 from iadrc.control.stepper import INPUT_BOUND
 from iadrc.interop.c import (
     CFLAGS,
-    FLOAT_BOUND,
     E_INPUT,
+    FLOAT_BOUND,
     HEADER,
     OK,
     SOURCE,
