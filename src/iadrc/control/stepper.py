@@ -150,8 +150,11 @@ class StepController:
         Raises
         ------
         ValueError
-            For a wrong shape, an entry that is not a real number, or a NaN/inf
-            entry or a step that overflows with ``on_nonfinite="raise"``.
+            For a wrong shape, an entry that is not a real number (a
+            :class:`~iadrc.errors.ConfigError`), or an entry that is NaN,
+            infinite or above :data:`INPUT_BOUND` in magnitude, or a step that
+            overflows, with ``on_nonfinite="raise"`` or before the first good
+            step (there is no command to hold yet).
         """
         x = _vec("measurement", measurement, 12)
         ref = _vec("reference", reference, 6).copy()
