@@ -21,7 +21,6 @@ import os
 import pickle
 import subprocess
 import sys
-import time
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -887,13 +886,40 @@ def test_an_unwritable_checkpoint_folder_is_refused_naming_the_option(read_only,
     assert not (tmp_path / "t.toml").exists()
 
 
-def test_stability_at_an_absurdly_long_period_finishes_quickly(capsys):
-    t0 = time.perf_counter()
-    code = main(["stability", "--preset", "tuned", "--T", "1e9", "--json"])
-    took = time.perf_counter() - t0
+def test_stability_at_an_absurdly_long_period_finishes_quickly(capsys, monkeypatch):
+    """T = 1e9 s: a verdict per unit, and no work that grows with T (counted, not timed).
+
+    The analysis probes the compiled step (:func:`iadrc.control.iadrc.iadrc_step`), whose
+    ITD takes ``T R max(1, sqrt(beta/gamma)) / 0.5`` RK4 sub-steps a period (up to 1e9):
+    with the preset's ITD that would be 1e9 sub-steps per probe. The probes must use
+    an ITD of one sub-step (two, allowing the rounding of ``R = 0.5 / T``), and their
+    number must not depend on T.
+    """
+    from iadrc.analysis import stability
+    from iadrc.control.itd import itd_substeps_float
+    from iadrc.control.layout import I_BETA, I_GAMMA, I_R
+
+    def probes_at(T: str) -> list[float]:
+        substeps: list[float] = []
+        real = stability.iadrc_step
+
+        def counted(r, y, s, p, T, *rest):
+            substeps.append(itd_substeps_float(T, p[I_R], p[I_BETA], p[I_GAMMA]))
+            return real(r, y, s, p, T, *rest)
+
+        monkeypatch.setattr(stability, "iadrc_step", counted)
+        code = main(["stability", "--preset", "tuned", "--T", T, "--json"])
+        monkeypatch.undo()
+        assert code in (0, 1), capsys.readouterr().err
+        return substeps
+
+    usual = probes_at("0.01")
+    capsys.readouterr()
+    absurd = probes_at("1e9")
     cap = capsys.readouterr()
-    assert code in (0, 1), cap.err
-    assert took < 10.0
+    assert absurd
+    assert max(absurd) <= 2.0, max(absurd)
+    assert len(absurd) == len(usual)
     units = json.loads(cap.out)
     assert [u["unit"] for u in units] == ["z", "phi", "theta", "psi"]
     assert all(isinstance(u["stable"], bool) for u in units)

@@ -1,14 +1,19 @@
-"""Ctrl-C and closed pipes: a command ends within a second, exit 130, nothing half-written.
+"""Ctrl-C and closed pipes: a command ends promptly, exit 130, nothing half-written.
 
 The subprocess tests run the installed console script (there is no
-``__main__``) with :class:`subprocess.Popen` directly: a shell's ``&`` would
-start it with SIGINT ignored.
+``__main__``), or the CLI's ``main`` through ``python -c`` where the child
+counts its own work, with :class:`subprocess.Popen` directly: a shell's ``&``
+would start it with SIGINT ignored. "Promptly" is measured in work (compiled
+windows run, CPU seconds used after the signal), never in wall time, which a
+busy machine stretches at will; time-outs are hang guards only.
 """
 
 from __future__ import annotations
 
 import importlib
 import json
+import os
+import select
 import signal
 import subprocess
 import sys
@@ -16,6 +21,7 @@ import time
 from pathlib import Path
 
 import pytest
+from cpu_time import HANG_S, children_cpu_s, interrupt
 
 from iadrc import cli
 from iadrc.cli import main
@@ -27,54 +33,109 @@ pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 EXE = str(Path(sys.executable).parent / "iadrc")
 
 
-def _threads(pid: int) -> int:
+#: The child of the long-simulation test: the CLI's own ``main``, with the compiled windows
+#: of the simulation loop counted. ``signal.set_wakeup_fd`` makes CPython's C-level signal
+#: handler write the signal's number to a pipe the moment the signal arrives, even while a
+#: window runs (the Python handler runs only after the window); each window records the
+#: process's CPU time at its start and whether the signal had arrived by then.
+_CHILD = r"""
+import importlib, json, os, signal, sys
+from iadrc.cli import main
+simulate = importlib.import_module("iadrc.sim.simulate")   # the module, not the function
+
+report_fd, progress_fd = int(sys.argv[1]), int(sys.argv[2])
+wake_r, wake_w = os.pipe()
+os.set_blocking(wake_r, False)
+os.set_blocking(wake_w, False)
+signal.set_wakeup_fd(wake_w)
+arrived = []
+
+def sigint_arrived():
     try:
-        text = Path(f"/proc/{pid}/status").read_text()
-    except OSError:
-        return 0
-    return next((int(line.split()[1]) for line in text.splitlines()
-                 if line.startswith("Threads:")), 0)
+        arrived.extend(os.read(wake_r, 256))
+    except BlockingIOError:
+        pass
+    return signal.SIGINT in arrived
+
+windows = []
+
+def counted(real):
+    def window(*args):
+        t = os.times()
+        windows.append((t.user + t.system, sigint_arrived()))
+        os.write(progress_fd, b".")
+        return real(*args)
+    return window
+
+simulate.run_batch = counted(simulate.run_batch)
+simulate.run_batch_world = counted(simulate.run_batch_world)
+code = main(sys.argv[3:])
+os.write(report_fd, json.dumps({"windows": windows, "sigint": sigint_arrived()}).encode())
+sys.exit(code)
+"""
 
 
-def _wait_until_computing(proc: subprocess.Popen, timeout: float = 60.0) -> None:
-    """Until numba's worker threads run the compiled loop (or, without /proc, ~3 s)."""
-    t0 = time.monotonic()
-    if not Path(f"/proc/{proc.pid}/status").exists():  # pragma: no cover - not Linux
-        time.sleep(3.0)
-        return
-    while time.monotonic() - t0 < timeout:
-        assert proc.poll() is None, proc.communicate()
-        # main thread + BLAS helper while starting; numba's pool adds its workers
-        if _threads(proc.pid) >= 4:
-            break
-        time.sleep(0.05)
-    time.sleep(0.5)  # well inside the loop
+def _read_n(fd: int, n: int, proc: subprocess.Popen) -> None:
+    """Read n bytes from ``fd`` (the child's windows); fail if it ends or hangs first."""
+    got = 0
+    deadline = time.monotonic() + HANG_S
+    while got < n:
+        ready, _, _ = select.select([fd], [], [], max(0.0, deadline - time.monotonic()))
+        assert ready, "hang guard: the child never started computing"
+        chunk = os.read(fd, n - got)
+        assert chunk, f"the child ended before it could be interrupted: {proc.communicate()}"
+        got += len(chunk)
 
 
-def test_ctrl_c_ends_a_long_simulation_within_a_second(tmp_path):
+def test_ctrl_c_ends_a_long_simulation_after_the_window_it_lands_in(tmp_path):
+    """Ctrl-C during a long simulation: exit 130, nothing written, and no more work than
+    the compiled window the signal landed in and the exit.
+
+    Counted, not timed (a busy machine stretches any wall-clock figure): no window
+    starts after the signal arrived, and the child's CPU time from the start of the
+    window the signal landed in to its end is under a second (a window is 1e6
+    sub-steps, some 0.03-0.08 s of one core; the rest is the interpreter's exit;
+    without the windows, the 5e10 sub-steps of this run would take about an hour).
+    """
     out = tmp_path / "out"
+    report_r, report_w = os.pipe()
+    progress_r, progress_w = os.pipe()
+    cpu_before = children_cpu_s()
     proc = subprocess.Popen(
-        [EXE, "simulate", "hover", "--duration", "500000", "--record-every", "1000",
+        [sys.executable, "-c", _CHILD, str(report_w), str(progress_w),
+         "simulate", "hover", "--duration", "500000", "--record-every", "1000",
          "--max-substeps", "1e11", "--out", str(out)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        pass_fds=(report_w, progress_w))
+    os.close(report_w)
+    os.close(progress_w)
     try:
-        _wait_until_computing(proc)
-        assert proc.poll() is None, "the run ended before it could be interrupted"
-        sent = time.monotonic()
+        _read_n(progress_r, 3, proc)           # three windows in: well inside the loop
         proc.send_signal(signal.SIGINT)
-        stdout, stderr = proc.communicate(timeout=30)
-        took = time.monotonic() - sent
+        stdout, stderr = proc.communicate(timeout=HANG_S)  # a hang guard, not the limit
     finally:
         if proc.poll() is None:  # pragma: no cover - only on failure
             proc.kill()
             proc.communicate()
+        os.close(progress_r)
+    cpu_child = children_cpu_s() - cpu_before
+    with os.fdopen(report_r, "rb") as fh:
+        raw = fh.read()
     assert "Traceback" not in stderr
     assert proc.returncode == 130, stderr
-    assert took < 1.0, f"took {took:.2f} s after SIGINT"
     assert "interrupted" in stderr
     assert "wrote" not in stdout
     left = list(out.rglob("*")) if out.exists() else []
     assert left == [], f"files left behind: {left}"
+    report = json.loads(raw)
+    windows = report["windows"]
+    assert report["sigint"], "the SIGINT never arrived"
+    assert len(windows) >= 3
+    started_after = [i for i, (_, after) in enumerate(windows) if after]
+    assert started_after == [], f"{len(started_after)} window(s) started after the SIGINT"
+    after_signal = cpu_child - windows[-1][0]
+    print("DEBUG", len(windows), after_signal, cpu_child, [round(b[0]-a[0],3) for a,b in zip(windows, windows[1:])][-5:])
+    assert 0.0 < after_signal < 1.0, f"{after_signal:.2f} s of CPU after the SIGINT"
 
 
 @pytest.mark.parametrize("delay", [0.15, 0.3, 0.6, 1.0, 1.5])
@@ -82,10 +143,7 @@ def test_ctrl_c_at_any_moment_of_start_up_is_clean(delay):
     proc = subprocess.Popen([EXE, "stability", "--preset", "tuned"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(delay)
-    sent = time.monotonic()
-    proc.send_signal(signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=30)
-    took = time.monotonic() - sent
+    stdout, stderr, after_signal = interrupt(proc)
     assert "Traceback" not in stderr
     # -SIGINT: the signal came after main() had returned, while the interpreter shut down
     # (the default handler is back then); a shell reports that as 130 as well
@@ -94,7 +152,12 @@ def test_ctrl_c_at_any_moment_of_start_up_is_clean(delay):
         assert stderr.endswith("interrupted\n"), stderr
     else:
         assert "all units stable" in stdout  # it had finished: complete output
-    assert took < 1.5
+    # the work after the signal, in CPU time (a busy machine stretches the wall clock): an
+    # interrupt deferred out of numba's loading is raised within _MAX_DEFER_S (0.5 s of
+    # wall time, at most as much CPU), then the exit; the whole command takes 2-3 s of CPU
+    print("DEBUG-startup", delay, proc.returncode, after_signal)
+    if after_signal is not None:
+        assert after_signal < 1.5, f"{after_signal:.2f} s of CPU after SIGINT"
 
 
 def test_a_reader_that_closes_early_ends_the_command_quietly():

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import importlib
 import math
-import time
+import tracemalloc
 
 import numpy as np
 import pytest
@@ -117,11 +117,19 @@ def test_simulate_at_the_limit_runs():
 
 
 def test_simulate_refuses_memory_above_the_limit_before_allocating(no_loop):
-    t0 = time.perf_counter()
-    with pytest.raises(ConfigError, match=r"GiB of memory.*--max-memory"):
-        with budget.limits(max_substeps=math.inf):
-            simulate(hover_controller(), duration=1e7)  # 1e9 samples of 28 numbers
-    assert time.perf_counter() - t0 < 5.0
+    # the memory taken, not the time (a busy machine stretches the clock): numpy's arrays
+    # are traced, and the refused run's arrays are 1e9 samples (a record of 224 GB,
+    # references of 48 GB); the refusal itself needs a few small arrays
+    ctrl = hover_controller()
+    tracemalloc.start()
+    try:
+        with pytest.raises(ConfigError, match=r"GiB of memory.*--max-memory"):
+            with budget.limits(max_substeps=math.inf):
+                simulate(ctrl, duration=1e7)  # 1e9 samples of 28 numbers
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 16 * 2**20, f"{peak / 2**20:.0f} MiB allocated before the refusal"
     # a record that is not kept costs nothing: then only the references count
     with budget.limits(max_memory_gib=1e-4), pytest.raises(ConfigError, match="GiB"):
         simulate(hover_controller(), duration=10.0)

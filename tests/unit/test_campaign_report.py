@@ -20,7 +20,7 @@ from iadrc.campaign.plan import make_plan
 from iadrc.campaign.report import write_report
 from iadrc.campaign.run import run_campaign
 from iadrc.campaign.spec import load_campaign
-from iadrc.campaign.summary import controller_label, map_arrays
+from iadrc.campaign.summary import N_WORST, controller_label, map_arrays
 from iadrc.outdir import MANIFEST, OutputFolder
 from iadrc.report.figures import LABELS
 
@@ -90,6 +90,42 @@ class _Page(HTMLParser):
             self._row = None
         elif tag == "table":
             self._in_summary = False
+
+    def handle_data(self, data: str) -> None:
+        if self._cell is not None:
+            self._cell.append(data)
+
+
+class _WorstRows(HTMLParser):
+    """The body rows (cell texts) of the report's "Worst runs" table."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.rows: list[list[str]] = []
+        self._after_heading = False
+        self._in_table = False
+        self._row: list[str] | None = None
+        self._cell: list[str] | None = None
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        if tag == "h2":
+            self._after_heading = dict(attrs).get("id") == "worst"
+        elif tag == "tbody" and self._after_heading:
+            self._in_table = True
+        elif tag == "tr" and self._in_table:
+            self._row = []
+        elif tag == "td" and self._row is not None:
+            self._cell = []
+
+    def handle_endtag(self, tag: str) -> None:
+        if tag == "td" and self._cell is not None and self._row is not None:
+            self._row.append("".join(self._cell).strip())
+            self._cell = None
+        elif tag == "tr" and self._row is not None:
+            self.rows.append(self._row)
+            self._row = None
+        elif tag == "table" and self._in_table:
+            self._in_table = self._after_heading = False
 
     def handle_data(self, data: str) -> None:
         if self._cell is not None:
@@ -170,6 +206,37 @@ def test_html_rows_images_and_escaping(campaigns, name):
     if name == "grid2":   # the description is escaped, not markup
         assert "a &lt;b&gt;2 x 2&lt;/b&gt; map &amp; crashes" in text
         assert "<b>2 x 2</b>" not in text
+
+
+@pytest.mark.parametrize("name", list(SPECS))
+def test_worst_runs_listed_worst_first_in_the_summary_and_the_report(campaigns, name):
+    """Per controller, the first N_WORST runs of the run table by the documented key
+    (failed first, earliest stop first, then the largest tilt), in that order, in
+    ``summary.json`` and in the report's table; checked against Python's sort."""
+    res, root = campaigns[name]
+    summary = json.loads((root / "summary.json").read_text())
+    page = _WorstRows()
+    page.feed((root / "report.html").read_text(encoding="utf-8"))
+    rows = res.table.select(["run", "controller", "status", "stop_time",
+                             "max_tilt_deg"]).to_pylist()
+    failed_first = 0
+    listed = []
+    for k in KINDS:
+        mine = [r for r in rows if r["controller"] == k]
+        want = sorted(mine, key=lambda r: (r["status"] == "ok", r["stop_time"],
+                                           -r["max_tilt_deg"]))[:N_WORST]
+        got = summary["controllers"][controller_label(k, "robust")]["worst"]
+        assert [w["run"] for w in got] == [r["run"] for r in want], k
+        listed += [[LABELS[k], str(r["run"]), r["status"]] for r in want]
+        failed_first += want[0]["status"] != "ok"
+        # worst first: the key never decreases down the list
+        keys = [(w["status"] == "ok", w["stop_time"], -w["max_tilt_deg"]) for w in got]
+        assert keys == sorted(keys), k
+    assert [r[:3] for r in page.rows] == listed
+    if name.startswith("grid"):       # its crashing cells: the list starts with a failure
+        assert failed_first == len(KINDS)
+    else:                             # it flies: ordered by tilt alone, which differs
+        assert len({r["max_tilt_deg"] for r in rows}) == len(rows)
 
 
 def test_failed_quantiles_shown_when_a_controller_fails_often(campaigns):

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from iadrc.campaign.summary import quantile_with_failures
+from iadrc.campaign.summary import N_WORST, quantile_with_failures, summarise
 
 
 def _by_hand(values, q):
@@ -101,3 +101,90 @@ def test_a_mixed_campaign_scores_each_channel_over_the_scenarios_that_score_it(t
     assert q["quantiles_ok"]["peak_error_z"]["p90"] == pytest.approx(_by_hand(
         [0.1, 0.2, 0.4, 0.5, 0.6, 0.8], 0.9))
     assert map_arrays(plan, table) == {}                           # no grid, no map
+
+
+def _one_scenario_campaign(status, stop, tilt, itae):
+    """A plan of one scenario and a hand-made run table of one controller (no flight)."""
+    import pyarrow as pa
+
+    from iadrc.campaign import CampaignSpec, make_plan
+
+    spec = CampaignSpec.from_dict({
+        "scenarios": ["disturbance-roll-pitch"], "controllers": ["iadrc"],
+        "samples": len(status),
+        "vary": {"vehicle.m": {"dist": "uniform", "low": 0.8, "high": 1.2, "relative": True}}})
+    n = len(status)
+    table = pa.table({
+        "run": np.arange(n) + 100, "run_id": np.arange(n) + 200, "cell": np.zeros(n, np.int64),
+        "scenario": ["disturbance-roll-pitch"] * n, "controller": ["iadrc"] * n,
+        "preset": ["robust"] * n, "status": status, "stop_time": np.asarray(stop, float),
+        "vehicle.m": np.linspace(0.9, 1.1, n), "max_tilt_deg": np.asarray(tilt, float),
+        "itae_phi": np.asarray(itae, float), "saturated_share": np.zeros(n)})
+    return make_plan(spec), table
+
+
+def _numpy_quantile_failed_as_inf(values, ok, q):
+    """numpy's order statistics of the values with every failed run replaced by +inf.
+
+    ``np.quantile``'s interpolation multiplies by the infinity (giving NaN at a
+    weight of 0), so the two neighbouring order statistics are taken with
+    ``method="lower"``/``"higher"`` and interpolated here: any weight on an
+    infinite one is infinite.
+    """
+    v = np.where(ok, values, np.inf)
+    lo = float(np.quantile(v, q, method="lower"))
+    hi = float(np.quantile(v, q, method="higher"))
+    frac = q * (v.size - 1) - math.floor(q * (v.size - 1))
+    if frac == 0.0:
+        return lo
+    return math.inf if math.isinf(hi) else lo + frac * (hi - lo)
+
+
+def test_a_failed_run_whose_metric_is_nan_counts_as_an_infinite_error():
+    """A stopped run has no ITAE (NaN): it must count as an infinite error, not vanish.
+
+    Leaving the two failed runs out would move the median from between the 5th
+    and 6th of ten runs to between the 4th and 5th of eight, and make p90 finite.
+    """
+    nan = math.nan
+    itae = [0.7, 0.2, nan, 0.5, 0.9, 0.1, nan, 0.4, 0.3, 0.6]
+    status = ["ok", "ok", "tilt_limit", "ok", "ok", "ok", "ground_impact", "ok", "ok", "ok"]
+    ok = np.array([s == "ok" for s in status])
+    stop = np.where(ok, 50.0, 7.0)
+    plan, table = _one_scenario_campaign(status, stop, np.full(10, 12.0), itae)
+    c = summarise(plan, table)["controllers"]["iadrc:robust"]
+    v = np.asarray(itae)
+    for name, q in (("p50", 0.5), ("p90", 0.9), ("p99", 0.99)):
+        want = _numpy_quantile_failed_as_inf(v, ok, q)
+        got = c["quantiles"]["itae_phi"][name]
+        assert quantile_with_failures(v, ok, q) == pytest.approx(want, rel=1e-12), name
+        if math.isinf(want):
+            assert got is None, name                  # infinite: null in the JSON
+        else:
+            assert got == pytest.approx(want, rel=1e-12), name
+        # beside them, the flown runs alone
+        assert c["quantiles_ok"]["itae_phi"][name] == pytest.approx(
+            float(np.quantile(v[ok], q)), rel=1e-12), name
+    # the figures the test is about: p50 = 0.55 of the ten runs (0.45 without the failures),
+    # p90 infinite (0.72 without them)
+    assert c["quantiles"]["itae_phi"]["p50"] == pytest.approx(0.55)
+    assert c["quantiles"]["itae_phi"]["p90"] is None
+
+
+def test_the_worst_runs_are_listed_worst_first():
+    """Failed runs first, the earliest stop first (a tie: the larger tilt first), then the
+    flown runs by decreasing tilt; N_WORST of them. Checked against Python's sort."""
+    status = ["ok", "tilt_limit", "ok", "ground_impact", "tilt_limit", "ok", "ok",
+              "tilt_limit", "ok"]
+    stop = [50.0, 3.0, 50.0, 1.5, 3.0, 50.0, 50.0, 9.0, 50.0]
+    tilt = [10.0, 60.0, 40.0, 20.0, 80.0, 20.0, 30.0, 90.0, 35.0]
+    plan, table = _one_scenario_campaign(status, stop, tilt, np.ones(9))
+    worst = summarise(plan, table)["controllers"]["iadrc:robust"]["worst"]
+    by_key = sorted(range(9), key=lambda i: (status[i] == "ok", stop[i], -tilt[i]))
+    assert [w["run"] for w in worst] == [100 + i for i in by_key[:N_WORST]]
+    # spelled out: ground impact at 1.5 s; the two stops at 3 s, 80 deg before 60 deg;
+    # the stop at 9 s; then the flown run of the largest tilt (40 deg)
+    assert [w["run"] for w in worst] == [103, 104, 101, 107, 102]
+    assert [w["run_id"] for w in worst] == [203, 204, 201, 207, 202]
+    assert [w["status"] for w in worst] == ["ground_impact", "tilt_limit", "tilt_limit",
+                                            "tilt_limit", "ok"]

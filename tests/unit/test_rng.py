@@ -276,6 +276,39 @@ def test_every_lane_of_the_vector_fill_is_standard_normal_and_uncorrelated():
     assert stats.kstest(r2, "expon", args=(0, 2)).pvalue > 1e-3
 
 
+def test_the_box_muller_pairs_of_a_fill_are_independent_of_each_other():
+    """Each pair (channels 2i, 2i + 1) has its own radius and angle, from its own words.
+
+    Lanes that are N(0, 1) and uncorrelated can still share a word: two pairs
+    built on one radius word have the same ``z0**2 + z1**2`` (their lanes stay
+    normal and uncorrelated), two on one angle word the same direction. So, for
+    every two of the four pairs of an 8-channel fill (both pairs of a block and
+    pairs of two sub-streams), over n steps:
+
+    * the squared radii ``r**2`` (exponential(2) each) are uncorrelated: the
+      sample correlation of independent ones has standard error 1/sqrt(n);
+      5 sigma (one shared word gives 1);
+    * the radius uniforms ``exp(-r**2 / 2)`` of the two pairs fall uniformly on a
+      10 x 10 grid: chi-square with 99 degrees of freedom (mean 99, sd 14.1),
+      p > 1e-4 (a shared word puts everything on the diagonal);
+    * the angles agree no more than independent ones: the correlation of
+      ``cos`` of the difference of the angles, mean 0 and sd 1/sqrt(2 n); 5 sigma.
+    """
+    n = 50_000
+    t = _normals_table(SEED, 11, STREAM_MOTOR_NOISE, n, 8)
+    pairs = [(t[:, 2 * i], t[:, 2 * i + 1]) for i in range(4)]
+    r2 = [a**2 + b**2 for a, b in pairs]
+    angle = [np.arctan2(b, a) for a, b in pairs]
+    for i in range(4):
+        assert stats.kstest(r2[i], "expon", args=(0, 2)).pvalue > 1e-4, i
+        for j in range(i + 1, 4):
+            assert abs(_corr(r2[i], r2[j])) < 5 / math.sqrt(n), (i, j)
+            ui, uj = np.exp(-r2[i] / 2), np.exp(-r2[j] / 2)
+            counts, _, _ = np.histogram2d(ui, uj, bins=10, range=[[0, 1], [0, 1]])
+            assert stats.chisquare(counts.ravel()).pvalue > 1e-4, (i, j)
+            assert abs(np.cos(angle[i] - angle[j]).mean()) < 5 / math.sqrt(2 * n), (i, j)
+
+
 @pytest.mark.parametrize("series", ["uniform", "normal"])
 def test_whiteness_autocorrelation_lags_1_to_20(series):
     f = _uniform_series if series == "uniform" else _normal_series
