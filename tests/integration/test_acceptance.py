@@ -52,12 +52,15 @@ def lag_sweep():
 
 def test_the_iadrc_flies_up_to_60_ms_of_motor_lag_without_a_limit_cycle(lag_sweep):
     """README: "The IADRC stays out of limit cycles up to 60 ms, the end of the sweep":
-    9/9 up to 30 ms, 8/9 from 40 ms (the disturbance case fails).
+    9/9 up to 30 ms, 8/9 from 40 ms (the disturbance case fails), 0.46 deg at 60 ms.
 
-    The lag costs phase, so the late RMS grows with it (0.14 deg at 5 ms to 0.46 deg
+    The lag costs phase, so the late RMS grows with it (0.14 deg at 5 ms to 0.455 deg
     at 60 ms, measured) and stays below the limit-cycle threshold (1.5 deg, five
     times the attitude sensor noise) at the sweep's end. A crash of an attitude step
-    would leave nothing to measure: those runs must have flown.
+    would leave nothing to measure: those runs must have flown. The pinned 0.455 deg
+    has 0.1 deg of room (a platform's libm moves it by far less): a change that
+    brings the IADRC a third of the way to a limit cycle fails here, and the README's
+    table is to be measured again.
     """
     per, _ = lag_sweep
     assert TAUS_MS[-1] == 60
@@ -68,23 +71,26 @@ def test_the_iadrc_flies_up_to_60_ms_of_motor_lag_without_a_limit_cycle(lag_swee
         if tau <= 30:
             assert s["ok"] == s["cases"] == 9, (tau, s["failed"])
         else:
-            assert s["ok"] >= 8, (tau, s["failed"])
-            assert all(f.startswith("disturbance/") for f in s["failed"]), (tau, s["failed"])
+            assert (s["ok"], s["cases"]) == (8, 9), (tau, s["failed"])
+            assert [f.split(":")[0] for f in s["failed"]] == ["disturbance/torques"], tau
     rms = [per[tau]["late_rms_deg"] for tau in TAUS_MS]
     assert rms == sorted(rms), rms
+    assert per[60]["late_rms_deg"] == pytest.approx(0.455, abs=0.1)
+    assert per[5]["late_rms_deg"] == pytest.approx(0.141, abs=0.05)
 
 
 def test_the_limit_cycle_measure_sees_the_lpid_s_at_60_ms(lag_sweep):
     """The negative control: the same measure, same runs, finds the LPID in a limit
-    cycle at 60 ms (3.4 deg, measured; README: "LC 3.4°")."""
+    cycle at 60 ms (3.36 deg, measured; README: "LC 3.4°")."""
     _, lpid = lag_sweep
     assert _tracking_attitude_flew(lpid), lpid["failed"]
     assert lpid["limit_cycle"]
-    assert lpid["late_rms_deg"] > 2 * LIMIT_CYCLE_DEG
+    assert lpid["late_rms_deg"] == pytest.approx(3.36, abs=0.5)
 
 
 def test_the_iadrc_flies_all_nine_runs_down_to_thrust_to_weight_2_2():
-    """README: 9/9 from 4.0 down to 2.2; below, the mass case fails, as it must.
+    """README: 9/9 from 4.0 down to 2.2; below (2.0-1.6), 7/9: the disturbance case
+    and the mass case fail, the latter as it must.
 
     The mass case doubles the mass: at a thrust-to-weight of 2.0 or less that leaves
     1.0 or less, which no controller can hover, so the points below the claim are the
@@ -94,18 +100,20 @@ def test_the_iadrc_flies_all_nine_runs_down_to_thrust_to_weight_2_2():
         s = _point(thrust_to_weight=r)[0]["iadrc"]
         if r >= 2.2:
             assert s["ok"] == s["cases"] == 9, (r, s["failed"])
-        else:
-            assert any(f.startswith("mass/") for f in s["failed"]), (r, s["failed"])
+        else:                           # README: 7/9, the disturbance and the mass case
+            assert [f.split(":")[0] for f in s["failed"]] == [
+                "disturbance/torques", "mass/mass_x2"], (r, s["failed"])
 
 
 def test_the_1_m_altitude_step_overshoots_1_69_percent():
     """README: the IADRC's 1 m step overshoots 1.7 % at the nominal point (1.69 %
     measured), all 9 runs ok; the claims' limit is 5 %.
 
-    The run is deterministic (the conditions' seed, 1): 0.2 points (2 mm of the 1 m
-    step) is room for a platform's libm, not for a change of the controller. The
-    peak is set by the sensor noise and the turbulence: 0.08 % in the ideal world,
-    1.1-1.8 % over the seeds 0-9 of the realistic one (measured), every one of them
+    The run is deterministic (the conditions' seed, 1): 0.05 points (0.5 mm of the
+    1 m step, the README's rounding) is room for a platform's libm, not for a change
+    of the controller. The peak is set by the sensor noise and the turbulence: 0.08 %
+    in the ideal world, 1.1-1.8 % over the seeds 0-9 of the realistic one (measured),
+    every one of them
     under the 5 % limit, which is what the claim rests on. (A change of the noise
     streams changes the figure within that spread: measure it again, and the README.)
     """
@@ -113,12 +121,12 @@ def test_the_1_m_altitude_step_overshoots_1_69_percent():
     assert per["iadrc"]["ok"] == 9, per["iadrc"]["failed"]
     assert st.conditions[label].seed == 1
     over = step_overshoot_pct(st, label, "iadrc")
-    assert over == pytest.approx(1.69, abs=0.2)
+    assert over == pytest.approx(1.69, abs=0.05)
     limit = CLAIM_LIMITS["tracking_overshoot_pct"]
     base = st.conditions[label]
     ideal = run_study(["tracking"], [PRESET], ["iadrc"], vehicle=acceptance_vehicle())
     calm = step_overshoot_pct(ideal, next(iter(ideal.presets)), "iadrc")
-    for seed in range(10):
+    for seed in (0, *range(2, 10)):          # seed 1: the nominal point, above
         c = dataclasses.replace(base, seed=seed)
         st = run_study(["tracking"], [PRESET], ["iadrc"], conditions=[c],
                        vehicle=acceptance_vehicle())

@@ -18,7 +18,6 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-from cpu_time import interrupt
 
 import iadrc.campaign.plan as plan_mod
 from iadrc.campaign import CampaignSpec, make_plan
@@ -342,18 +341,24 @@ def test_ctrl_c_ends_a_campaign_promptly_and_keeps_its_chunks(tmp_path):
            and not list(chunks.glob("chunk-*.parquet"))):
         time.sleep(0.02)
     assert proc.poll() is None, "the campaign ended before it could be interrupted"
-    _, err, after_signal = interrupt(proc)
+    at_signal = len(list(chunks.glob("chunk-*.parquet")))
+    proc.send_signal(signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=600)     # a hang guard, not the limit
+    finally:
+        if proc.poll() is None:  # pragma: no cover - only on failure
+            proc.kill()
+            proc.communicate()
     assert proc.returncode == 130, err
-    # the work after the signal, in CPU time (load stretches the wall clock): the running
-    # chunk is abandoned when its compiled window ends, then the exit
-    if after_signal is not None:
-        assert after_signal < 1.0, f"{after_signal:.2f} s of CPU after SIGINT"
     assert "Traceback" not in err
     assert "run the same command again" in err
     assert not (out / "runs.parquet").exists()
     assert not list(out.rglob(".*.part"))
     kept = len(list(chunks.glob("chunk-*.parquet")))
-    assert 1 <= kept < 40
+    # the work after the signal, counted (not timed): chunks run one after the other, and
+    # the one in flight is abandoned when its compiled window ends; only a chunk being
+    # written as the signal was sent (after the count above) may still be kept
+    assert 1 <= at_signal <= kept <= at_signal + 1 < 40, (at_signal, kept)
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0, again.stderr
     assert f"({kept} reused)" in again.stdout

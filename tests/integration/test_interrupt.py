@@ -1,11 +1,12 @@
 """Ctrl-C and closed pipes: a command ends promptly, exit 130, nothing half-written.
 
 The subprocess tests run the installed console script (there is no
-``__main__``), or the CLI's ``main`` through ``python -c`` where the child
-counts its own work, with :class:`subprocess.Popen` directly: a shell's ``&``
-would start it with SIGINT ignored. "Promptly" is measured in work (compiled
-windows run, CPU seconds used after the signal), never in wall time, which a
-busy machine stretches at will; time-outs are hang guards only.
+``__main__``), or its entry point or the CLI's ``main`` through ``python -c``
+where the child counts its own work, with :class:`subprocess.Popen` directly:
+a shell's ``&`` would start it with SIGINT ignored. "Promptly" is counted in
+work (compiled windows started after the signal, the command's output
+reached), never timed: a busy machine stretches any wall-clock figure, and
+time-outs here are hang guards only (:data:`HANG_S`).
 """
 
 from __future__ import annotations
@@ -21,7 +22,6 @@ import time
 from pathlib import Path
 
 import pytest
-from cpu_time import HANG_S, children_cpu_s, interrupt
 
 from iadrc import cli
 from iadrc.cli import main
@@ -31,14 +31,32 @@ from iadrc.sim import SimResult
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 
 EXE = str(Path(sys.executable).parent / "iadrc")
+#: A hang guard, never the assertion: the longest a child may take, s.
+HANG_S = 300.0
+
+
+def _communicate(proc: subprocess.Popen) -> tuple[str, str]:
+    """Wait for a child (a hang guard only); killed if it hangs or the test fails."""
+    try:
+        return proc.communicate(timeout=HANG_S)
+    finally:
+        if proc.poll() is None:  # pragma: no cover - only on failure
+            proc.kill()
+            proc.communicate()
+
+
+def _report(fd: int) -> dict:
+    """What a child wrote to its report pipe (JSON), once it has ended."""
+    with os.fdopen(fd, "rb") as fh:
+        return json.loads(fh.read())
 
 
 #: The child of the long-simulation test: the CLI's own ``main``, with the compiled windows
 #: of the simulation loop counted. ``signal.set_wakeup_fd`` makes CPython's C-level signal
 #: handler write the signal's number to a pipe the moment the signal arrives, even while a
-#: window runs (the Python handler runs only after the window); each window records the
-#: process's CPU time at its start and whether the signal had arrived by then.
-_CHILD = r"""
+#: window runs (the Python handler runs only after the window); each window records whether
+#: the signal had arrived when it started, and writes one byte of progress.
+_SIM_CHILD = r"""
 import importlib, json, os, signal, sys
 from iadrc.cli import main
 simulate = importlib.import_module("iadrc.sim.simulate")   # the module, not the function
@@ -61,16 +79,17 @@ windows = []
 
 def counted(real):
     def window(*args):
-        t = os.times()
-        windows.append((t.user + t.system, sigint_arrived()))
+        windows.append(sigint_arrived())
         os.write(progress_fd, b".")
         return real(*args)
     return window
 
 simulate.run_batch = counted(simulate.run_batch)
 simulate.run_batch_world = counted(simulate.run_batch_world)
-code = main(sys.argv[3:])
-os.write(report_fd, json.dumps({"windows": windows, "sigint": sigint_arrived()}).encode())
+try:
+    code = main(sys.argv[3:])
+finally:
+    os.write(report_fd, json.dumps({"windows": windows, "sigint": sigint_arrived()}).encode())
 sys.exit(code)
 """
 
@@ -88,21 +107,18 @@ def _read_n(fd: int, n: int, proc: subprocess.Popen) -> None:
 
 
 def test_ctrl_c_ends_a_long_simulation_after_the_window_it_lands_in(tmp_path):
-    """Ctrl-C during a long simulation: exit 130, nothing written, and no more work than
-    the compiled window the signal landed in and the exit.
+    """Ctrl-C during a long simulation: exit 130, nothing written, and no compiled window
+    started after the signal arrived: the work after it is the rest of the window it
+    landed in (1e6 sub-steps, :data:`iadrc.sim.simulate.WINDOW_SUBSTEPS`) and the exit.
 
-    Counted, not timed (a busy machine stretches any wall-clock figure): no window
-    starts after the signal arrived, and the child's CPU time from the start of the
-    window the signal landed in to its end is under a second (a window is 1e6
-    sub-steps, some 0.03-0.08 s of one core; the rest is the interpreter's exit;
-    without the windows, the 5e10 sub-steps of this run would take about an hour).
+    Counted, not timed. This run is 5e10 sub-steps (5e4 windows): a lost or late
+    interrupt shows as windows started after the signal.
     """
     out = tmp_path / "out"
     report_r, report_w = os.pipe()
     progress_r, progress_w = os.pipe()
-    cpu_before = children_cpu_s()
     proc = subprocess.Popen(
-        [sys.executable, "-c", _CHILD, str(report_w), str(progress_w),
+        [sys.executable, "-c", _SIM_CHILD, str(report_w), str(progress_w),
          "simulate", "hover", "--duration", "500000", "--record-every", "1000",
          "--max-substeps", "1e11", "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -112,52 +128,110 @@ def test_ctrl_c_ends_a_long_simulation_after_the_window_it_lands_in(tmp_path):
     try:
         _read_n(progress_r, 3, proc)           # three windows in: well inside the loop
         proc.send_signal(signal.SIGINT)
-        stdout, stderr = proc.communicate(timeout=HANG_S)  # a hang guard, not the limit
+        stdout, stderr = _communicate(proc)
     finally:
         if proc.poll() is None:  # pragma: no cover - only on failure
             proc.kill()
             proc.communicate()
         os.close(progress_r)
-    cpu_child = children_cpu_s() - cpu_before
-    with os.fdopen(report_r, "rb") as fh:
-        raw = fh.read()
+    report = _report(report_r)
     assert "Traceback" not in stderr
     assert proc.returncode == 130, stderr
     assert "interrupted" in stderr
     assert "wrote" not in stdout
     left = list(out.rglob("*")) if out.exists() else []
     assert left == [], f"files left behind: {left}"
-    report = json.loads(raw)
     windows = report["windows"]
     assert report["sigint"], "the SIGINT never arrived"
     assert len(windows) >= 3
-    started_after = [i for i, (_, after) in enumerate(windows) if after]
-    assert started_after == [], f"{len(started_after)} window(s) started after the SIGINT"
-    after_signal = cpu_child - windows[-1][0]
-    print("DEBUG", len(windows), after_signal, cpu_child, [round(b[0]-a[0],3) for a,b in zip(windows, windows[1:])][-5:])
-    assert 0.0 < after_signal < 1.0, f"{after_signal:.2f} s of CPU after the SIGINT"
+    started_after = [i for i, after in enumerate(windows) if after]
+    assert started_after == [], f"{len(started_after)} of {len(windows)} windows started " \
+                                "after the SIGINT"
 
 
-@pytest.mark.parametrize("delay", [0.15, 0.3, 0.6, 1.0, 1.5])
-def test_ctrl_c_at_any_moment_of_start_up_is_clean(delay):
-    proc = subprocess.Popen([EXE, "stability", "--preset", "tuned"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(delay)
-    stdout, stderr, after_signal = interrupt(proc)
+#: The child of the start-up test: the console script's entry point, which sends itself a
+#: SIGINT at a counted moment of its run: the n-th import or file read (audit events,
+#: ``sys.addaudithook``; n = 0: none). It reports how many such moments came before its
+#: first output, and whether the signal was sent before that output.
+_STARTUP_CHILD = r"""
+import json, os, signal, sys
+import iadrc_launcher
+
+fire_at, report_fd = int(sys.argv[1]), int(sys.argv[2])
+seen = [0]
+fired = []
+before_output = []
+
+class Stdout:
+    def __init__(self, f):
+        self._f = f
+    def write(self, text):
+        if text and not before_output:
+            before_output.append(seen[0])
+        return self._f.write(text)
+    def __getattr__(self, name):
+        return getattr(self._f, name)
+
+def moment(event, args):
+    if event == "import" or (event == "open" and isinstance(args[1], str)
+                             and "r" in args[1] and "+" not in args[1]):
+        seen[0] += 1
+        if seen[0] == fire_at:
+            fired.append(not before_output)
+            os.kill(os.getpid(), signal.SIGINT)
+
+sys.stdout = Stdout(sys.stdout)
+sys.argv = ["iadrc", *sys.argv[3:]]
+sys.addaudithook(moment)
+try:
+    code = iadrc_launcher.main()
+finally:
+    os.write(report_fd, json.dumps({"moments": seen[0], "before_output": before_output,
+                                    "fired_before_output": fired}).encode())
+sys.exit(code)
+"""
+
+
+def _start_up(fire_at: int) -> tuple[int, str, str, dict]:
+    """``iadrc stability --preset tuned``, interrupted at its ``fire_at``-th moment."""
+    report_r, report_w = os.pipe()
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _STARTUP_CHILD, str(fire_at), str(report_w),
+         "stability", "--preset", "tuned"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, pass_fds=(report_w,))
+    os.close(report_w)
+    stdout, stderr = _communicate(proc)
+    return proc.returncode, stdout, stderr, _report(report_r)
+
+
+@pytest.fixture(scope="module")
+def start_up_moments() -> int:
+    """The imports and file reads of an uninterrupted ``stability`` run before its output."""
+    code, stdout, stderr, report = _start_up(0)
+    assert code == 0, stderr
+    assert "all units stable" in stdout
+    assert report["before_output"], report
+    assert report["before_output"][0] > 500, report    # numpy, scipy, numba, the package
+    return report["before_output"][0]
+
+
+@pytest.mark.parametrize("share", [0.02, 0.25, 0.5, 0.75, 0.9])
+def test_ctrl_c_at_any_moment_of_start_up_is_clean(start_up_moments, share):
+    """A Ctrl-C anywhere in the start-up (imports, numba loading its compiled kernels,
+    where the CLI defers it out of llvmlite's callbacks): exit 130, the one-line
+    message, no traceback, and the analysis not done: no output.
+
+    The moment is counted (the n-th import or file read of the run), not a delay,
+    so it lands before the command's output however busy the machine is.
+    """
+    fire_at = max(1, round(share * start_up_moments))
+    code, stdout, stderr, report = _start_up(fire_at)
+    assert report["fired_before_output"] == [True], report   # sent, before any output
     assert "Traceback" not in stderr
-    # -SIGINT: the signal came after main() had returned, while the interpreter shut down
-    # (the default handler is back then); a shell reports that as 130 as well
-    assert proc.returncode in (0, 130, -signal.SIGINT), stderr
-    if proc.returncode == 130:
-        assert stderr.endswith("interrupted\n"), stderr
-    else:
-        assert "all units stable" in stdout  # it had finished: complete output
-    # the work after the signal, in CPU time (a busy machine stretches the wall clock): an
-    # interrupt deferred out of numba's loading is raised within _MAX_DEFER_S (0.5 s of
-    # wall time, at most as much CPU), then the exit; the whole command takes 2-3 s of CPU
-    print("DEBUG-startup", delay, proc.returncode, after_signal)
-    if after_signal is not None:
-        assert after_signal < 1.5, f"{after_signal:.2f} s of CPU after SIGINT"
+    assert "Exception ignored" not in stderr
+    assert code == 130, stderr
+    assert stderr.endswith("interrupted\n"), stderr
+    assert stdout == ""
 
 
 def test_a_reader_that_closes_early_ends_the_command_quietly():
