@@ -893,11 +893,15 @@ def test_stability_at_an_absurdly_long_period_finishes_quickly(capsys, monkeypat
     ITD takes ``T R max(1, sqrt(beta/gamma)) / 0.5`` RK4 sub-steps a period (up to 1e9):
     with the preset's ITD that would be 1e9 sub-steps per probe. The probes must use
     an ITD of one sub-step (two, allowing the rounding of ``R = 0.5 / T``), and their
-    number must not depend on T.
+    number must not depend on T. A probe over that is counted and not run (it would be
+    up to 1e9 sub-steps): the command then fails, and so does the test, at once.
     """
     from iadrc.analysis import stability
     from iadrc.control.itd import itd_substeps_float
     from iadrc.control.layout import I_BETA, I_GAMMA, I_R
+
+    class TooMuchWork(Exception):
+        pass
 
     def probes_at(T: str) -> list[float]:
         substeps: list[float] = []
@@ -905,6 +909,8 @@ def test_stability_at_an_absurdly_long_period_finishes_quickly(capsys, monkeypat
 
         def counted(r, y, s, p, T, *rest):
             substeps.append(itd_substeps_float(T, p[I_R], p[I_BETA], p[I_GAMMA]))
+            if substeps[-1] > 2.0:
+                raise TooMuchWork(substeps[-1])
             return real(r, y, s, p, T, *rest)
 
         monkeypatch.setattr(stability, "iadrc_step", counted)
