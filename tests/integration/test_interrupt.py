@@ -106,6 +106,20 @@ def _read_n(fd: int, n: int, proc: subprocess.Popen) -> None:
         got += len(chunk)
 
 
+def _windows_until_the_end(fd: int, most: int = 1) -> int:
+    """Count the child's windows (bytes on ``fd``) until it ends, or up to ``most + 1``."""
+    got = 0
+    deadline = time.monotonic() + HANG_S
+    while got <= most:
+        ready, _, _ = select.select([fd], [], [], max(0.0, deadline - time.monotonic()))
+        assert ready, "hang guard: the child neither ended nor went on"
+        chunk = os.read(fd, most + 1 - got)
+        if not chunk:
+            break
+        got += len(chunk)
+    return got
+
+
 def test_ctrl_c_ends_a_long_simulation_after_the_window_it_lands_in(tmp_path):
     """Ctrl-C during a long simulation: exit 130, nothing written, and no compiled window
     started after the signal arrived: the work after it is the rest of the window it
@@ -128,6 +142,10 @@ def test_ctrl_c_ends_a_long_simulation_after_the_window_it_lands_in(tmp_path):
     try:
         _read_n(progress_r, 3, proc)           # three windows in: well inside the loop
         proc.send_signal(signal.SIGINT)
+        # windows begun after the signal was sent, until the child closes the pipe; one may
+        # have begun before the signal arrived: from the second on, the interrupt is lost
+        late = _windows_until_the_end(progress_r)
+        assert late <= 1, f"{late} windows after the SIGINT was sent"
         stdout, stderr = _communicate(proc)
     finally:
         if proc.poll() is None:  # pragma: no cover - only on failure
