@@ -1,14 +1,20 @@
-"""Ctrl-C and closed pipes: a command ends within a second, exit 130, nothing half-written.
+"""Ctrl-C and closed pipes: a command ends promptly, exit 130, nothing half-written.
 
 The subprocess tests run the installed console script (there is no
-``__main__``) with :class:`subprocess.Popen` directly: a shell's ``&`` would
-start it with SIGINT ignored.
+``__main__``), or its entry point or the CLI's ``main`` through ``python -c``
+where the child counts its own work, with :class:`subprocess.Popen` directly:
+a shell's ``&`` would start it with SIGINT ignored. "Promptly" is counted in
+work (compiled windows started after the signal, the command's output
+reached), never timed: a busy machine stretches any wall-clock figure, and
+time-outs here are hang guards only (:data:`HANG_S`).
 """
 
 from __future__ import annotations
 
 import importlib
 import json
+import os
+import select
 import signal
 import subprocess
 import sys
@@ -25,76 +31,225 @@ from iadrc.sim import SimResult
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 
 EXE = str(Path(sys.executable).parent / "iadrc")
+#: A hang guard, never the assertion: the longest a child may take, s.
+HANG_S = 300.0
 
 
-def _threads(pid: int) -> int:
+def _communicate(proc: subprocess.Popen) -> tuple[str, str]:
+    """Wait for a child (a hang guard only); killed if it hangs or the test fails."""
     try:
-        text = Path(f"/proc/{pid}/status").read_text()
-    except OSError:
-        return 0
-    return next((int(line.split()[1]) for line in text.splitlines()
-                 if line.startswith("Threads:")), 0)
-
-
-def _wait_until_computing(proc: subprocess.Popen, timeout: float = 60.0) -> None:
-    """Until numba's worker threads run the compiled loop (or, without /proc, ~3 s)."""
-    t0 = time.monotonic()
-    if not Path(f"/proc/{proc.pid}/status").exists():  # pragma: no cover - not Linux
-        time.sleep(3.0)
-        return
-    while time.monotonic() - t0 < timeout:
-        assert proc.poll() is None, proc.communicate()
-        # main thread + BLAS helper while starting; numba's pool adds its workers
-        if _threads(proc.pid) >= 4:
-            break
-        time.sleep(0.05)
-    time.sleep(0.5)  # well inside the loop
-
-
-def test_ctrl_c_ends_a_long_simulation_within_a_second(tmp_path):
-    out = tmp_path / "out"
-    proc = subprocess.Popen(
-        [EXE, "simulate", "hover", "--duration", "500000", "--record-every", "1000",
-         "--max-substeps", "1e11", "--out", str(out)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        _wait_until_computing(proc)
-        assert proc.poll() is None, "the run ended before it could be interrupted"
-        sent = time.monotonic()
-        proc.send_signal(signal.SIGINT)
-        stdout, stderr = proc.communicate(timeout=30)
-        took = time.monotonic() - sent
+        return proc.communicate(timeout=HANG_S)
     finally:
         if proc.poll() is None:  # pragma: no cover - only on failure
             proc.kill()
             proc.communicate()
+
+
+def _report(fd: int) -> dict:
+    """What a child wrote to its report pipe (JSON), once it has ended."""
+    with os.fdopen(fd, "rb") as fh:
+        return json.loads(fh.read())
+
+
+#: The child of the long-simulation test: the CLI's own ``main``, with the compiled windows
+#: of the simulation loop counted. ``signal.set_wakeup_fd`` makes CPython's C-level signal
+#: handler write the signal's number to a pipe the moment the signal arrives, even while a
+#: window runs (the Python handler runs only after the window); each window records whether
+#: the signal had arrived when it started, and writes one byte of progress.
+_SIM_CHILD = r"""
+import importlib, json, os, signal, sys
+from iadrc.cli import main
+simulate = importlib.import_module("iadrc.sim.simulate")   # the module, not the function
+
+report_fd, progress_fd = int(sys.argv[1]), int(sys.argv[2])
+wake_r, wake_w = os.pipe()
+os.set_blocking(wake_r, False)
+os.set_blocking(wake_w, False)
+signal.set_wakeup_fd(wake_w)
+arrived = []
+
+def sigint_arrived():
+    try:
+        arrived.extend(os.read(wake_r, 256))
+    except BlockingIOError:
+        pass
+    return signal.SIGINT in arrived
+
+windows = []
+
+def counted(real):
+    def window(*args):
+        windows.append(sigint_arrived())
+        os.write(progress_fd, b".")
+        return real(*args)
+    return window
+
+simulate.run_batch = counted(simulate.run_batch)
+simulate.run_batch_world = counted(simulate.run_batch_world)
+try:
+    code = main(sys.argv[3:])
+finally:
+    os.write(report_fd, json.dumps({"windows": windows, "sigint": sigint_arrived()}).encode())
+sys.exit(code)
+"""
+
+
+def _read_n(fd: int, n: int, proc: subprocess.Popen) -> None:
+    """Read n bytes from ``fd`` (the child's windows); fail if it ends or hangs first."""
+    got = 0
+    deadline = time.monotonic() + HANG_S
+    while got < n:
+        ready, _, _ = select.select([fd], [], [], max(0.0, deadline - time.monotonic()))
+        assert ready, "hang guard: the child never started computing"
+        chunk = os.read(fd, n - got)
+        assert chunk, f"the child ended before it could be interrupted: {proc.communicate()}"
+        got += len(chunk)
+
+
+def _windows_until_the_end(fd: int, most: int = 1) -> int:
+    """Count the child's windows (bytes on ``fd``) until it ends, or up to ``most + 1``."""
+    got = 0
+    deadline = time.monotonic() + HANG_S
+    while got <= most:
+        ready, _, _ = select.select([fd], [], [], max(0.0, deadline - time.monotonic()))
+        assert ready, "hang guard: the child neither ended nor went on"
+        chunk = os.read(fd, most + 1 - got)
+        if not chunk:
+            break
+        got += len(chunk)
+    return got
+
+
+def test_ctrl_c_ends_a_long_simulation_after_the_window_it_lands_in(tmp_path):
+    """Ctrl-C during a long simulation: exit 130, nothing written, and no compiled window
+    started after the signal arrived: the work after it is the rest of the window it
+    landed in (1e6 sub-steps, :data:`iadrc.sim.simulate.WINDOW_SUBSTEPS`) and the exit.
+
+    Counted, not timed. This run is 5e10 sub-steps (5e4 windows): a lost or late
+    interrupt shows as windows started after the signal.
+    """
+    out = tmp_path / "out"
+    report_r, report_w = os.pipe()
+    progress_r, progress_w = os.pipe()
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _SIM_CHILD, str(report_w), str(progress_w),
+         "simulate", "hover", "--duration", "500000", "--record-every", "1000",
+         "--max-substeps", "1e11", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        pass_fds=(report_w, progress_w))
+    os.close(report_w)
+    os.close(progress_w)
+    try:
+        _read_n(progress_r, 3, proc)           # three windows in: well inside the loop
+        proc.send_signal(signal.SIGINT)
+        # windows begun after the signal was sent, until the child closes the pipe; one may
+        # have begun before the signal arrived: from the second on, the interrupt is lost
+        late = _windows_until_the_end(progress_r)
+        assert late <= 1, f"{late} windows after the SIGINT was sent"
+        stdout, stderr = _communicate(proc)
+    finally:
+        if proc.poll() is None:  # pragma: no cover - only on failure
+            proc.kill()
+            proc.communicate()
+        os.close(progress_r)
+    report = _report(report_r)
     assert "Traceback" not in stderr
     assert proc.returncode == 130, stderr
-    assert took < 1.0, f"took {took:.2f} s after SIGINT"
     assert "interrupted" in stderr
     assert "wrote" not in stdout
     left = list(out.rglob("*")) if out.exists() else []
     assert left == [], f"files left behind: {left}"
+    windows = report["windows"]
+    assert report["sigint"], "the SIGINT never arrived"
+    assert len(windows) >= 3
+    started_after = [i for i, after in enumerate(windows) if after]
+    assert started_after == [], f"{len(started_after)} of {len(windows)} windows started " \
+                                "after the SIGINT"
 
 
-@pytest.mark.parametrize("delay", [0.15, 0.3, 0.6, 1.0, 1.5])
-def test_ctrl_c_at_any_moment_of_start_up_is_clean(delay):
-    proc = subprocess.Popen([EXE, "stability", "--preset", "tuned"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(delay)
-    sent = time.monotonic()
-    proc.send_signal(signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=30)
-    took = time.monotonic() - sent
+#: The child of the start-up test: the console script's entry point, which sends itself a
+#: SIGINT at a counted moment of its run: the n-th import or file read (audit events,
+#: ``sys.addaudithook``; n = 0: none). It reports how many such moments came before its
+#: first output, and whether the signal was sent before that output.
+_STARTUP_CHILD = r"""
+import json, os, signal, sys
+import iadrc_launcher
+
+fire_at, report_fd = int(sys.argv[1]), int(sys.argv[2])
+seen = [0]
+fired = []
+before_output = []
+
+class Stdout:
+    def __init__(self, f):
+        self._f = f
+    def write(self, text):
+        if text and not before_output:
+            before_output.append(seen[0])
+        return self._f.write(text)
+    def __getattr__(self, name):
+        return getattr(self._f, name)
+
+def moment(event, args):
+    if event == "import" or (event == "open" and isinstance(args[1], str)
+                             and "r" in args[1] and "+" not in args[1]):
+        seen[0] += 1
+        if seen[0] == fire_at:
+            fired.append(not before_output)
+            os.kill(os.getpid(), signal.SIGINT)
+
+sys.stdout = Stdout(sys.stdout)
+sys.argv = ["iadrc", *sys.argv[3:]]
+sys.addaudithook(moment)
+try:
+    code = iadrc_launcher.main()
+finally:
+    os.write(report_fd, json.dumps({"moments": seen[0], "before_output": before_output,
+                                    "fired_before_output": fired}).encode())
+sys.exit(code)
+"""
+
+
+def _start_up(fire_at: int) -> tuple[int, str, str, dict]:
+    """``iadrc stability --preset tuned``, interrupted at its ``fire_at``-th moment."""
+    report_r, report_w = os.pipe()
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _STARTUP_CHILD, str(fire_at), str(report_w),
+         "stability", "--preset", "tuned"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, pass_fds=(report_w,))
+    os.close(report_w)
+    stdout, stderr = _communicate(proc)
+    return proc.returncode, stdout, stderr, _report(report_r)
+
+
+@pytest.fixture(scope="module")
+def start_up_moments() -> int:
+    """The imports and file reads of an uninterrupted ``stability`` run before its output."""
+    code, stdout, stderr, report = _start_up(0)
+    assert code == 0, stderr
+    assert "all units stable" in stdout
+    assert report["before_output"], report
+    assert report["before_output"][0] > 500, report    # numpy, scipy, numba, the package
+    return report["before_output"][0]
+
+
+@pytest.mark.parametrize("share", [0.02, 0.25, 0.5, 0.75, 0.9])
+def test_ctrl_c_at_any_moment_of_start_up_is_clean(start_up_moments, share):
+    """A Ctrl-C anywhere in the start-up (imports, numba loading its compiled kernels,
+    where the CLI defers it out of llvmlite's callbacks): exit 130, the one-line
+    message, no traceback, and the analysis not done: no output.
+
+    The moment is counted (the n-th import or file read of the run), not a delay,
+    so it lands before the command's output however busy the machine is.
+    """
+    fire_at = max(1, round(share * start_up_moments))
+    code, stdout, stderr, report = _start_up(fire_at)
+    assert report["fired_before_output"] == [True], report   # sent, before any output
     assert "Traceback" not in stderr
-    # -SIGINT: the signal came after main() had returned, while the interpreter shut down
-    # (the default handler is back then); a shell reports that as 130 as well
-    assert proc.returncode in (0, 130, -signal.SIGINT), stderr
-    if proc.returncode == 130:
-        assert stderr.endswith("interrupted\n"), stderr
-    else:
-        assert "all units stable" in stdout  # it had finished: complete output
-    assert took < 1.5
+    assert "Exception ignored" not in stderr
+    assert code == 130, stderr
+    assert stderr.endswith("interrupted\n"), stderr
+    assert stdout == ""
 
 
 def test_a_reader_that_closes_early_ends_the_command_quietly():
