@@ -412,13 +412,14 @@ def test_a_campaign_that_scores_no_angle_has_no_attitude_figures_and_aligned_tab
     table = re.search(r"<table class='summary' id='summary-table'>(.*?)</table>", html, re.S)
     assert table is not None
     head, body = table.group(1).split("</thead>")
-    assert "peak attitude error" not in head
+    assert "roll/pitch" not in head
+    assert "heading" not in head
     assert "max tilt (deg)" in head
     assert "z (m)" in head
     sub = head.split("<tr>")[-1]
     row = body.split("<tr class='controller'>")[1]
     assert 4 + sub.count("<th>") == row.count("<td")
-    assert "peak attitude error" not in html.split("How to read")[1].split("</p>")[0]
+    assert "roll/pitch error" not in html.split("How to read")[1].split("</p>")[0]
     # the command's summary lines: no attitude quantile to print (its chunks are reused)
     from iadrc.cli import main
 

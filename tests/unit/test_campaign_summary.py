@@ -188,3 +188,39 @@ def test_the_worst_runs_are_listed_worst_first():
     assert [w["run_id"] for w in worst] == [203, 204, 201, 207, 202]
     assert [w["status"] for w in worst] == ["ground_impact", "tilt_limit", "tilt_limit",
                                             "tilt_limit", "ok"]
+
+
+def test_roll_pitch_and_heading_are_two_figures_never_one():
+    """A heading far off (a yaw torque, a heading step) must not swell the roll/pitch figure:
+    the summary, its quantiles and the map keep them apart. By hand on four runs."""
+    import pyarrow as pa
+
+    from iadrc.campaign import CampaignSpec, make_plan
+    from iadrc.campaign.summary import ATTITUDE, HEADING, attitude_peak, map_arrays, summarise
+
+    spec = CampaignSpec.from_dict({
+        "scenarios": ["disturbance-roll-pitch"], "controllers": ["iadrc"], "samples": 1,
+        "grid": {"vehicle.m": {"values": [0.9, 1.1], "relative": True}},
+        "vary": {}})
+    plan = make_plan(spec)
+    n = 4
+    phi = [10.0, 2.0, 5.0, 1.0]
+    theta = [3.0, 20.0, 4.0, 2.0]
+    psi = [300.0, 400.0, 500.0, 600.0]          # hundreds of degrees of heading
+    table = pa.table({
+        "run": np.arange(n), "run_id": np.arange(n), "cell": np.array([0, 0, 1, 1]),
+        "scenario": ["disturbance-roll-pitch"] * n, "controller": ["iadrc"] * n,
+        "preset": [plan.presets[0].name] * n, "status": ["ok"] * n,
+        "stop_time": np.full(n, 50.0), "vehicle.m": np.array([0.9, 0.9, 1.1, 1.1]),
+        "peak_error_phi": phi, "peak_error_theta": theta, "peak_error_psi": psi,
+        "max_tilt_deg": np.full(n, 12.0), "saturated_share": np.zeros(n)})
+    assert list(attitude_peak(table)) == [10.0, 20.0, 5.0, 2.0]
+    assert list(attitude_peak(table, HEADING)) == psi
+    q = summarise(plan, table)["controllers"][f"iadrc:{plan.presets[0].name}"]["quantiles"]
+    assert q[ATTITUDE]["p90"] == pytest.approx(_by_hand([10.0, 20.0, 5.0, 2.0], 0.9))
+    assert q[HEADING]["p90"] == pytest.approx(_by_hand(psi, 0.9))
+    m = next(iter(map_arrays(plan, table).values()))
+    assert m["p90"].tolist() == pytest.approx([_by_hand([10.0, 20.0], 0.9),
+                                               _by_hand([5.0, 2.0], 0.9)])
+    assert m["p90_heading"].tolist() == pytest.approx([_by_hand([300.0, 400.0], 0.9),
+                                                       _by_hand([500.0, 600.0], 0.9)])

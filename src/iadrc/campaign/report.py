@@ -7,7 +7,7 @@
 * ``summary.json``: :func:`iadrc.campaign.summary.summarise`;
 * ``figures/success.png``: the success rate of each controller with its
   Wilson 95 % interval;
-* ``figures/ecdf.png``: the empirical CDF of the peak attitude error over all
+* ``figures/ecdf.png``: the empirical CDF of the peak roll/pitch error over all
   runs, a failed run counting as an infinite error (so each curve ends at its
   success rate, not at 1);
 * ``figures/parameters.png`` (a campaign without a grid that varies
@@ -15,7 +15,7 @@
   eight quantile bins;
 * ``figures/map-success.png`` and ``figures/map-p90.png`` (a campaign with a
   grid): per controller and grid cell, the success rate and the 90th
-  percentile of the peak attitude error (:func:`iadrc.campaign.summary.map_arrays`):
+  percentile of the peak roll/pitch error (:func:`iadrc.campaign.summary.map_arrays`):
   heatmaps for two grid parameters, lines against the parameter for one;
 * ``report.html``: one self-contained page in the style of the study report
   (:mod:`iadrc.report.html`): how to read it, the summary per controller, the
@@ -53,6 +53,7 @@ from .run import campaign_provenance, table_meta
 from .sampling import wilson_interval
 from .summary import (
     ATTITUDE,
+    HEADING,
     N_WORST,
     QUANTILES,
     attitude_peak,
@@ -248,14 +249,14 @@ def success_figure(series: Sequence[Series], ok: np.ndarray) -> Figure:
 
 
 def ecdf_figure(series: Sequence[Series], ok: np.ndarray, att: np.ndarray) -> Figure:
-    """Empirical CDF of the peak attitude error over all runs of each controller.
+    """Empirical CDF of the peak roll/pitch error over all runs of each controller.
 
     Parameters
     ----------
     series : sequence of Series
     ok : ndarray of bool, shape (n_runs,)
     att : ndarray, shape (n_runs,)
-        Peak attitude error of each run, deg
+        Peak roll/pitch error of each run, deg
         (:func:`iadrc.campaign.summary.attitude_peak`).
 
     Returns
@@ -291,7 +292,7 @@ def ecdf_figure(series: Sequence[Series], ok: np.ndarray, att: np.ndarray) -> Fi
         ax.hlines(rate, xs[-1], right, color=s.color, ls=":", lw=1.2)
     ax.set_xlim(left, right)
     ax.set_ylim(-2, 102)
-    ax.set_xlabel("peak attitude error after the first event (deg)")
+    ax.set_xlabel("peak roll/pitch error after the first event (deg)")
     ax.set_ylabel("runs with at most this error (%)")
     ax.grid(True, alpha=0.3, which="both")
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9, frameon=False)
@@ -437,7 +438,7 @@ def _grid_maps(plan: Plan, series: Sequence[Series], arrays: dict[str, np.ndarra
     fig.tight_layout(rect=(0.0, 0.0, 1.0 - 0.9 / fig.get_figwidth(), 1.0))
     cax = fig.add_axes((1.0 - 0.75 / fig.get_figwidth(), 0.15, 0.18 / fig.get_figwidth(), 0.7))
     cb = fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), cax=cax)
-    cb.set_label("success rate (%)" if success else "p90 peak attitude error (deg)", fontsize=9)
+    cb.set_label("success rate (%)" if success else "p90 peak roll/pitch error (deg)", fontsize=9)
     if isinstance(norm, LogNorm):
         ticks = _log_ticks(lo, hi)
         cb.set_ticks(ticks, labels=[f"{t:g}" for t in ticks])
@@ -466,7 +467,7 @@ def _axis_lines(plan: Plan, series: Sequence[Series], maps: dict[str, dict[str, 
         extra: list[Line2D] = []
     else:
         extra = _p90_lines(ax, x, series, maps)
-        ax.set_ylabel("p90 peak attitude error (deg)")
+        ax.set_ylabel("p90 peak roll/pitch error (deg)")
     ax.set_xlabel(_axis_label(a0.name, a0.relative))
     _legend(fig, series, extra)
     fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.35 / fig.get_figheight()))
@@ -509,7 +510,7 @@ def _map_figures(plan: Plan, table: pa.Table, series: Sequence[Series], ok: np.n
                  ) -> list[tuple[str, str, str, Figure]]:
     """``(file, title, caption, figure)`` of the success and p90 maps of a grid campaign.
 
-    ``attitude``: whether the scenarios score an angle (else there is no p90 map).
+    ``attitude``: whether the scenarios score roll or pitch (else there is no p90 map).
     """
     if not maps:
         return []
@@ -530,8 +531,9 @@ def _map_figures(plan: Plan, table: pa.Table, series: Sequence[Series], ok: np.n
          "differ by the grid parameters only)"
          + ("; the band is the Wilson 95 % interval." if len(plan.spec.grid) == 1 else "."),
          figs[0]),
-        ("map-p90.png", "Robustness map: 90th percentile of the peak attitude error",
-         f"Per controller, {how} 90th percentile of the peak attitude error (deg) of each "
+        ("map-p90.png", "Robustness map: 90th percentile of the peak roll/pitch error",
+         f"Per controller, {how} 90th percentile of the peak roll/pitch error (the larger of "
+         "the two, deg; the heading is left out: its error says nothing of staying up) of each "
          "cell, a failed run counting as an infinite error: a cell marked fail (grey, hatched, "
          "or a cross) had more than 10 % of its runs fail.", figs[-1]),
     ]
@@ -571,13 +573,15 @@ def campaign_figures(plan: Plan, table: pa.Table,
     ]
     if on.any():
         some = [replace(s, mask=s.mask[on]) for s in series]
-        out.append(CampaignFigure("ecdf.png", "Peak attitude error: empirical CDF",
-                       "Share of all runs of each controller whose peak attitude error (the "
-                       "largest of the roll, pitch and yaw peak |r − y| after the first event, "
-                       "deg) is at most x; a failed run counts as an infinite error, so a "
+        out.append(CampaignFigure("ecdf.png", "Peak roll/pitch error: empirical CDF",
+                       "Share of all runs of each controller whose peak roll/pitch error (the "
+                       "larger of the roll and pitch peak |r − y| after the first event, deg; "
+                       "the heading is in the summary table) is at most x; a failed run "
+                       "counts as an infinite error, so a "
                        "curve ends at its success rate (dotted), not at 100 %. Higher and "
                        "further left is better."
-                       + ("" if on.all() else " Over the runs whose scenario scores an angle."),
+                       + ("" if on.all() else
+                          " Over the runs whose scenario scores roll or pitch."),
                        figure_png(ecdf_figure(some, ok[on], att[on]))))
     pf = parameter_figure(plan, table, series, ok)
     if pf is not None:
@@ -608,14 +612,16 @@ def _pct(v: float) -> str:
 
 
 #: Headings of the summary table's first metric groups (when the campaign has them).
-_LEAD = {ATTITUDE: "peak attitude error (deg)", "max_tilt_deg": "max tilt (deg)"}
+_LEAD = {ATTITUDE: "peak roll/pitch error (deg)", HEADING: "peak heading error (deg)",
+         "max_tilt_deg": "max tilt (deg)"}
 
 
 def _summary_metrics(summary: dict[str, Any]) -> list[tuple[str, str]]:
     """(metric, heading) of the summary table: attitude, tilt, each channel's peak error."""
     first: dict[str, Any] = next(iter(summary["controllers"].values()), {"quantiles": {}})
     names = list(first["quantiles"])
-    out = [(ATTITUDE, "attitude (deg)"), ("max_tilt_deg", "max tilt (deg)")]
+    out = [(ATTITUDE, "roll/pitch (deg)"), (HEADING, "heading (deg)"),
+           ("max_tilt_deg", "max tilt (deg)")]
     out += [(n, f"{n.removeprefix('peak_error_')} ({channel_unit(n.removeprefix('peak_error_'))})")
             for n in names if n.startswith("peak_error_")]
     return [(n, h) for n, h in out if n in names]
@@ -749,8 +755,10 @@ def _how_to_read(plan: Plan) -> str:
         "not told the sampled values). A run succeeds when it flies to the end inside the "
         "scenario's bounds (status <code>ok</code>); the success rate comes with its Wilson "
         "95 % interval, which is wide when there are few runs. "
-        + ("The error is the peak attitude error: the largest of the roll, pitch and yaw peak "
-           "|r − y| after the first disturbance or parameter change (deg). "
+        + ("The attitude errors are the peak roll/pitch error (the larger of the roll and "
+           "pitch peak |r − y| after the first disturbance or parameter change, deg) and, apart "
+           "from it, the peak heading (yaw) error: a heading can be far off with the vehicle "
+           "safely in the air. "
            if any(c in sc.channels for sc in plan.scenarios for c in ("phi", "theta", "psi"))
            else "The errors are the scored channels' peak |r − y| after the first "
            "disturbance or parameter change. ")

@@ -14,9 +14,13 @@
   the controller flies when it does fly.
 * The worst runs: failed runs first (earliest stop first), then the largest
   tilt; each with its run number and the command that replays it.
+* The attitude in two figures, never one: ``peak_roll_pitch_error_deg`` (the
+  larger peak error of roll and pitch, what keeps a vehicle in the air) and
+  ``peak_heading_error_deg`` (the yaw's, which a heading step or a yaw torque
+  can make hundreds of degrees without any danger to the flight).
 * A map (campaigns with a grid): per controller and cell, the success rate
-  and the 90th percentile of ``peak_attitude_error_deg`` (the largest peak
-  error of the attitude channels), shaped as the grid.
+  and the 90th percentiles of the roll/pitch and of the heading peak error,
+  shaped as the grid.
 """
 
 from __future__ import annotations
@@ -30,16 +34,21 @@ import pyarrow as pa
 from .plan import Plan
 from .sampling import wilson_interval
 
-__all__ = ["ATTITUDE", "QUANTILES", "summarise", "controller_label", "map_arrays", "N_WORST",
-           "attitude_peak", "column", "quantile_with_failures", "scored"]
+__all__ = ["ATTITUDE", "HEADING", "QUANTILES", "summarise", "controller_label", "map_arrays",
+           "N_WORST", "attitude_peak", "column", "quantile_with_failures", "scored"]
 
 #: Quantiles of every metric in the summary.
 QUANTILES = (0.5, 0.9, 0.99)
 #: Worst runs listed per controller.
 N_WORST = 5
-_ANGLES = ("phi", "theta", "psi")
-#: The summary's name of the largest peak attitude error (:func:`attitude_peak`).
-ATTITUDE = "peak_attitude_error_deg"
+#: The channels of each attitude figure: roll and pitch together, the heading alone.
+_TILT_ANGLES = ("phi", "theta")
+_HEADING_ANGLES = ("psi",)
+#: The summary's name of the larger peak error of roll and pitch (:func:`attitude_peak`).
+ATTITUDE = "peak_roll_pitch_error_deg"
+#: The summary's name of the peak heading (yaw) error (:func:`attitude_peak`).
+HEADING = "peak_heading_error_deg"
+_ANGLES = {ATTITUDE: _TILT_ANGLES, HEADING: _HEADING_ANGLES}
 
 
 def controller_label(kind: str, preset: str) -> str:
@@ -52,12 +61,23 @@ def column(table: pa.Table, name: str) -> np.ndarray:
     return table.column(name).to_numpy(zero_copy_only=False)
 
 
-def attitude_peak(table: pa.Table) -> np.ndarray:
-    """Largest peak error of the attitude channels of each run, degrees (shape (n_runs,)).
+def attitude_peak(table: pa.Table, which: str = ATTITUDE) -> np.ndarray:
+    """Largest peak error of roll and pitch (or the heading's) of each run, deg, shape (n_runs,).
 
-    NaN for a run whose scenario scores no attitude channel.
+    Parameters
+    ----------
+    table : pyarrow.Table
+        The run table.
+    which : {ATTITUDE, HEADING}
+        :data:`ATTITUDE`: the larger of the roll and pitch peak errors;
+        :data:`HEADING`: the yaw's.
+
+    Returns
+    -------
+    ndarray, shape (n_runs,)
+        NaN for a run whose scenario scores none of those channels.
     """
-    cols = [column(table, f"peak_error_{c}") for c in _ANGLES
+    cols = [column(table, f"peak_error_{c}") for c in _ANGLES[which]
             if f"peak_error_{c}" in table.column_names]
     if not cols:
         return np.full(table.num_rows, np.nan)
@@ -80,7 +100,8 @@ def scored(plan: Plan, table: pa.Table) -> dict[str, np.ndarray]:
     -------
     dict of str to ndarray of bool, shape (n_runs,)
         Keyed by the metric columns of :func:`iadrc.campaign.plan.metric_names`
-        and ``peak_attitude_error_deg`` (runs whose scenario scores an angle).
+        and :data:`ATTITUDE` / :data:`HEADING` (runs whose scenario scores roll or
+        pitch / the heading).
     """
     scen = column(table, "scenario")
     out: dict[str, np.ndarray] = {}
@@ -88,8 +109,9 @@ def scored(plan: Plan, table: pa.Table) -> dict[str, np.ndarray]:
         ch = name.split("_")[-1] if name.startswith(("peak_error_", "itae_")) else None
         names = [sc.name for sc in plan.scenarios if ch is None or ch in sc.channels]
         out[name] = np.isin(scen, names)
-    att = [sc.name for sc in plan.scenarios if any(c in sc.channels for c in _ANGLES)]
-    out[ATTITUDE] = np.isin(scen, att)
+    for which, angles in _ANGLES.items():
+        att = [sc.name for sc in plan.scenarios if any(c in sc.channels for c in angles)]
+        out[which] = np.isin(scen, att)
     return out
 
 
@@ -169,12 +191,12 @@ def summarise(plan: Plan, table: pa.Table, json_safe: bool = True) -> dict[str, 
     tilt = column(table, "max_tilt_deg")
     runs = column(table, "run")
     ids = column(table, "run_id")
-    att = attitude_peak(table)
     metrics = _metric_columns(table)
     where = scored(plan, table)
     cols = {name: column(table, name) for name in metrics}
-    if where[ATTITUDE].any():
-        cols[ATTITUDE] = att
+    for which in _ANGLES:
+        if where[which].any():
+            cols[which] = attitude_peak(table, which)
     out: dict[str, Any] = {"campaign": plan.spec.name, "runs": int(table.num_rows),
                            "parameters": list(plan.names), "controllers": {}}
     for pr in plan.presets:
@@ -211,11 +233,12 @@ def summarise(plan: Plan, table: pa.Table, json_safe: bool = True) -> dict[str, 
 
 
 def map_arrays(plan: Plan, table: pa.Table) -> dict[str, dict[str, np.ndarray]]:
-    """Per controller label: ``success`` and ``p90`` arrays shaped as the grid.
+    """Per controller label: ``success``, ``p90`` and ``p90_heading`` arrays shaped as the grid.
 
-    ``p90`` is the 90th percentile of ``peak_attitude_error_deg`` over the
-    cell's runs, failures counted as infinite (so ``inf`` where more than 10 %
-    failed). Empty without a grid.
+    ``p90`` is the 90th percentile of :data:`ATTITUDE` (roll and pitch) over
+    the cell's runs, ``p90_heading`` that of :data:`HEADING`, failures counted
+    as infinite (so ``inf`` where more than 10 % failed; NaN where the cell's
+    scenarios score no such channel). Empty without a grid.
     """
     if not plan.spec.grid:
         return {}
@@ -224,20 +247,23 @@ def map_arrays(plan: Plan, table: pa.Table) -> dict[str, dict[str, np.ndarray]]:
     presets = column(table, "preset")
     cell = column(table, "cell")
     ok = column(table, "status") == "ok"
-    att = attitude_peak(table)
-    on = scored(plan, table)[ATTITUDE]
+    where = scored(plan, table)
+    angles = {key: (attitude_peak(table, which), where[which])
+              for key, which in (("p90", ATTITUDE), ("p90_heading", HEADING))}
     out = {}
     for pr in plan.presets:
         for k in plan.spec.controllers:
             m = (kinds == k) & (presets == pr.name)
             succ = np.full(plan.cells.shape[0], np.nan)
-            p90 = np.full(plan.cells.shape[0], np.nan)
+            p90 = {key: np.full(plan.cells.shape[0], np.nan) for key in angles}
             for c in range(plan.cells.shape[0]):
                 mc = m & (cell == c)
                 if mc.any():
                     succ[c] = ok[mc].mean()
-                    mc &= on
-                    p90[c] = quantile_with_failures(att[mc], ok[mc], 0.9) if mc.any() else np.nan
-            out[controller_label(k, pr.name)] = {"success": succ.reshape(shape),
-                                                 "p90": p90.reshape(shape)}
+                for key, (att, on) in angles.items():
+                    mo = mc & on
+                    if mo.any():
+                        p90[key][c] = quantile_with_failures(att[mo], ok[mo], 0.9)
+            out[controller_label(k, pr.name)] = {
+                "success": succ.reshape(shape), **{key: v.reshape(shape) for key, v in p90.items()}}
     return out

@@ -126,7 +126,7 @@ def _with_overrides(spec, args: argparse.Namespace):
 
 
 def _print_summary(res, out: str) -> None:
-    from ..campaign.summary import ATTITUDE, summarise
+    from ..campaign.summary import ATTITUDE, HEADING, summarise
 
     s = summarise(res.plan, res.table)
     print(f"campaign {res.plan.spec.name}: {res.plan.n_runs} runs in {res.plan.n_chunks} chunks "
@@ -135,12 +135,14 @@ def _print_summary(res, out: str) -> None:
         lo, hi = c["wilson95"]
         line = (f"  {label}: ok {c['ok']}/{c['runs']} = {100 * c['success_rate']:.1f} % "
                 f"(95 % {100 * lo:.1f}-{100 * hi:.1f} %)")
-        if ATTITUDE in c["quantiles"]:     # the scenarios score an angle
-            p90 = c["quantiles"][ATTITUDE]["p90"]
-            p90s = "failed" if p90 is None else f"{p90:.3g} deg"
-            p90ok = c["quantiles_ok"][ATTITUDE]["p90"]
-            p90oks = "-" if p90ok is None else f"{p90ok:.3g} deg"
-            line += f"; p90 peak attitude error {p90s} (over the runs that flew: {p90oks})"
+        # roll/pitch and the heading apart: a heading far off says nothing of staying up
+        for key, what in ((ATTITUDE, "roll/pitch"), (HEADING, "heading")):
+            if key in c["quantiles"]:      # the scenarios score such an angle
+                p90 = c["quantiles"][key]["p90"]
+                p90s = "failed" if p90 is None else f"{p90:.3g} deg"
+                p90ok = c["quantiles_ok"][key]["p90"]
+                p90oks = "-" if p90ok is None else f"{p90ok:.3g}"
+                line += f"; p90 peak {what} error {p90s} (flown runs: {p90oks})"
         print(line)
     tables = [f.name for f in res.files if f.stem == "runs"]
     print("wrote " + ", ".join(f"{out}/{n}" for n in [*tables, "summary.json", "report.html"]))
