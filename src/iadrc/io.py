@@ -19,7 +19,12 @@ from typing import IO, Any
 from .errors import config_error
 
 __all__ = ["atomic_write", "atomic_path", "remove_live_temporaries", "packaged_files",
-           "resolve_named_file", "read_toml", "file_stamp", "load_named_file"]
+           "resolve_named_file", "read_toml", "file_stamp", "load_named_file", "MAX_TOML_DEPTH"]
+
+#: Deepest nesting of arrays and tables a TOML input may have (the project's own files
+#: nest 4 deep). Python's parser gives up a few hundred levels down, and deeper
+#: documents (dotted keys nest without limit) cannot be printed or copied.
+MAX_TOML_DEPTH = 64
 
 #: Temporary files of :func:`atomic_path` blocks still open (for a hard exit to remove).
 _LIVE: set[Path] = set()
@@ -176,7 +181,7 @@ def read_toml(path: Any, what: str) -> dict[str, Any]:
     ------
     ConfigError
         Naming ``what``, the file and the reason: missing, a folder, unreadable,
-        not UTF-8 text, or not valid TOML.
+        not UTF-8 text, not valid TOML, or nested deeper than :data:`MAX_TOML_DEPTH`.
     """
     where = str(path)
     if isinstance(path, str):
@@ -189,7 +194,9 @@ def read_toml(path: Any, what: str) -> dict[str, Any]:
     try:
         with path.open("rb") as fh:
             data = fh.read()
-        return tomllib.loads(data.decode("utf-8"))
+        doc = tomllib.loads(data.decode("utf-8"))
+    except RecursionError:
+        doc = None
     except UnicodeDecodeError as exc:
         raise config_error(what, where, f"a UTF-8 text file (byte {exc.start} is not UTF-8: "
                            f"{exc.reason})") from None
@@ -198,3 +205,22 @@ def read_toml(path: Any, what: str) -> dict[str, Any]:
     except OSError as exc:
         raise config_error(what, where, f"a readable {what} file ({exc.strerror or exc})"
                            ) from None
+    if doc is None or _nested_deeper(doc, MAX_TOML_DEPTH):
+        raise config_error(what, where, f"a {what} TOML file nested at most {MAX_TOML_DEPTH} "
+                           "levels deep (arrays and tables)")
+    return doc
+
+
+def _nested_deeper(doc: dict[str, Any], limit: int) -> bool:
+    """Whether arrays and tables nest more than ``limit`` levels below the document.
+
+    Iterative, so that the depth it measures cannot exhaust the stack itself.
+    """
+    stack: list[tuple[Any, int]] = [(doc, 0)]
+    while stack:
+        node, depth = stack.pop()
+        if depth > limit:
+            return True
+        items = node.values() if isinstance(node, dict) else node
+        stack.extend((v, depth + 1) for v in items if isinstance(v, dict | list))
+    return False
