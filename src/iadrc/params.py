@@ -15,7 +15,7 @@ from .io import read_toml
 if TYPE_CHECKING:  # numpy is imported where it is used: `import iadrc` stays light
     import numpy as np
 
-__all__ = ["QuadrotorParams", "PARAM_INDEX", "N_PLANT"]
+__all__ = ["QuadrotorParams", "PARAM_INDEX", "N_PLANT", "INERTIA_TOLERANCE", "check_inertia"]
 
 #: Position of each parameter in the flat plant vector the compiled kernels use.
 PARAM_INDEX: dict[str, int] = {
@@ -45,6 +45,41 @@ _UNITS = {
     "omega_min": "rad/s",
     "omega_max": "rad/s",
 }
+
+#: Relative excess over the triangle inequalities of the principal inertias that is
+#: accepted. A quadrotor is nearly flat (Iz close to Ix + Iy), and published figures
+#: are measured and rounded: RotorPy's Crazyflie has Iz 1 % above Ix + Iy.
+INERTIA_TOLERANCE = 0.02
+
+
+def check_inertia(Ix: float, Iy: float, Iz: float, prefix: str = "") -> None:
+    """Refuse principal inertias that no rigid body has.
+
+    The principal moments of inertia of a rigid body satisfy the triangle
+    inequalities ``Ix <= Iy + Iz``, ``Iy <= Ix + Iz`` and ``Iz <= Ix + Iy``
+    (equality: a flat body); each is checked with :data:`INERTIA_TOLERANCE`.
+
+    Parameters
+    ----------
+    Ix, Iy, Iz : float
+        Positive principal moments of inertia, kg m^2.
+    prefix : str
+        Prefix of the field names in the message (``"body."`` for a vehicle file).
+
+    Raises
+    ------
+    ConfigError
+        Naming the inertia above the sum of the other two, that sum and the rule.
+    """
+    inertia = {"Ix": Ix, "Iy": Iy, "Iz": Iz}
+    for name, value in inertia.items():
+        a, b = (k for k in inertia if k != name)
+        total = inertia[a] + inertia[b]
+        if value > total * (1.0 + INERTIA_TOLERANCE):
+            raise config_error(
+                f"{prefix}{name}", value,
+                f"at most {a} + {b} = {total:.6g} kg m^2 (+{INERTIA_TOLERANCE:.0%} for rounding): "
+                "no rigid body has one principal inertia above the sum of the other two")
 
 
 @dataclass(frozen=True)
@@ -78,7 +113,8 @@ class QuadrotorParams:
     Raises
     ------
     ConfigError
-        If a value is not finite, or a physical value is zero or negative, or
+        If a value is not finite, or a physical value is zero or negative, the
+        inertias are not those of a rigid body (:func:`check_inertia`), or
         ``omega_min >= omega_max``. The message names the field and the value.
     """
 
@@ -107,6 +143,7 @@ class QuadrotorParams:
                     raise config_error(f.name, v, "a rotor speed >= 0 rad/s")
             elif v <= 0:
                 raise config_error(f.name, v, f"a positive number in {_UNITS[f.name]}")
+        check_inertia(self.Ix, self.Iy, self.Iz)
         if self.omega_max is not None and self.omega_max <= self.omega_min:
             raise config_error(
                 "omega_max", self.omega_max, f"a rotor speed above omega_min = {self.omega_min}"

@@ -1,6 +1,7 @@
 """QuadrotorParams: Table A defaults, validation, TOML round trip."""
 
 import math
+import re
 
 import pytest
 
@@ -44,6 +45,22 @@ def test_wrong_type_and_bounds_rejected():
         QuadrotorParams(omega_min=100.0, omega_max=50.0)
     with pytest.raises(ConfigError, match="omega_min"):
         QuadrotorParams(omega_min=-1.0)
+
+
+@pytest.mark.parametrize(("field", "value", "rule"), [
+    ("Iz", 0.05, "at most Ix + Iy = 0.017106 kg m^2"),
+    ("Ix", 0.03, "at most Iy + Iz = 0.023313 kg m^2"),
+])
+def test_inertias_no_rigid_body_has_are_refused(field, value, rule):
+    with pytest.raises(ConfigError, match="^" + re.escape(f"{field} = {value} is invalid: {rule}")):
+        QuadrotorParams(**{field: value})
+
+
+def test_a_plant_file_with_impossible_inertias_names_the_key(tmp_path):
+    path = tmp_path / "plant.toml"
+    path.write_text("[plant]\nIz = 0.05\n")
+    with pytest.raises(ConfigError, match=r"^plant\.Iz = 0\.05 is invalid: at most Ix \+ Iy"):
+        QuadrotorParams.from_toml(path)
 
 
 def test_toml_round_trip(tmp_path):

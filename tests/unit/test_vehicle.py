@@ -284,6 +284,10 @@ BAD_FILES = [
     (("m = 1.0", "m = nan"), "body.m", "nan", "a positive finite number in kg"),
     (("m = 1.0", 'm = "heavy"'), "body.m", "'heavy'", "a positive finite number in kg"),
     (("Iz = 0.02", "Iz = inf"), "body.Iz", "inf", "a positive finite number in kg m^2"),
+    # no rigid body has one principal inertia above the sum of the other two (2 % allowed)
+    (("Iz = 0.02", "Iz = 0.0205"), "body.Iz", "0.0205", "at most Ix + Iy = 0.02 kg m^2"),
+    (("Ix = 0.01", "Ix = 0.04"), "body.Ix", "0.04", "at most Iy + Iz = 0.03 kg m^2"),
+    (("Iy = 0.01", "Iy = 1.0"), "body.Iy", "1.0", "no rigid body has one principal inertia"),
     (("omega_max = 1000.0", "omega_max = 300.0\nomega_min = 400.0"), "rotors.omega_max",
      "300.0", "a rotor speed above omega_min = 400 rad/s"),
     (("omega_max = 1000.0", "omega_max = 400.0\nomega_min = 400.0"), "rotors.omega_max",
@@ -360,3 +364,26 @@ def test_direct_construction_validates_with_the_key_path():
                 tau_down=-1)
     with pytest.raises(ConfigError, match=r"body\.m = True is invalid"):
         Vehicle(m=True, Ix=0.01, Iy=0.01, Iz=0.02, b=1e-5, d=1e-7, l=0.2, omega_max=1000.0)
+
+
+@pytest.mark.parametrize("dims", [(0.3, 0.3, 0.05), (0.1, 0.5, 0.02), (0.2, 0.2, 0.2),
+                                  (0.4, 0.1, 0.0)])
+def test_the_inertias_of_a_real_body_are_accepted(dims):
+    """A solid box a x b x c (c = 0: a flat plate, Iz = Ix + Iy exactly), inertias by formula."""
+    a, b, c = dims
+    m = 1.0
+    ix, iy, iz = m * (b**2 + c**2) / 12, m * (a**2 + c**2) / 12, m * (a**2 + b**2) / 12
+    v = Vehicle(m=m, Ix=ix, Iy=iy, Iz=iz, b=1e-5, d=1e-7, l=0.2, omega_max=2000.0)
+    assert (v.Ix, v.Iy, v.Iz) == (ix, iy, iz)
+
+
+def test_inertias_just_within_the_rounding_tolerance_are_accepted_and_just_beyond_refused():
+    from iadrc.params import INERTIA_TOLERANCE
+
+    kw = {"m": 1.0, "Ix": 0.01, "Iy": 0.01, "b": 1e-5, "d": 1e-7, "l": 0.2, "omega_max": 2000.0}
+    Vehicle(**kw, Iz=0.02 * (1 + INERTIA_TOLERANCE) * (1 - 1e-9))
+    with pytest.raises(ConfigError, match=r"^body\.Iz = .* is invalid: at most Ix \+ Iy = 0\.02"):
+        Vehicle(**kw, Iz=0.02 * (1 + INERTIA_TOLERANCE) * (1 + 1e-9))
+    # RotorPy's Crazyflie, as published, is 1 % above: within the tolerance
+    cf = load_vehicle("crazyflie")
+    assert 1.0 < cf.Iz / (cf.Ix + cf.Iy) < 1.0 + INERTIA_TOLERANCE

@@ -11,8 +11,8 @@ file by path. Schema (SI units throughout)::
 
     [body]
     m = 0.964                    # mass, kg                      (required)
-    Ix = 8.553e-3                # principal inertias, kg m^2    (required)
-    Iy = 8.553e-3
+    Ix = 8.553e-3                # principal inertias, kg m^2    (required; each at
+    Iy = 8.553e-3                #   most the sum of the other two, as in any rigid body)
     Iz = 1.476e-2
     g = 9.81                     # gravity, m/s^2 (default 9.81)
 
@@ -78,7 +78,7 @@ import tomli_w
 from .. import validate
 from ..errors import config_error, in_file
 from ..io import load_named_file, packaged_files, read_toml
-from ..params import QuadrotorParams
+from ..params import QuadrotorParams, check_inertia
 
 __all__ = ["Vehicle", "FRAMES", "load_vehicle", "list_vehicles", "vehicle_names"]
 
@@ -179,7 +179,9 @@ class Vehicle:
     ConfigError
         On any invalid value, naming the key path (``body.m``, ``rotors.omega_max``,
         ...), the value and what is allowed; also when the hover speed is not
-        strictly between ``omega_min`` and ``omega_max``.
+        strictly between ``omega_min`` and ``omega_max``, or when one principal
+        inertia is above the sum of the other two (no rigid body has that:
+        :func:`iadrc.params.check_inertia`).
     """
 
     m: float
@@ -220,6 +222,7 @@ class Vehicle:
         _text("source", self.source)
         if self.frame not in FRAMES:
             raise config_error("frame", self.frame, f"one of {list(FRAMES)}")
+        check_inertia(self.Ix, self.Iy, self.Iz, prefix="body.")
         self._check_speeds()
 
     def _check_speeds(self) -> None:
