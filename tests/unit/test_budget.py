@@ -173,8 +173,21 @@ def test_the_itd_work_of_a_huge_R_is_counted(no_loop):
     ({"references": np.zeros((100, 6))}, "references = 'an array of shape (1, 100, 6)'"),
     ({"references": np.full((101, 6), np.nan)}, "references = 'non-finite entries'"),
     ({"references": lambda t: np.full((t.size, 6), np.inf)}, "references = 'non-finite"),
-    ({"schedule": []}, "schedule = '0 rows'"),
-    ({"params": []}, "params = '0 rows'"),
+    ({"schedule": []}, "schedule = '0 entries' is invalid: at least one entry"),
+    ({"params": []}, "params = '0 entries' is invalid: at least one entry"),
+    # a list of vehicles (or conditions) is named as the argument, with its length
+    ({"x0": np.zeros((3, 12)), "vehicle": ["paper", "paper"]},
+     "vehicle = ['paper', 'paper'] is invalid: 1 entry or a number of entries that divides 3, "
+     "the number of runs of the batch (x0 has 3 rows; run r takes entry r mod 2); 2 given"),
+    ({"x0": np.zeros((2, 12)), "conditions": ["ideal"] * 3},
+     "x0 = '2 rows' is invalid: 1 row or a number of rows that divides 3, the number of runs of "
+     "the batch (conditions has 3 entries; run r takes row r mod 2); 2 given"),
+    ({"x0": np.zeros((2, 12)), "vehicle": ["paper"] * 3, "conditions": ["ideal"] * 3},
+     "x0 = '2 rows' is invalid: 1 row or a number of rows that divides 3, the number of runs of "
+     "the batch (vehicle and conditions has 3 entries"),
+    ({"vehicle": ["paper"] * 2, "conditions": ["ideal"] * 3},
+     "conditions = ['ideal', 'ideal', 'ideal'] is invalid: 1 entry or as many as the vehicles "
+     "(2); 3 given"),
     ({"record_every": 0}, "record_every = 0"),
     ({"record": ("states", "wind")}, "record = 'wind'"),
     ({"duration": math.nan}, "duration = nan"),

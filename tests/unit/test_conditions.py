@@ -230,6 +230,52 @@ def test_stuck_speed_beyond_the_vehicle_is_refused(tmp_path):
     c.check_vehicle(load_vehicle("crazyflie"))  # up to 2500 rad/s
 
 
+def test_events_within_the_run_and_a_delay_shorter_than_it_are_accepted(tmp_path):
+    c = load_conditions(_write(tmp_path, FULL))  # gust at 5 s, faults at 20 and 30 s, delay 2
+    c.check_run(30.0, 0.01)                       # the last fault at the very end still fits
+    c.check_run(30.0, 10.0)                       # 3 periods: a delay of 2 leaves one fresh
+    Conditions(sensors=Sensors.from_dict({"delay": 1000})).check_run(10.01, 0.01)  # 1001 > 1000
+
+
+@pytest.mark.parametrize(("edit", "duration", "T", "message"), [
+    (None, 29.99, 0.01, "c.toml: fault[1].time = 30.0 is invalid: a time within the run, at "
+                        "most its 29.99 s (a fault after the end never happens)"),
+    (("time = 20.0", "time = 40.0"), 35.0, 0.01, "c.toml: fault[0].time = 40.0 is invalid"),
+    (None, 4.99, 0.01, "c.toml: fault[0].time = 20.0 is invalid"),
+    (("[[fault]]", "[[wind.gust]]\nstart = 50.0\nlength = 1.0\namplitude = [1.0, 0.0, 0.0]\n"
+      "[[fault]]"), 40.0, 0.01,
+     "c.toml: wind.gust[1].start = 50.0 is invalid: a time within the run, at most its 40 s "
+     "(a gust after the end never blows)"),
+    (None, 30.0, 15.0, "c.toml: sensors.delay = 2 is invalid: fewer control periods than the "
+                       "run's 2 (T = 15 s, 30 s): the controller would see only the initial state"),
+], ids=["fault-just-after", "fault-after", "first-fault-first", "gust-after",
+        "delay-whole-run"])
+def test_events_after_the_run_and_a_delay_of_the_whole_run_are_refused(
+        tmp_path, edit, duration, T, message):
+    c = load_conditions(_write(tmp_path, _edit(FULL, *edit) if edit else FULL))
+    with pytest.raises(ConfigError) as err:
+        c.check_run(duration, T)
+    assert str(err.value).startswith(message), str(err.value)
+
+
+def test_a_delay_of_a_thousand_periods_in_a_run_of_a_thousand_is_refused():
+    c = Conditions(name="slow", sensors=Sensors.from_dict({"delay": 1000}))
+    with pytest.raises(ConfigError, match=r"^slow: sensors\.delay = 1000 is invalid: fewer control "
+                                          r"periods than the run's 1000 \(T = 0\.01 s, 10 s\)"):
+        c.check_run(10.0, 0.01)
+
+
+def test_simulate_refuses_conditions_that_do_not_fit_the_run():
+    from iadrc.control import build_controller
+    from iadrc.sim import simulate
+
+    late = Conditions(name="late", actuators=Actuators("limited"),
+                      faults=(LossOfEffectiveness(rotor=1, time=5.0, remaining=0.5),))
+    with pytest.raises(ConfigError, match=r"^late: fault\[0\]\.time = 5\.0 is invalid: a time "
+                                          r"within the run, at most its 1 s"):
+        simulate(build_controller("lpid", "paper"), duration=1.0, conditions=late)
+
+
 def test_faults_need_rotors():
     with pytest.raises(ConfigError, match=r"actuators\.model = 'ideal' is invalid: 'limited' or "
                                           r"'motor' when a \[\[fault\]\] is given"):

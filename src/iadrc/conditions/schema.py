@@ -15,7 +15,8 @@ by path. Schema (SI units; positions and winds in the NED earth frame)::
 
     [sensors]
     profile = "ideal"            # "ideal" (default) | "mocap" | "onboard" | "custom"
-    delay = 0                    # whole control periods, 0..1000 (default: the profile's)
+    delay = 0                    # whole control periods, 0..1000 and fewer than the run has
+                                 # (default: the profile's)
     [sensors.noise_std]          # overrides of the profile, per channel or group:
     phi = 0.0052                 #   x y z u v w phi theta psi p q r, or
     rates = 0.02                 #   position velocity attitude rates (3 channels each)
@@ -26,7 +27,7 @@ by path. Schema (SI units; positions and winds in the NED earth frame)::
     [wind]
     steady = [0.0, 0.0, 0.0]     # mean wind, NED m/s (the velocity of the air)
     [[wind.gust]]                # any number: 1 - cos gusts
-    start = 10.0                 # s, >= 0
+    start = 10.0                 # s, >= 0 and within the run
     length = 2.0                 # s, > 0 (a duration)
     amplitude = [0.0, 3.0, 0.0]  # NED m/s, the peak
     [wind.dryden]                # optional: MIL-F-8785C low-altitude turbulence
@@ -38,7 +39,7 @@ by path. Schema (SI units; positions and winds in the NED earth frame)::
     [[fault]]                    # any number, each one of:
     kind = "loss_of_effectiveness"
     rotor = 1                    # 1..4, numbered as eq. (1) (see iadrc.conditions.vehicle)
-    time = 20.0                  # s, >= 0
+    time = 20.0                  # s, >= 0 and within the run
     remaining = 0.5              # fraction of thrust and drag torque left, in (0, 1]
     [[fault]]
     kind = "stuck_rotor"
@@ -89,6 +90,9 @@ Meaning, for the simulator and the other kernels:
 Every value is validated; an error names the file, the key path, the value and
 what is allowed, e.g. ``bad.toml: fault[0].rotor = 5 is invalid: an integer in
 [1, 4]``.
+Against the run they are flown in (:meth:`Conditions.check_run`, by
+:func:`iadrc.sim.simulate`), a fault or gust starting after its end, and a
+sensor delay of as many control periods as it has, are refused too.
 """
 
 from __future__ import annotations
@@ -101,6 +105,7 @@ from typing import Any, ClassVar
 import tomli_w
 
 from .. import validate
+from ..defaults import TIME_TOL
 from ..errors import ConfigError, config_error, in_file
 from ..io import load_named_file, packaged_files, read_toml
 from ..params import QuadrotorParams
@@ -812,6 +817,45 @@ class Conditions:
                     raise config_error(
                         f"fault[{i}].speed", f.speed,
                         f"a rotor speed in [{lo:g}, {hi:g}] rad/s (vehicle '{vehicle.name}')")
+
+    def check_run(self, duration: float, T: float) -> None:
+        """Check what depends on the run: every event within it, a delay shorter than it.
+
+        A fault or gust that starts after the end never acts, and a sensor delay
+        of the whole run or more leaves the controller with the initial state
+        only: the run would report ``ok`` for conditions it never met, so both
+        are refused.
+
+        Parameters
+        ----------
+        duration : float
+            The run, s.
+        T : float
+            Control period, s (the unit of ``sensors.delay``).
+
+        Raises
+        ------
+        ConfigError
+            Naming the file, ``fault[i].time``, ``wind.gust[i].start`` or
+            ``sensors.delay``, the value and the run.
+        """
+        with in_file(self.path, self.name):
+            for i, f in enumerate(self.faults):
+                if f.time > duration + TIME_TOL:
+                    raise config_error(f"fault[{i}].time", f.time,
+                                       f"a time within the run, at most its {duration:g} s (a "
+                                       "fault after the end never happens)")
+            for i, g in enumerate(self.wind.gusts):
+                if g.start > duration + TIME_TOL:
+                    raise config_error(f"wind.gust[{i}].start", g.start,
+                                       f"a time within the run, at most its {duration:g} s (a "
+                                       "gust after the end never blows)")
+            periods = round(duration / T)
+            if self.sensors.delay >= periods:
+                raise config_error("sensors.delay", self.sensors.delay,
+                                   f"fewer control periods than the run's {periods} (T = {T:g} s, "
+                                   f"{duration:g} s): the controller would see only the initial "
+                                   "state")
 
     # -- TOML -------------------------------------------------------------------
     @classmethod

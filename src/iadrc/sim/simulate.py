@@ -260,7 +260,7 @@ def simulate(
     nsub = validate.multiple("T", T, h, "h")
     bounds = bounds or SimBounds()
 
-    world = _world(vehicle, conditions, params, T)
+    world, world_rows = _world(vehicle, conditions, params, duration, T)
     if world is not None:
         plant = np.array(world.plants).reshape(-1, N_PLANT)
         if world.ideal:
@@ -275,9 +275,10 @@ def simulate(
     n_ref_rows = 1 if references is None or callable(references) or np.ndim(references) < 3 \
         else int(np.shape(references)[0])
     cc = _compiled_or_none(controller, T, world)
-    leads = [plant.shape[0], dtabs.shape[0], ptabs.shape[0], x0a.shape[0], n_ref_rows]
+    leads = [world_rows or ("params", plant.shape[0], None), ("schedule", dtabs.shape[0], None),
+             ("x0", x0a.shape[0], None), ("references", n_ref_rows, None)]
     if cc is not None:
-        leads.append(cc.params.shape[0])
+        leads.append(("controller.params", cc.params.shape[0], None))
     n = _batch_size(leads)
 
     flags = _record_flags(record)
@@ -377,23 +378,39 @@ def _compiled_or_none(controller, T: float, world: World | None) -> CompiledCont
     return cc
 
 
-def _batch_size(leads: list[int]) -> int:
-    """The number of runs: the largest row count, which every other must divide."""
-    n = max(leads)
-    names = ["params", "schedule", "schedule", "x0", "references", "controller.params"]
-    for name, m in zip(names, leads, strict=False):
+#: One batch input: its argument's name, its length and the value a message shows
+#: (None: the length).
+_Lead = tuple[str, int, object]
+#: Batch inputs given as arrays (their length is a number of rows; the others are lists).
+_ARRAYS = ("x0", "references", "controller.params")
+
+
+def _batch_size(leads: list[_Lead]) -> int:
+    """The number of runs: the largest length, which every other must divide."""
+    n_name, n, _ = max(leads, key=lambda lead: lead[1])
+    for name, m, shown in leads:
+        unit = "row" if name in _ARRAYS else "entry"
+        units = "rows" if name in _ARRAYS else "entries"
+        value = f"{m} {units}" if shown is None else shown
         if m == 0:
-            raise config_error(name, "0 rows", "at least one row (a batch of at least one run)")
+            raise config_error(name, value, f"at least one {unit} (a batch of at least one run)")
         if n % m:
-            raise config_error(name, f"{m} rows", f"a number of rows that divides {n}, the "
-                               "number of runs of the batch (run r uses row r mod rows)")
+            n_units = "rows" if n_name in _ARRAYS else "entries"
+            raise config_error(name, value, f"1 {unit} or a number of {units} that divides {n}, "
+                               f"the number of runs of the batch ({n_name} has {n} {n_units}; "
+                               f"run r takes {unit} r mod {m}); {m} given")
     return n
 
 
-def _world(vehicle, conditions, params, T: float) -> World | None:
-    """The packed world of ``vehicle`` x ``conditions``, or None when neither is given."""
+def _world(vehicle, conditions, params, duration: float, T: float
+           ) -> tuple[World | None, _Lead | None]:
+    """The packed world of ``vehicle`` x ``conditions`` and its batch input.
+
+    ``(None, None)`` when neither is given. The batch input is named after the
+    argument with more than one entry (``vehicle``, ``conditions`` or both).
+    """
     if vehicle is None and conditions is None:
-        return None
+        return None, None
     if params is not None:
         raise config_error("params", "given with a vehicle or conditions",
                            "either params, or vehicle and conditions (the vehicle holds the plant)")
@@ -402,9 +419,16 @@ def _world(vehicle, conditions, params, T: float) -> World | None:
     cs = [load_conditions(c) for c in _as_list("ideal" if conditions is None else conditions,
                                                (str, Conditions))]
     if len(vs) != len(cs) and 1 not in (len(vs), len(cs)):
-        raise config_error("conditions", f"{len(cs)} entries",
-                           f"1 or as many as the vehicles ({len(vs)})")
-    return pack_world(vs, cs, T)
+        raise config_error("conditions", [c.name for c in cs],
+                           f"1 entry or as many as the vehicles ({len(vs)}); {len(cs)} given")
+    for c in {id(c): c for c in cs}.values():
+        c.check_run(duration, T)
+    if len(cs) > 1:
+        lead: _Lead = ("vehicle and conditions" if len(vs) > 1 else "conditions", len(cs),
+                       [c.name for c in cs])
+    else:
+        lead = ("vehicle", len(vs), [v.name for v in vs])
+    return pack_world(vs, cs, T), lead
 
 
 def _run_ids(run_ids, n: int) -> np.ndarray:
