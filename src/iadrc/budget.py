@@ -21,7 +21,7 @@ import math
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
 
-from .defaults import MAX_MEMORY_GIB, MAX_SUBSTEPS, SUBSTEPS_PER_SECOND
+from .defaults import MAX_MEMORY_GIB, MAX_SUBSTEPS, MAX_TRAJECTORY_ROWS, SUBSTEPS_PER_SECOND
 from .errors import ConfigError
 
 __all__ = ["Limits", "LIMITS", "limits", "check", "current"]
@@ -41,13 +41,17 @@ class Limits:
         :data:`iadrc.defaults.MAX_SUBSTEPS`.
     max_memory_gib : float
         Memory of the arrays a call allocates (recorded series, references), GiB.
+    max_trajectory_rows : float
+        Lines of a trajectory CSV file, counted before it is parsed. Default
+        :data:`iadrc.defaults.MAX_TRAJECTORY_ROWS`.
     """
 
     max_substeps: float = MAX_SUBSTEPS
     max_memory_gib: float = MAX_MEMORY_GIB
+    max_trajectory_rows: float = MAX_TRAJECTORY_ROWS
 
     def __post_init__(self) -> None:
-        for name in ("max_substeps", "max_memory_gib"):
+        for name in ("max_substeps", "max_memory_gib", "max_trajectory_rows"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int | float) or not v > 0 or math.isnan(v):
                 raise ConfigError(f"{name} = {v!r} is invalid: a positive number (inf allowed)")
@@ -63,8 +67,8 @@ def current() -> Limits:
 
 
 @contextlib.contextmanager
-def limits(max_substeps: float | None = None, max_memory_gib: float | None = None
-           ) -> Iterator[Limits]:
+def limits(max_substeps: float | None = None, max_memory_gib: float | None = None,
+           max_trajectory_rows: float | None = None) -> Iterator[Limits]:
     """Change the limits for the duration of a ``with`` block.
 
     Parameters
@@ -73,6 +77,8 @@ def limits(max_substeps: float | None = None, max_memory_gib: float | None = Non
         New sub-step limit (None: unchanged).
     max_memory_gib : float, optional
         New memory limit, GiB (None: unchanged).
+    max_trajectory_rows : float, optional
+        New limit of the lines of a trajectory CSV file (None: unchanged).
 
     Yields
     ------
@@ -80,7 +86,9 @@ def limits(max_substeps: float | None = None, max_memory_gib: float | None = Non
         The limits in force inside the block.
     """
     changes = {k: v for k, v in (("max_substeps", max_substeps),
-                                 ("max_memory_gib", max_memory_gib)) if v is not None}
+                                 ("max_memory_gib", max_memory_gib),
+                                 ("max_trajectory_rows", max_trajectory_rows))
+               if v is not None}
     new = replace(current(), **changes)
     LIMITS.append(new)
     try:

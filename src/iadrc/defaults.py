@@ -23,6 +23,8 @@ __all__ = [
     "MAX_MEMORY_GIB",
     "SUBSTEPS_PER_SECOND",
     "MAX_STEP_SUBSTEPS",
+    "MAX_TRAJECTORY_ROWS",
+    "MAX_COORDINATE",
 ]
 
 #: Control period of the paper's study cases, s (docs/readings.md#study-cases).
@@ -49,3 +51,9 @@ SUBSTEPS_PER_SECOND: Final = 2e7
 #: Largest number of the controller's inner sub-steps (ITD) in one control step of
 #: the per-step API: one compiled call cannot be interrupted (Ctrl-C).
 MAX_STEP_SUBSTEPS: Final = 1e6
+#: Largest number of lines of a trajectory CSV file read without being told
+#: (``--max-trajectory-rows``; counted before the file is parsed, see iadrc.budget).
+MAX_TRAJECTORY_ROWS: Final = 1_000_000
+#: Positions of a trajectory (waypoints, CSV samples, shapes) lie within this many metres
+#: of the origin on each axis (10 km: a quadrotor's flight, far from float round-off).
+MAX_COORDINATE: Final = 1.0e4

@@ -366,6 +366,92 @@ def test_a_csv_that_is_not_utf8_is_refused(tmp_path):
         read_csv(p)
 
 
+def test_a_byte_order_mark_before_the_header_is_ignored(tmp_path):
+    p = tmp_path / "bom.csv"
+    p.write_bytes(b"\xef\xbb\xbft,x,y,z\r\n0,0,0,1\r\n2,4,0,1\r\n")
+    tr = read_csv(p)
+    assert tr.channels == ("x", "y", "z")
+    np.testing.assert_allclose(tr.evaluate(0.5), [[1.0, 0, 1, 0]])  # a straight line
+
+
+def test_a_csv_that_is_not_utf8_names_its_line(tmp_path):
+    p = tmp_path / "bin.csv"
+    p.write_bytes(b"t,x,y,z\n0,0,0,1\n1,\xff,0,1\n")
+    with pytest.raises(ConfigError, match="line 3 is not UTF-8"):
+        read_csv(p)
+
+
+@pytest.mark.parametrize(("col", "value"), [("x", "1e300"), ("y", "-10000.5"), ("z", "2e4")])
+def test_a_position_beyond_the_bound_is_refused_naming_row_and_column(tmp_path, col, value):
+    from iadrc.defaults import MAX_COORDINATE
+
+    assert MAX_COORDINATE == 1e4
+    row = {"t": "1", "x": "0", "y": "0", "z": "1", col: value}
+    text = "t,x,y,z\n0,0,0,1\n" + ",".join(row[c] for c in "txyz") + "\n"
+    with pytest.raises(ConfigError, match=rf"path.csv: row 3, column {col} = '{value}' is "
+                                          r"invalid: a position within \+-10000 m"):
+        read_csv(_write(tmp_path, text))
+    # on the bound is accepted (psi, in degrees, is not a position)
+    ok = "t,x,y,z,psi\n0,0,0,1,0\n1,10000,-10000,10000,1e5\n"
+    assert read_csv(_write(tmp_path, ok)).evaluate(1.0)[0, 0] == 1e4
+
+
+def test_the_lines_of_a_csv_are_counted_before_it_is_parsed(tmp_path, monkeypatch):
+    from iadrc import budget
+    from iadrc.trajectory import series
+
+    # LF, CRLF and CR line ends: 4 lines each
+    for end in (b"\n", b"\r\n", b"\r"):
+        p = tmp_path / "ends.csv"
+        p.write_bytes(end.join([b"t,x,y,z", b"0,0,0,1", b"1,1,0,1", b"2,2,0,1"]))
+        assert series.count_lines(p) == 4
+        assert read_csv(p).t.tolist() == [0.0, 1.0, 2.0]
+    parsed = []
+    real = series._number
+    monkeypatch.setattr(series, "_number", lambda *a: parsed.append(a) or real(*a))
+    p = _write(tmp_path, "t,x,y,z\n" + "".join(f"{i},0,0,1\n" for i in range(9)))
+    assert series.count_lines(p) == 11  # the header, 9 rows, the empty last line
+    with budget.limits(max_trajectory_rows=10), pytest.raises(ConfigError) as exc:
+        read_csv(p)
+    msg = str(exc.value)
+    assert msg.startswith("path.csv: rows = '11 lines' is invalid: a trajectory file of at "
+                          "most 10 lines")
+    assert "--max-trajectory-rows" in msg
+    assert parsed == []  # refused before one value was parsed
+    with budget.limits(max_trajectory_rows=11):
+        assert read_csv(p).t.shape == (9,)
+    assert len(parsed) == 36
+
+
+def test_a_ten_million_row_csv_is_refused_before_it_is_parsed(tmp_path, monkeypatch):
+    """The file of the issue (1e7 rows, ~150 MB): counted in blocks, never parsed."""
+    from iadrc.trajectory import series
+
+    p = tmp_path / "big.csv"
+    with p.open("wb") as f:
+        f.write(b"t,x,y,z,psi\n")
+        block = b"1234.5678,1.25,-2.5,10.125,45.0\n" * 100_000
+        for _ in range(100):
+            f.write(block)
+    assert p.stat().st_size > 140e6
+    monkeypatch.setattr(series, "_parse", lambda *a: pytest.fail("parsed"))
+    with pytest.raises(ConfigError, match=r"big.csv: rows = '10,000,002 lines' is invalid: a "
+                                          r"trajectory file of at most 1,000,000 lines"):
+        read_csv(p)
+
+
+def test_a_line_too_long_is_refused_naming_its_row(tmp_path):
+    from iadrc.trajectory.series import MAX_LINE_CHARS
+
+    text = "t,x,y,z\n0,0,0,1\n" + "1," * MAX_LINE_CHARS + "1\n"
+    with pytest.raises(ConfigError, match=f"path.csv: row 3 = .* a line of at most "
+                                          f"{MAX_LINE_CHARS} characters"):
+        read_csv(_write(tmp_path, text))
+    field = '"' + "1" * 200_000 + '"'  # beyond the csv module's field limit, on one line
+    with pytest.raises(ConfigError, match="path.csv: row 3"):
+        read_csv(_write(tmp_path, "t,x,y,z\n0,0,0,1\n" + field + ",0,0,1\n"))
+
+
 # ---------------------------------------------------------------------------
 # the scenario schema
 # ---------------------------------------------------------------------------

@@ -8,7 +8,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from .. import __version__, budget
-from ..defaults import MAX_MEMORY_GIB, MAX_SUBSTEPS
+from ..defaults import MAX_MEMORY_GIB, MAX_SUBSTEPS, MAX_TRAJECTORY_ROWS
 from ..errors import config_error
 from ..outdir import OutputFolder
 
@@ -28,13 +28,16 @@ def positive_float(text: str) -> float:
 
 
 def add_budget_options(p: argparse.ArgumentParser) -> None:
-    """Add ``--max-substeps`` and ``--max-memory`` (see :mod:`iadrc.budget`)."""
+    """Add ``--max-substeps``, ``--max-memory``, ``--max-trajectory-rows`` (iadrc.budget)."""
     p.add_argument("--max-substeps", type=positive_float, default=None, metavar="N",
                    help="refuse a simulation estimated above N integration sub-steps "
                    f"(default {MAX_SUBSTEPS:g}, about 8 minutes on 2 cores; inf: no limit)")
     p.add_argument("--max-memory", type=positive_float, default=None, metavar="GIB",
                    help="refuse a simulation whose arrays are estimated above GIB GiB "
                    f"(default {MAX_MEMORY_GIB:g})")
+    p.add_argument("--max-trajectory-rows", type=positive_float, default=None, metavar="N",
+                   help="refuse a trajectory CSV file of more than N lines, counted before it "
+                   f"is read (default {MAX_TRAJECTORY_ROWS:,})")
 
 
 def add_world_options(p: argparse.ArgumentParser, conditions: str = "ideal",
@@ -59,9 +62,10 @@ def add_world_options(p: argparse.ArgumentParser, conditions: str = "ideal",
 
 @contextlib.contextmanager
 def budget_limits(args: argparse.Namespace) -> Iterator[budget.Limits]:
-    """The limits of ``--max-substeps`` / ``--max-memory`` in force for a block."""
+    """The limits of ``--max-substeps`` / ``--max-memory`` / ``--max-trajectory-rows``."""
     with budget.limits(getattr(args, "max_substeps", None),
-                       getattr(args, "max_memory", None)) as lim:
+                       getattr(args, "max_memory", None),
+                       getattr(args, "max_trajectory_rows", None)) as lim:
         yield lim
 
 

@@ -10,8 +10,12 @@ and optionally ``psi`` (any order, each once), then one row per sample::
     0.5,0.1,0.0,1.0,2.0
 
 ``t`` in s (strictly increasing, at least 2 rows), ``x, y`` in m, ``z`` the
-altitude in m (positive up), ``psi`` in **degrees** (the unit of every angle
-in a scenario file). Blank lines and lines starting with ``#`` are skipped.
+altitude in m (positive up), each within +-:data:`~iadrc.defaults.MAX_COORDINATE`
+(10 km) of the origin, ``psi`` in **degrees** (the unit of every angle in a
+scenario file). Blank lines and lines starting with ``#`` are skipped; a UTF-8
+byte-order mark at the start is ignored. At most
+:data:`~iadrc.defaults.MAX_TRAJECTORY_ROWS` lines (``--max-trajectory-rows``)
+of at most :data:`MAX_LINE_CHARS` characters.
 
 Interpolation: :class:`scipy.interpolate.CubicSpline` with its default
 ``not-a-knot`` ends (the cubic closest to the data; two rows give a
@@ -26,20 +30,26 @@ from __future__ import annotations
 import csv
 import hashlib
 import math
+from collections.abc import Iterator
 from pathlib import Path
+from typing import TextIO
 
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from .. import budget
+from ..defaults import MAX_COORDINATE
 from ..errors import ConfigError, config_error
 from ..vocab import TRAJECTORY_CHANNELS
 from .base import Trajectory, as_times, check_order
 
-__all__ = ["SampledTrajectory", "read_csv", "CSV_COLUMNS"]
+__all__ = ["SampledTrajectory", "read_csv", "count_lines", "CSV_COLUMNS", "MAX_LINE_CHARS"]
 
 #: The columns of a trajectory file: the time, then the channels (``psi`` optional).
 CSV_COLUMNS = ("t", *TRAJECTORY_CHANNELS)
 _REQUIRED = CSV_COLUMNS[:4]
+#: The longest line of a trajectory file, characters (a row of 5 numbers needs ~130).
+MAX_LINE_CHARS = 4096
 
 
 class SampledTrajectory(Trajectory):
@@ -118,8 +128,26 @@ def _header(name: str, row: list[str]) -> list[str]:
     return cols
 
 
+def count_lines(path: Path) -> int:
+    """Lines of a text file (LF, CRLF or CR ends), read in blocks, never whole.
+
+    An upper bound: a CRLF that straddles two blocks counts twice.
+    """
+    n = 1
+    with path.open("rb") as f:
+        while block := f.read(1 << 20):
+            n += block.count(b"\n") + block.count(b"\r") - block.count(b"\r\n")
+    return n
+
+
 def read_csv(path: str | Path) -> SampledTrajectory:
     """Read a trajectory CSV file (module docstring for the format).
+
+    The file's lines are counted first (a pass over its bytes that holds one
+    block): a file of more lines than the limit
+    (:attr:`iadrc.budget.Limits.max_trajectory_rows`, ``--max-trajectory-rows``)
+    is refused before anything is parsed, and the rest is read line by line
+    into an array of that size.
 
     Parameters
     ----------
@@ -135,40 +163,92 @@ def read_csv(path: str | Path) -> SampledTrajectory:
     ------
     ConfigError
         Naming the file, the row (1 is the header; the line of the file) and
-        the column: no header, an unknown or missing column, a row of the wrong
-        length, a value that is not a finite number, times not strictly
+        the column: more lines than the limit, a line longer than
+        :data:`MAX_LINE_CHARS`, no header, an unknown or missing column, a row
+        of the wrong length, a value that is not a finite number, a position
+        beyond :data:`iadrc.defaults.MAX_COORDINATE`, times not strictly
         increasing, fewer than 2 rows, bytes that are not UTF-8. A missing or
         unreadable file names the file.
     """
     p = Path(path)
     name = p.name
     try:
-        text = p.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise config_error("file", str(p), f"a UTF-8 text file (byte {exc.start} is not "
-                           "UTF-8)") from None
+        n_lines = count_lines(p)
+        lim = budget.current().max_trajectory_rows
+        if n_lines > lim:
+            raise config_error(f"{name}: rows", f"{n_lines:,} lines",
+                               f"a trajectory file of at most {lim:,.0f} lines: use fewer "
+                               "samples, or raise the limit with --max-trajectory-rows N "
+                               "(iadrc.budget.limits(max_trajectory_rows=...) from Python)")
+        with p.open(encoding="utf-8-sig", newline="") as f:
+            return _parse(p, f, n_lines)
+    except UnicodeDecodeError:
+        raise config_error("file", str(p), f"a UTF-8 text file (line {_first_non_utf8(p)} "
+                           "is not UTF-8)") from None
     except OSError as exc:
         raise config_error("file", str(p), f"a readable CSV file ({exc.strerror})") from None
-    rows = [(i + 1, r) for i, r in enumerate(csv.reader(text.splitlines()))
-            if r and any(c.strip() for c in r) and not r[0].lstrip().startswith("#")]
-    if not rows:
-        raise config_error(f"{name}: row 1 (the header)", "", "a header t,x,y,z[,psi]")
-    cols = _header(name, rows[0][1])
-    data = np.empty((len(rows) - 1, len(cols)))
-    for i, (line, r) in enumerate(rows[1:]):
-        if len(r) != len(cols):
-            raise config_error(f"{name}: row {line}", ",".join(r),
-                               f"{len(cols)} comma-separated values ({','.join(cols)})")
-        for j, c in enumerate(r):
-            data[i, j] = _number(f"{name}: row {line}, column {cols[j]}", c)
-    if data.shape[0] < 2:
-        raise config_error(f"{name}: rows", data.shape[0], "at least 2 samples below the header")
+
+
+def _first_non_utf8(p: Path) -> int:
+    """The first line (1-based, LF ends) of ``p`` that is not UTF-8 (0: none)."""
+    with p.open("rb") as f:
+        for i, raw in enumerate(f):
+            try:
+                raw.decode("utf-8")
+            except UnicodeDecodeError:
+                return i + 1
+    return 0  # pragma: no cover - called on a decoding error
+
+
+def _lines(name: str, f: TextIO, at: list[int]) -> Iterator[str]:
+    """The file's lines, numbered in ``at[0]``; one longer than MAX_LINE_CHARS is refused."""
+    for line in iter(lambda: f.readline(MAX_LINE_CHARS + 1), ""):
+        at[0] += 1
+        if len(line.rstrip("\r\n")) > MAX_LINE_CHARS:
+            raise config_error(f"{name}: row {at[0]}", line[:40] + "...",
+                               f"a line of at most {MAX_LINE_CHARS} characters")
+        yield line
+
+
+def _parse(p: Path, f: TextIO, n_lines: int) -> SampledTrajectory:
+    name = p.name
+    at = [0]
+    rows = (r for r in csv.reader(_lines(name, f, at))
+            if r and any(c.strip() for c in r) and not r[0].lstrip().startswith("#"))
+    try:
+        header = next(rows, None)
+        if header is None:
+            raise config_error(f"{name}: row 1 (the header)", "", "a header t,x,y,z[,psi]")
+        cols = _header(name, header)
+        where = [f"{name}: row {{}}, column {c}" for c in cols]
+        bound = [c in ("x", "y", "z") for c in cols]
+        data = np.empty((n_lines, len(cols)))
+        lines = np.empty(n_lines, dtype=np.int64)
+        n = 0
+        for r in rows:
+            if len(r) != len(cols):
+                raise config_error(f"{name}: row {at[0]}", ",".join(r),
+                                   f"{len(cols)} comma-separated values ({','.join(cols)})")
+            for j, c in enumerate(r):
+                v = _number(where[j], at[0], c)
+                if bound[j] and abs(v) > MAX_COORDINATE:
+                    raise config_error(where[j].format(at[0]), c.strip(),
+                                       f"a position within +-{MAX_COORDINATE:g} m of the origin")
+                data[n, j] = v
+            lines[n] = at[0]
+            n += 1
+    except csv.Error as exc:
+        raise config_error(f"{name}: row {at[0]}", "", f"a CSV line ({exc})") from None
+    data = data[:n]
+    if n < 2:
+        raise config_error(f"{name}: rows", n, "at least 2 samples below the header")
     t = data[:, cols.index("t")]
-    for i in range(1, t.shape[0]):
-        if not t[i] > t[i - 1]:
-            raise config_error(f"{name}: row {rows[i + 1][0]}, column t", float(t[i]),
-                               f"a time after the previous row's {t[i - 1]:g} s (strictly "
-                               "increasing)")
+    bad = np.flatnonzero(~(np.diff(t) > 0))
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise config_error(f"{name}: row {lines[i]}, column t", float(t[i]),
+                           f"a time after the previous row's {t[i - 1]:g} s (strictly "
+                           "increasing)")
     chans = [c for c in TRAJECTORY_CHANNELS if c in cols]
     values = np.stack([data[:, cols.index(c)] for c in chans], axis=1)
     if "psi" in chans:
@@ -179,11 +259,11 @@ def read_csv(path: str | Path) -> SampledTrajectory:
         raise ConfigError(f"{name}: {exc}") from None
 
 
-def _number(where: str, text: str) -> float:
+def _number(where: str, line: int, text: str) -> float:
     try:
         v = float(text)
     except ValueError:
-        raise config_error(where, text.strip(), "a finite number") from None
+        raise config_error(where.format(line), text.strip(), "a finite number") from None
     if not math.isfinite(v):
-        raise config_error(where, text.strip(), "a finite number")
+        raise config_error(where.format(line), text.strip(), "a finite number")
     return v
