@@ -396,47 +396,154 @@ def test_a_position_beyond_the_bound_is_refused_naming_row_and_column(tmp_path, 
     assert read_csv(_write(tmp_path, ok)).evaluate(1.0)[0, 0] == 1e4
 
 
+@pytest.mark.parametrize(("data", "lines"), [
+    (b"", 0), (b"a", 1), (b"a\n", 1), (b"a\nb", 2), (b"a\r\nb\r\n", 2), (b"a\rb\r", 2),
+    (b"\n\n\n", 3), (b"a\r\n\r\nb", 3),
+])
+def test_count_lines_counts_lf_crlf_and_cr_ends(data, lines):
+    import io
+
+    from iadrc.trajectory.series import count_lines
+
+    assert count_lines(io.BytesIO(data)) == (lines, len(data), None)
+    assert count_lines(io.BytesIO(data), keep=True)[2] == data
+
+
+def test_count_lines_counts_a_crlf_split_between_two_blocks_once(monkeypatch):
+    import io
+
+    from iadrc.trajectory import series
+
+    monkeypatch.setattr(series, "_BLOCK", 4)
+    data = b"abc\r\nde\r\n\r\r\nf"  # blocks abc\r, \nde\r, \n\r\r\n, f
+    assert len(data.splitlines()) == 5
+    assert series.count_lines(io.BytesIO(data)) == (5, 13, None)
+
+
+def test_count_lines_stops_one_block_past_the_limit(monkeypatch):
+    import io
+
+    from iadrc.trajectory import series
+
+    monkeypatch.setattr(series, "_BLOCK", 100)
+    f = io.BytesIO(b"0,0,0,1\n" * 10_000)
+    assert series.count_lines(f, stop=50) == (62, 500, None)  # 5 blocks of 800
+    assert f.tell() == 500
+    f.seek(0)
+    assert series.count_lines(f, max_bytes=250)[1:] == (300, None)
+    assert f.tell() == 300
+
+
 def test_the_lines_of_a_csv_are_counted_before_it_is_parsed(tmp_path, monkeypatch):
     from iadrc import budget
     from iadrc.trajectory import series
 
-    # LF, CRLF and CR line ends: 4 lines each
+    # LF, CRLF and CR line ends
     for end in (b"\n", b"\r\n", b"\r"):
         p = tmp_path / "ends.csv"
-        p.write_bytes(end.join([b"t,x,y,z", b"0,0,0,1", b"1,1,0,1", b"2,2,0,1"]))
-        assert series.count_lines(p) == 4
+        p.write_bytes(end.join([b"t,x,y,z", b"0,0,0,1", b"1,1,0,1", b"2,2,0,1"]) + end)
         assert read_csv(p).t.tolist() == [0.0, 1.0, 2.0]
     parsed = []
     real = series._number
     monkeypatch.setattr(series, "_number", lambda *a: parsed.append(a) or real(*a))
     p = _write(tmp_path, "t,x,y,z\n" + "".join(f"{i},0,0,1\n" for i in range(9)))
-    assert series.count_lines(p) == 11  # the header, 9 rows, the empty last line
-    with budget.limits(max_trajectory_rows=10), pytest.raises(ConfigError) as exc:
+    with budget.limits(max_trajectory_rows=9), pytest.raises(ConfigError) as exc:
         read_csv(p)
     msg = str(exc.value)
-    assert msg.startswith("path.csv: rows = '11 lines' is invalid: a trajectory file of at "
-                          "most 10 lines")
-    assert "--max-trajectory-rows" in msg
+    assert msg.startswith("path.csv: rows = 'more than 9 lines' is invalid: a trajectory file "
+                          "of at most 9 lines: use fewer samples, or raise the limit with "
+                          "--max-trajectory-rows N"), msg
     assert parsed == []  # refused before one value was parsed
-    with budget.limits(max_trajectory_rows=11):
+    with budget.limits(max_trajectory_rows=10):  # the header and 9 rows
         assert read_csv(p).t.shape == (9,)
     assert len(parsed) == 36
 
 
-def test_a_ten_million_row_csv_is_refused_before_it_is_parsed(tmp_path, monkeypatch):
-    """The file of the issue (1e7 rows, ~150 MB): counted in blocks, never parsed."""
+def test_a_ten_million_row_csv_is_refused_having_read_little_of_it(tmp_path, monkeypatch):
+    """The file of the issue (1e7 rows): counted in blocks up to the limit, never parsed."""
     from iadrc.trajectory import series
 
     p = tmp_path / "big.csv"
     with p.open("wb") as f:
-        f.write(b"t,x,y,z,psi\n")
-        block = b"1234.5678,1.25,-2.5,10.125,45.0\n" * 100_000
+        f.write(b"t,x,y,z\n")
+        block = b"1,0,0,1\n" * 100_000
         for _ in range(100):
             f.write(block)
-    assert p.stat().st_size > 140e6
+    assert p.stat().st_size > 80e6
     monkeypatch.setattr(series, "_parse", lambda *a: pytest.fail("parsed"))
-    with pytest.raises(ConfigError, match=r"big.csv: rows = '10,000,002 lines' is invalid: a "
-                                          r"trajectory file of at most 1,000,000 lines"):
+    reads = []
+    real = series.count_lines
+    monkeypatch.setattr(series, "count_lines",
+                        lambda f, *a, **k: reads.append(real(f, *a, **k)) or reads[-1])
+    with pytest.raises(ConfigError, match=r"^big.csv: rows = 'more than 1,000,000 lines' is "
+                                          r"invalid: a trajectory file of at most 1,000,000 "
+                                          r"lines: .* --max-trajectory-rows N"):
+        read_csv(p)
+    (n, size, kept), = reads
+    assert 1_000_000 < n < 1_200_000
+    assert size < 9.5e6  # about a ninth of the file
+    assert kept is None
+
+
+def test_a_csv_over_the_memory_limit_is_refused_before_it_is_parsed(tmp_path, monkeypatch):
+    from iadrc import budget
+    from iadrc.trajectory import series
+
+    p = _write(tmp_path, "t,x,y,z\n" + "".join(f"{i},0,0,1\n" for i in range(1000)))
+    monkeypatch.setattr(series, "_parse", lambda *a: pytest.fail("parsed"))
+    with budget.limits(max_memory_gib=1e-6), pytest.raises(
+            ConfigError, match=r"^trajectory file path.csv of 1,001 lines needs about 0.000298 "
+                               r"GiB of memory, above the limit of 1e-06 GiB: use fewer samples, "
+                               r"or raise the limit with --max-memory"):
+        read_csv(p)
+
+
+def test_a_csv_from_a_pipe_is_read_once_and_bounded(tmp_path):
+    import os
+    import threading
+
+    from iadrc import budget
+
+    fifo = tmp_path / "pipe.csv"
+    os.mkfifo(fifo)
+
+    def feed(data: bytes) -> None:
+        try:
+            with fifo.open("wb") as f:
+                f.write(data)
+        except BrokenPipeError:
+            pass  # the reader stopped
+
+    w = threading.Thread(target=feed, args=(b"\xef\xbb\xbft,x,y,z\n0,0,0,1\n2,4,0,1\n",))
+    w.start()
+    tr = read_csv(fifo)
+    w.join()
+    np.testing.assert_allclose(tr.evaluate(1.0), [[2.0, 0, 1, 0]])
+    # a stream without line ends is refused at the bytes the line limit allows
+    w = threading.Thread(target=feed, args=(b"0" * 5_000_000,))
+    w.start()
+    with budget.limits(max_trajectory_rows=100), pytest.raises(
+            ConfigError, match=r"^pipe.csv: size = 'more than 409,800 bytes' is invalid: a "
+                               r"trajectory file of at most 409,800 bytes \(a stream read once is "
+                               r"held in memory: see also --max-memory\)"):
+        read_csv(fifo)
+    w.join()
+
+
+def test_a_csv_that_grows_while_it_is_read_is_refused(tmp_path, monkeypatch):
+    from iadrc.trajectory import series
+
+    p = _write(tmp_path, "t,x,y,z\n0,0,0,1\n1,1,0,1\n")
+    real = series.count_lines
+
+    def count_then_grow(f, *a, **k):
+        out = real(f, *a, **k)
+        with p.open("a") as g:
+            g.write("2,2,0,1\n")
+        return out
+
+    monkeypatch.setattr(series, "count_lines", count_then_grow)
+    with pytest.raises(ConfigError, match="does not grow while it is read"):
         read_csv(p)
 
 
@@ -447,9 +554,22 @@ def test_a_line_too_long_is_refused_naming_its_row(tmp_path):
     with pytest.raises(ConfigError, match=f"path.csv: row 3 = .* a line of at most "
                                           f"{MAX_LINE_CHARS} characters"):
         read_csv(_write(tmp_path, text))
-    field = '"' + "1" * 200_000 + '"'  # beyond the csv module's field limit, on one line
-    with pytest.raises(ConfigError, match="path.csv: row 3"):
+    # exactly MAX_LINE_CHARS characters before a CRLF is a line, not too long
+    row = "1," + "0" * (MAX_LINE_CHARS - 6) + ",0,1"
+    assert len(row) == MAX_LINE_CHARS
+    tr = read_csv(_write(tmp_path, "t,x,y,z\r\n0,0,0,1\r\n" + row + "\r\n"))
+    assert tr.t.tolist() == [0.0, 1.0]
+    # a quoted field spanning lines, beyond the csv module's field limit
+    field = '"' + "1\n" * 70_000 + '"'
+    with pytest.raises(ConfigError, match=r"path.csv: row \d+ = '' is invalid: a CSV line "
+                                          r"\(field larger than field limit"):
         read_csv(_write(tmp_path, "t,x,y,z\n0,0,0,1\n" + field + ",0,0,1\n"))
+
+
+def test_a_file_name_with_braces_is_named_as_it_is(tmp_path):
+    p = _write(tmp_path, "t,x,y,z\n0,0,0,1\n1,{0},0,1\n", name="{x}{0}.csv")
+    with pytest.raises(ConfigError, match=r"^\{x\}\{0\}.csv: row 3, column x = '\{0\}'"):
+        read_csv(p)
 
 
 # ---------------------------------------------------------------------------

@@ -29,10 +29,13 @@ from __future__ import annotations
 
 import csv
 import hashlib
+import io
 import math
+import os
+import stat
 from collections.abc import Iterator
 from pathlib import Path
-from typing import TextIO
+from typing import BinaryIO, TextIO
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -43,7 +46,8 @@ from ..errors import ConfigError, config_error
 from ..vocab import TRAJECTORY_CHANNELS
 from .base import Trajectory, as_times, check_order
 
-__all__ = ["SampledTrajectory", "read_csv", "count_lines", "CSV_COLUMNS", "MAX_LINE_CHARS"]
+__all__ = ["SampledTrajectory", "read_csv", "count_lines", "CSV_COLUMNS", "MAX_LINE_CHARS",
+           "BYTES_PER_ROW"]
 
 #: The columns of a trajectory file: the time, then the channels (``psi`` optional).
 CSV_COLUMNS = ("t", *TRAJECTORY_CHANNELS)
@@ -128,36 +132,79 @@ def _header(name: str, row: list[str]) -> list[str]:
     return cols
 
 
-def count_lines(path: Path) -> int:
-    """Lines of a text file (LF, CRLF or CR ends), read in blocks, never whole.
+#: Bytes read at a time while the lines of a trajectory file are counted.
+_BLOCK = 1 << 20
+#: Memory of one line of a trajectory file once parsed, bytes: the samples (5 float64
+#: and the line number) and the spline's coefficients and work arrays (4 x 4 float64 and
+#: about as much again while they are solved), for :func:`iadrc.budget.check`.
+BYTES_PER_ROW = 320
 
-    An upper bound: a CRLF that straddles two blocks counts twice.
+
+def count_lines(f: BinaryIO, stop: float = math.inf, max_bytes: float = math.inf,
+                keep: bool = False) -> tuple[int, int, bytes | None]:
+    """Count the lines of a binary stream in blocks (LF, CRLF or CR ends), from where it is.
+
+    Parameters
+    ----------
+    f : binary file object
+        Read to its end, or until more than ``stop`` lines or ``max_bytes``
+        bytes are seen (so at most one block beyond either).
+    stop : float
+        Stop once more than this many lines are seen.
+    max_bytes : float
+        Stop once more than this many bytes are read.
+    keep : bool
+        Return the bytes read as well (for a stream that cannot be read twice).
+
+    Returns
+    -------
+    n : int
+        The lines (a last line without its end counts; an empty stream has 0),
+        or the count when it stopped.
+    size : int
+        The bytes read.
+    data : bytes or None
+        The bytes read (``keep``), else None.
     """
-    n = 1
-    with path.open("rb") as f:
-        while block := f.read(1 << 20):
-            n += block.count(b"\n") + block.count(b"\r") - block.count(b"\r\n")
-    return n
+    n = size = 0
+    kept: list[bytes] = []
+    last = b""
+    while block := f.read(_BLOCK):
+        n += block.count(b"\n") + block.count(b"\r") - block.count(b"\r\n")
+        if last == b"\r" and block[:1] == b"\n":
+            n -= 1  # a CRLF split between two blocks
+        last = block[-1:]
+        size += len(block)
+        if keep:
+            kept.append(block)
+        if n > stop or size > max_bytes:
+            break
+    else:
+        n += last not in (b"", b"\n", b"\r")
+    return n, size, b"".join(kept) if keep else None
 
 
 def read_csv(path: str | Path) -> SampledTrajectory:
     """Read a trajectory CSV file (module docstring for the format).
 
-    The file's lines are counted first (a pass over its bytes that holds one
-    block): a file of more lines than the limit
+    The file's lines are counted first, in blocks (one held at a time): a
+    file of more lines than the limit
     (:attr:`iadrc.budget.Limits.max_trajectory_rows`, ``--max-trajectory-rows``)
-    is refused before anything is parsed, and the rest is read line by line
-    into an array of that size.
+    or whose samples would need more memory than
+    :attr:`iadrc.budget.Limits.max_memory_gib` is refused before anything is
+    parsed, having read at most one block past the limit; the rest is read
+    line by line into an array of that size. A stream that cannot be read
+    twice (a pipe) is held in memory while it is counted, up to the limit.
 
     Parameters
     ----------
     path : str or Path
-        The file.
+        The CSV file.
 
     Returns
     -------
     SampledTrajectory
-        ``psi`` converted to rad.
+        ``psi`` converted to radians.
 
     Raises
     ------
@@ -167,72 +214,90 @@ def read_csv(path: str | Path) -> SampledTrajectory:
         :data:`MAX_LINE_CHARS`, no header, an unknown or missing column, a row
         of the wrong length, a value that is not a finite number, a position
         beyond :data:`iadrc.defaults.MAX_COORDINATE`, times not strictly
-        increasing, fewer than 2 rows, bytes that are not UTF-8. A missing or
+        increasing, fewer than 2 rows, a line that is not UTF-8. A missing or
         unreadable file names the file.
     """
     p = Path(path)
     name = p.name
+    limits = budget.current()
+    lim = limits.max_trajectory_rows
+    raise_it = ("use fewer samples, or raise the limit with --max-trajectory-rows N "
+                "(iadrc.budget.limits(max_trajectory_rows=...) from Python)")
     try:
-        n_lines = count_lines(p)
-        lim = budget.current().max_trajectory_rows
-        if n_lines > lim:
-            raise config_error(f"{name}: rows", f"{n_lines:,} lines",
-                               f"a trajectory file of at most {lim:,.0f} lines: use fewer "
-                               "samples, or raise the limit with --max-trajectory-rows N "
-                               "(iadrc.budget.limits(max_trajectory_rows=...) from Python)")
-        with p.open(encoding="utf-8-sig", newline="") as f:
-            return _parse(p, f, n_lines)
-    except UnicodeDecodeError:
-        raise config_error("file", str(p), f"a UTF-8 text file (line {_first_non_utf8(p)} "
-                           "is not UTF-8)") from None
+        with p.open("rb") as raw:
+            regular = stat.S_ISREG(os.fstat(raw.fileno()).st_mode)
+            # no file within the limit is larger; a pipe is also held in memory
+            cap = lim * (MAX_LINE_CHARS + 2)
+            if not regular:
+                cap = min(cap, limits.max_memory_gib * 2**30)
+            n_lines, size, data = count_lines(raw, lim, cap, keep=not regular)
+            if n_lines > lim:
+                raise config_error(f"{name}: rows", f"more than {lim:,.0f} lines",
+                                   f"a trajectory file of at most {lim:,.0f} lines: {raise_it}")
+            if size > cap:
+                why = (f"{lim:,.0f} lines of at most {MAX_LINE_CHARS} characters" if regular
+                       else "a stream read once is held in memory: see also --max-memory")
+                raise config_error(f"{name}: size", f"more than {cap:,.0f} bytes",
+                                   f"a trajectory file of at most {cap:,.0f} bytes ({why}): "
+                                   f"{raise_it}")
+            budget.check(f"trajectory file {name} of {n_lines:,} lines",
+                         memory_bytes=n_lines * BYTES_PER_ROW, memory_hint="use fewer samples")
+            if regular:
+                raw.seek(0)
+                src: BinaryIO = raw
+            else:
+                src = io.BytesIO(data or b"")
+            # undecodable bytes become lone surrogates, refused with their line by _lines
+            text = io.TextIOWrapper(src, encoding="utf-8-sig", errors="surrogateescape",
+                                    newline="")
+            try:
+                return _parse(p, text, n_lines)
+            finally:
+                text.detach()
     except OSError as exc:
         raise config_error("file", str(p), f"a readable CSV file ({exc.strerror})") from None
 
 
-def _first_non_utf8(p: Path) -> int:
-    """The first line (1-based, LF ends) of ``p`` that is not UTF-8 (0: none)."""
-    with p.open("rb") as f:
-        for i, raw in enumerate(f):
-            try:
-                raw.decode("utf-8")
-            except UnicodeDecodeError:
-                return i + 1
-    return 0  # pragma: no cover - called on a decoding error
-
-
-def _lines(name: str, f: TextIO, at: list[int]) -> Iterator[str]:
-    """The file's lines, numbered in ``at[0]``; one longer than MAX_LINE_CHARS is refused."""
-    for line in iter(lambda: f.readline(MAX_LINE_CHARS + 1), ""):
+def _lines(p: Path, f: TextIO, at: list[int]) -> Iterator[str]:
+    """The lines of ``f``, numbered in ``at[0]``; one too long or not UTF-8 is refused."""
+    for line in iter(lambda: f.readline(MAX_LINE_CHARS + 2), ""):
         at[0] += 1
         if len(line.rstrip("\r\n")) > MAX_LINE_CHARS:
-            raise config_error(f"{name}: row {at[0]}", line[:40] + "...",
+            raise config_error(f"{p.name}: row {at[0]}", line[:40] + "...",
                                f"a line of at most {MAX_LINE_CHARS} characters")
+        try:
+            line.encode("utf-8")
+        except UnicodeEncodeError:
+            raise config_error("file", str(p), f"a UTF-8 text file (line {at[0]} is not "
+                               "UTF-8)") from None
         yield line
 
 
 def _parse(p: Path, f: TextIO, n_lines: int) -> SampledTrajectory:
+    """The samples of the open file ``f`` of at most ``n_lines`` lines (:func:`read_csv`)."""
     name = p.name
     at = [0]
-    rows = (r for r in csv.reader(_lines(name, f, at))
+    rows = (r for r in csv.reader(_lines(p, f, at))
             if r and any(c.strip() for c in r) and not r[0].lstrip().startswith("#"))
     try:
         header = next(rows, None)
         if header is None:
             raise config_error(f"{name}: row 1 (the header)", "", "a header t,x,y,z[,psi]")
         cols = _header(name, header)
-        where = [f"{name}: row {{}}, column {c}" for c in cols]
         bound = [c in ("x", "y", "z") for c in cols]
-        data = np.empty((n_lines, len(cols)))
-        lines = np.empty(n_lines, dtype=np.int64)
+        data = np.empty((max(n_lines - 1, 0), len(cols)))
+        lines = np.empty(data.shape[0], dtype=np.int64)
         n = 0
         for r in rows:
             if len(r) != len(cols):
                 raise config_error(f"{name}: row {at[0]}", ",".join(r),
                                    f"{len(cols)} comma-separated values ({','.join(cols)})")
+            if n == data.shape[0]:
+                raise config_error("file", str(p), "a file that does not grow while it is read")
             for j, c in enumerate(r):
-                v = _number(where[j], at[0], c)
+                v = _number(name, at[0], cols[j], c)
                 if bound[j] and abs(v) > MAX_COORDINATE:
-                    raise config_error(where[j].format(at[0]), c.strip(),
+                    raise config_error(f"{name}: row {at[0]}, column {cols[j]}", c.strip(),
                                        f"a position within +-{MAX_COORDINATE:g} m of the origin")
                 data[n, j] = v
             lines[n] = at[0]
@@ -259,11 +324,12 @@ def _parse(p: Path, f: TextIO, n_lines: int) -> SampledTrajectory:
         raise ConfigError(f"{name}: {exc}") from None
 
 
-def _number(where: str, line: int, text: str) -> float:
+def _number(name: str, line: int, col: str, text: str) -> float:
     try:
         v = float(text)
     except ValueError:
-        raise config_error(where.format(line), text.strip(), "a finite number") from None
+        raise config_error(f"{name}: row {line}, column {col}", text.strip(),
+                           "a finite number") from None
     if not math.isfinite(v):
-        raise config_error(where.format(line), text.strip(), "a finite number")
+        raise config_error(f"{name}: row {line}, column {col}", text.strip(), "a finite number")
     return v
