@@ -800,3 +800,40 @@ def test_extreme_shapes_are_refused_naming_the_key(shape, message):
     d["trajectory"] = shape
     with pytest.raises(ConfigError, match=re.escape(message)):
         Scenario.from_dict(d, "bad")
+
+
+_CIRCLE = {"type": "circle", "radius": 1.0, "height": 1.0, "period": 10.0}
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ({"centre": [1e300, 0.0]}, "trajectory.centre[0] = 1e+300 is invalid: a shape within "
+                               "+-10000 m of the origin on each axis"),
+    ({"centre": [0.0, -2e4]}, "trajectory.centre[1] = -20000.0 is invalid"),
+    ({"height": 1e300}, "trajectory.height = 1e+300 is invalid: a shape within +-10000 m"),
+    ({"radius": 1e300}, "trajectory.radius = 1e+300 is invalid: a shape within +-10000 m of "
+                        "the origin on each axis (the centre 0, 0 m plus the radius 1e+300 m)"),
+    ({"centre": [0.0, 9999.5]}, "trajectory.radius = 1.0 is invalid"),
+    ({"type": "figure-eight", "size": 1e300, "radius": None}, "trajectory.size = 1e+300"),
+    ({"type": "helix", "climb_rate": 1000.0},
+     "trajectory.climb_rate = 1000.0 is invalid: a shape within +-10000 m of the origin on "
+     "each axis (height 1 m + climb_rate x 20 s of the run = 20001 m)"),
+    ({"type": "helix", "climb_rate": -700.0, "start": 5.0},
+     "(height 1 m + climb_rate x 15 s of the run = -10499 m)"),
+], ids=["centre-x-1e300", "centre-y", "height", "radius", "centre-plus-radius",
+        "figure-eight", "helix-climbs-out", "helix-descends"])
+def test_a_shape_far_from_the_origin_is_refused_naming_the_key(change, message):
+    d = copy.deepcopy(BASE)
+    shape = {**_CIRCLE, **change}
+    d["trajectory"] = {k: v for k, v in shape.items() if v is not None}
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        Scenario.from_dict(d, "bad")
+
+
+@pytest.mark.parametrize("change", [
+    {"centre": [9999.0, -9999.0], "height": 10000.0},
+    {"type": "helix", "climb_rate": -600.0, "start": 5.0},  # down to -8999 m at the end
+], ids=["circle", "helix"])
+def test_a_shape_on_the_bound_is_accepted(change):
+    d = copy.deepcopy(BASE)
+    d["trajectory"] = {**_CIRCLE, **change}
+    assert Scenario.from_dict(d, "ok").cases

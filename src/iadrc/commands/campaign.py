@@ -86,7 +86,8 @@ def _campaign(args: argparse.Namespace) -> int:
     from ..campaign.run import run_campaign
     from ..outdir import safe_name
 
-    spec = _with_overrides(load_campaign(args.target[0]), args)
+    with budget_limits(args):  # loading reads the scenarios' trajectory files
+        spec = _with_overrides(load_campaign(args.target[0]), args)
     # a held-out or comparison campaign gets its own default folder: it never replaces the
     # plain campaign's results
     stem = (spec.name + ("" if args.seed is None else f"-seed{args.seed}")

@@ -26,7 +26,10 @@ in a scenario file)::
     file = "path.csv"           # columns t,x,y,z[,psi]; relative to the scenario file
 
 The trajectory defines x, y, z, and psi when the waypoints have a 4th column,
-the shape a ``psi`` key or the CSV file a ``psi`` column.
+the shape a ``psi`` key or the CSV file a ``psi`` column. Every position of
+it (waypoints, a shape's extent over the run, a CSV file's samples) lies
+within +-:data:`~iadrc.defaults.MAX_COORDINATE` (10 km) of the origin on
+each axis.
 """
 
 from __future__ import annotations
@@ -38,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from .. import validate
-from ..defaults import TIME_TOL
+from ..defaults import MAX_COORDINATE, TIME_TOL
 from ..errors import ConfigError, config_error
 from ..trajectory import (
     METHODS,
@@ -51,7 +54,7 @@ from ..trajectory import (
     waypoint_trajectory,
 )
 
-__all__ = ["parse_trajectory", "TRAJECTORY_TYPES", "MAX_WAYPOINTS"]
+__all__ = ["parse_trajectory", "TRAJECTORY_TYPES", "MAX_WAYPOINTS", "MAX_COORDINATE"]
 
 _SHAPE_OPT = ("period", "peak_speed", "centre", "psi", "start", "ramp_time")
 
@@ -66,8 +69,6 @@ TRAJECTORY_TYPES: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
 
 #: the most waypoints a trajectory may have (the solve takes about 1 ms per waypoint)
 MAX_WAYPOINTS = 10000
-#: waypoint coordinates are within this many metres of the origin
-MAX_COORDINATE = 1.0e4
 #: consecutive waypoints are at least this far apart, m
 MIN_SPACING = 1.0e-3
 #: the longest period of a closed shape, s
@@ -182,6 +183,7 @@ def _shape(where: str, kind: str, spec: dict[str, Any], duration: float) -> Traj
     if kind == "helix":
         climb = validate.real(f"{where}.climb_rate", spec["climb_rate"],
                               "a climb rate in m/s (negative descends)")
+    _check_extent(where, kind, spec, (cx, cy, height), size, climb, duration - start)
     period = _period(where, spec, kind, size, climb)
     if not (math.isfinite(period) and period <= MAX_PERIOD):
         key = "period" if "period" in spec else "peak_speed"
@@ -193,6 +195,35 @@ def _shape(where: str, kind: str, spec: dict[str, Any], duration: float) -> Traj
     cls = FigureEight if kind == "figure-eight" else Circle
     return cls(size, period, centre=(cx, cy), height=height, psi=psi_rad, start=start,
                ramp_time=ramp)
+
+
+def _check_extent(where: str, kind: str, spec: dict[str, Any],
+                  centre: tuple[float, float, float], size: float, climb: float,
+                  flight: float) -> None:
+    """Refuse a shape that leaves +-MAX_COORDINATE on an axis during the run.
+
+    ``centre``: ``cx, cy, height`` (m); ``size``: the radius or the half-length
+    (m); ``flight``: the time it moves, s (a helix climbs all of it).
+    """
+    cx, cy, height = centre
+    size_key = "size" if kind == "figure-eight" else "radius"
+    half = (size, size / 2 if kind == "figure-eight" else size)
+    allowed = f"a shape within +-{MAX_COORDINATE:g} m of the origin on each axis"
+    given = spec.get("centre", [cx, cy])
+    for key, raw, value in (("centre[0]", given[0], cx), ("centre[1]", given[1], cy),
+                            ("height", spec["height"], height)):
+        if abs(value) > MAX_COORDINATE:
+            raise config_error(f"{where}.{key}", raw, allowed)
+    for c, h in zip((cx, cy), half, strict=True):
+        if abs(c) + h > MAX_COORDINATE:
+            raise config_error(f"{where}.{size_key}", spec[size_key],
+                               f"{allowed} (the centre {cx:g}, {cy:g} m plus the "
+                               f"{size_key} {size:g} m)")
+    top = height + climb * flight
+    if abs(top) > MAX_COORDINATE:
+        raise config_error(f"{where}.climb_rate", spec.get("climb_rate"),
+                           f"{allowed} (height {height:g} m + climb_rate x {flight:g} s of "
+                           f"the run = {top:.6g} m)")
 
 
 def _period(where: str, spec: dict[str, Any], kind: str, size: float, climb: float) -> float:
