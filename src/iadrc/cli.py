@@ -7,8 +7,9 @@ Exit codes: 0 success, 1 the command ran but its check failed (e.g. an
 unstable design, a run that diverged), 2 invalid input, 130 interrupted.
 
 No traceback reaches a user: invalid input (:class:`~iadrc.errors.ConfigError`,
-operating-system errors on the files a command was given) is one line on
-stderr and exit 2; Ctrl-C, at any moment (the heavy imports included, which
+operating-system errors on the files a command was given, and a command line
+argparse refuses: an unknown choice, option or command, a missing argument)
+is one line on stderr and exit 2; Ctrl-C, at any moment (the heavy imports included, which
 happen inside :func:`main`), is "interrupted" and exit 130; a closed output
 pipe (``iadrc presets paper | head -1``) ends the command quietly; anything
 else is one line naming the error and how to see the traceback
@@ -25,20 +26,39 @@ import sys
 import threading
 import time
 from types import FrameType
+from typing import NoReturn
 
 from . import __version__
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "Parser"]
 
 
-def build_parser() -> argparse.ArgumentParser:
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line, like every other input error.
+
+    argparse prints the command's whole usage before the error; here the error
+    is ``<prog>: error: <message>; <prog> --help lists the options`` and the
+    exit code 2 (the sub-commands' parsers are of this class too). An
+    unrecognised argument is reported by the sub-command it was given to.
+    """
+
+    #: the sub-commands' parsers by name (set by :func:`build_parser`)
+    commands: dict[str, argparse.ArgumentParser]
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``message`` as one line on stderr and exit 2 (:class:`SystemExit`)."""
+        one_line = " ".join(message.split())
+        self.exit(2, f"{self.prog}: error: {one_line}; {self.prog} --help lists the options\n")
+
+
+def build_parser() -> Parser:
     """The argument parser with every sub-command found in :mod:`iadrc.commands`."""
     import importlib
     import pkgutil
 
     from . import commands
 
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="iadrc",
         description="Improved ADRC for a nonlinear 6-DoF quadrotor: simulate, analyse, "
         "tune and reproduce Ibraheem's study cases.",
@@ -49,6 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
         if info.name.startswith("_"):
             continue
         importlib.import_module(f"{commands.__name__}.{info.name}").register(sub)
+    parser.commands = dict(sub.choices)
     return parser
 
 
@@ -155,7 +176,11 @@ def _main(argv: list[str] | None) -> int:
     name = "iadrc"
     try:
         parser = build_parser()
-        args = parser.parse_args(argv)
+        args, extra = parser.parse_known_args(argv)
+        if extra:
+            command = getattr(args, "command", None)
+            (parser.commands.get(command, parser) if command else parser).error(
+                f"unrecognized arguments: {' '.join(extra)}")
         if not getattr(args, "func", None):
             parser.print_help()
             return 2

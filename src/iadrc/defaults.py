@@ -25,6 +25,7 @@ __all__ = [
     "MAX_STEP_SUBSTEPS",
     "MAX_TRAJECTORY_ROWS",
     "MAX_COORDINATE",
+    "MAX_SENSOR_DELAY_S",
 ]
 
 #: Control period of the paper's study cases, s (docs/readings.md#study-cases).
@@ -57,3 +58,6 @@ MAX_TRAJECTORY_ROWS: Final = 1_000_000
 #: Positions of a trajectory (waypoints, CSV samples, shapes) lie within this many metres
 #: of the origin on each axis (10 km: a quadrotor's flight, far from float round-off).
 MAX_COORDINATE: Final = 1.0e4
+#: Longest sensor delay a run accepts, s (``sensors.delay`` x T): motion capture and
+#: on-board estimates lag 1-50 ms; a second of lag makes every feedback loop here unstable.
+MAX_SENSOR_DELAY_S: Final = 1.0

@@ -233,8 +233,9 @@ def test_stuck_speed_beyond_the_vehicle_is_refused(tmp_path):
 def test_events_within_the_run_and_a_delay_shorter_than_it_are_accepted(tmp_path):
     c = load_conditions(_write(tmp_path, FULL))  # gust at 5 s, faults at 20 and 30 s, delay 2
     c.check_run(30.0, 0.01)                       # the last fault at the very end still fits
-    c.check_run(30.0, 10.0)                       # 3 periods: a delay of 2 leaves one fresh
-    Conditions(sensors=Sensors.from_dict({"delay": 1000})).check_run(10.01, 0.01)  # 1001 > 1000
+    two = Conditions(sensors=Sensors.from_dict({"delay": 2}))
+    two.check_run(1.5, 0.5)                       # 3 periods: a delay of 2 (1 s) leaves one
+    Conditions(sensors=Sensors.from_dict({"delay": 1000})).check_run(1.001, 0.001)  # 1 s, 1001
 
 
 @pytest.mark.parametrize(("edit", "duration", "T", "message"), [
@@ -263,6 +264,27 @@ def test_a_delay_of_a_thousand_periods_in_a_run_of_a_thousand_is_refused():
     with pytest.raises(ConfigError, match=r"^slow: sensors\.delay = 1000 is invalid: fewer control "
                                           r"periods than the run's 1000 \(T = 0\.01 s, 10 s\)"):
         c.check_run(10.0, 0.01)
+
+
+@pytest.mark.parametrize(("delay", "T", "duration", "ok"), [
+    (100, 0.01, 20.0, True), (101, 0.01, 20.0, False), (1000, 0.01, 20.0, False),
+    (1000, 0.001, 20.0, True), (3, 0.5, 20.0, False),
+])
+def test_a_sensor_delay_above_a_second_is_refused(delay, T, duration, ok):
+    """1000 periods at T = 0.01 s in a run of 2000: the controller flies 10 s behind."""
+    from iadrc.defaults import MAX_SENSOR_DELAY_S
+
+    assert MAX_SENSOR_DELAY_S == 1.0
+    c = Conditions(name="slow", sensors=Sensors.from_dict({"delay": delay}))
+    if ok:
+        c.check_run(duration, T)
+        return
+    with pytest.raises(ConfigError) as err:
+        c.check_run(duration, T)
+    assert str(err.value).startswith(
+        f"slow: sensors.delay = {delay} is invalid: a delay of at most 1 s, "
+        f"{round(1 / T)} control periods at T = {T:g} s (this one is {delay * T:g} s: no "
+        "quadrotor's sensors lag that long"), str(err.value)
 
 
 def test_simulate_refuses_conditions_that_do_not_fit_the_run():

@@ -15,8 +15,8 @@ by path. Schema (SI units; positions and winds in the NED earth frame)::
 
     [sensors]
     profile = "ideal"            # "ideal" (default) | "mocap" | "onboard" | "custom"
-    delay = 0                    # whole control periods, 0..1000 and fewer than the run has
-                                 # (default: the profile's)
+    delay = 0                    # whole control periods, 0..1000, fewer than the run has
+                                 # and at most 1 s (default: the profile's)
     [sensors.noise_std]          # overrides of the profile, per channel or group:
     phi = 0.0052                 #   x y z u v w phi theta psi p q r, or
     rates = 0.02                 #   position velocity attitude rates (3 channels each)
@@ -91,8 +91,9 @@ Every value is validated; an error names the file, the key path, the value and
 what is allowed, e.g. ``bad.toml: fault[0].rotor = 5 is invalid: an integer in
 [1, 4]``.
 Against the run they are flown in (:meth:`Conditions.check_run`, by
-:func:`iadrc.sim.simulate`), a fault or gust starting after its end, and a
-sensor delay of as many control periods as it has, are refused too.
+:func:`iadrc.sim.simulate`), a fault or gust starting after its end, a
+sensor delay of as many control periods as it has, and one longer than
+:data:`~iadrc.defaults.MAX_SENSOR_DELAY_S` (1 s), are refused too.
 """
 
 from __future__ import annotations
@@ -105,7 +106,7 @@ from typing import Any, ClassVar
 import tomli_w
 
 from .. import validate
-from ..defaults import TIME_TOL
+from ..defaults import MAX_SENSOR_DELAY_S, TIME_TOL
 from ..errors import ConfigError, config_error, in_file
 from ..io import load_named_file, packaged_files, read_toml
 from ..params import QuadrotorParams
@@ -824,7 +825,9 @@ class Conditions:
         A fault or gust that starts after the end never acts, and a sensor delay
         of the whole run or more leaves the controller with the initial state
         only: the run would report ``ok`` for conditions it never met, so both
-        are refused.
+        are refused, and so is a delay above
+        :data:`~iadrc.defaults.MAX_SENSOR_DELAY_S` (a run that "holds" psi
+        through 10 s of lag reports ``ok`` with an ITAE of 1e9).
 
         Parameters
         ----------
@@ -856,6 +859,13 @@ class Conditions:
                                    f"fewer control periods than the run's {periods} (T = {T:g} s, "
                                    f"{duration:g} s): the controller would see only the initial "
                                    "state")
+            if self.sensors.delay * T > MAX_SENSOR_DELAY_S + TIME_TOL:
+                most = math.floor((MAX_SENSOR_DELAY_S + TIME_TOL) / T)
+                raise config_error("sensors.delay", self.sensors.delay,
+                                   f"a delay of at most {MAX_SENSOR_DELAY_S:g} s, {most} control "
+                                   f"periods at T = {T:g} s (this one is "
+                                   f"{self.sensors.delay * T:g} s: no quadrotor's sensors lag "
+                                   "that long, and no controller here is stable with it)")
 
     # -- TOML -------------------------------------------------------------------
     @classmethod
