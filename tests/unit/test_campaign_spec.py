@@ -224,6 +224,27 @@ def test_a_drawn_value_that_is_not_allowed_is_refused_before_any_run():
         make_plan(spec)
 
 
+@pytest.mark.parametrize(("vary", "message"), [
+    ({"fault.time": {"dist": "uniform", "low": 10.0, "high": 90.0}},
+     r"^realistic.toml: fault\[0\]\.time = \d+\.\d+ is invalid: a time within the run, at most "
+     r"its 50 s .*\(scenario 'disturbance-roll-pitch', sample fault\.time = \d+\.?\d*\)$"),
+    ({"sensors.delay": {"dist": "choice", "values": [1, 150]}},
+     r"^realistic.toml: sensors\.delay = 150 is invalid: a delay of at most 1 s, 100 control "
+     r"periods .*\(scenario 'disturbance-roll-pitch', sample sensors\.delay = 150\)$"),
+], ids=["fault-after-the-run", "delay-above-a-second"])
+def test_a_draw_that_does_not_fit_the_run_is_refused_before_any_run(vary, message):
+    """A drawn fault after the end or a drawn delay of 1.5 s: refused by the plan, not
+    half-way through the campaign by the first chunk that flies it."""
+    spec = CampaignSpec.from_dict({**BASE, "conditions": "realistic", "samples": 16,
+                                   "vary": vary})
+    with pytest.raises(ConfigError, match=message):
+        make_plan(spec)
+    ok = {k: ({**d, "high": 50.0} if "high" in d else {**d, "values": [1, 100]})
+          for k, d in vary.items()}
+    make_plan(CampaignSpec.from_dict({**BASE, "conditions": "realistic", "samples": 16,
+                                      "vary": ok}))
+
+
 def test_packaged_campaigns_load_and_round_trip():
     assert set(campaign_names()) >= {"payload-and-motors", "gusty-day"}
     for name in campaign_names():

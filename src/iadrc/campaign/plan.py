@@ -29,6 +29,7 @@ import numpy as np
 
 from ..conditions import Conditions, Vehicle
 from ..control import build_controller, pack_params
+from ..errors import ConfigError
 from ..metrics import itae, peak_error_after
 from ..presets import Preset
 from ..scenarios import Scenario
@@ -143,7 +144,10 @@ def make_plan(spec: CampaignSpec) -> Plan:
     ------
     ConfigError
         When a drawn value is not allowed (checked for every draw, before any
-        run), naming the parameter and the sample.
+        run), naming the parameter and the sample; also when a draw's
+        conditions do not fit a scenario's run (:meth:`Conditions.check_run`:
+        a fault or gust after its end, a sensor delay too long), naming the
+        scenario.
     """
     random = [(n, d) for n, d in spec.vary.items() if d.random]
     fixed = [(n, d) for n, d in spec.vary.items() if not d.random]
@@ -159,8 +163,16 @@ def make_plan(spec: CampaignSpec) -> Plan:
     plan = Plan(spec, spec.load_vehicle(), spec.load_conditions(), tuple(spec.load_scenarios()),
                 tuple(spec.load_presets()), names, rel, np.ascontiguousarray(draws),
                 np.ascontiguousarray(cells, dtype=np.float64), spec.digest())
+    runs = {sc.name: (sc.duration, sc.T) for sc in plan.scenarios}
     for g in range(plan.n_draws):     # every draw must be a valid vehicle and world
-        plan.world(g)
+        _, c = plan.world(g)
+        for name, (duration, T) in runs.items():  # that fits every run (check_run)
+            try:
+                c.check_run(duration, T)
+            except ConfigError as exc:
+                shown = ", ".join(f"{k} = {x:g}" for k, (x, _) in plan.values(g).items())
+                raise ConfigError(f"{exc} (scenario {name!r}"
+                                  + (f", sample {shown})" if shown else ")")) from None
     return plan
 
 
