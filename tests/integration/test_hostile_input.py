@@ -63,6 +63,11 @@ WEIGHTS: dict[str, Any] = {"opi": {u: {"weight": 0.25, "uabs": 0.2, "usqr": 0.2,
 
 _DELETE = object()
 
+#: the packaged paper vehicle (valid)
+VEHICLE: dict[str, Any] = tomllib.loads(
+    resources.files("iadrc.conditions.vehicles").joinpath("paper.toml").read_text(
+        encoding="utf-8"))
+
 
 def _edit(base: dict[str, Any], path: str, value: Any) -> dict[str, Any]:
     """A deep copy of ``base`` with ``value`` at the dotted ``path`` (``_DELETE`` removes)."""
@@ -262,6 +267,39 @@ FILES: dict[str, str | bytes | Dir] = {
     "mat_is_dir": Dir(**{MANIFEST: '{"files": ["result.mat"]}', "result.mat/keep": "x\n"}),
     "report_is_dir": Dir(**{MANIFEST: '{"files": []}', "report.html/keep": "x\n"}),
     "json_is_dir.json": Dir(),
+    # ---- issue 25: vehicle, conditions and trajectory files -----------------------------
+    "v_iz_above_ix_iy.toml": toml(_edit(VEHICLE, "body.Iz", 0.02)),
+    "c_fault_late.toml": toml({"name": "late", "description": "a fault after the end",
+                               "actuators": {"model": "limited"},
+                               "fault": [{"kind": "loss_of_effectiveness", "rotor": 1,
+                                          "time": 5.0, "remaining": 0.5}]}),
+    "c_gust_late.toml": toml({"name": "late-gust", "description": "a gust after the end",
+                              "wind": {"gust": [{"start": 50.0, "length": 1.0,
+                                                 "amplitude": [1.0, 0.0, 0.0]}]}}),
+    "c_delay_1000.toml": toml({"name": "slow", "description": "1000 periods of delay",
+                               "sensors": {"delay": 1000}}),
+    "camp_fault_late.toml": toml({**CAMPAIGN, "conditions": "realistic", "samples": 8,
+                                  "vary": {"fault.time": {"dist": "uniform", "low": 10.0,
+                                                          "high": 90.0}}}),
+    "s_traj_csv_bom.toml": toml(_edit(SHORT_TRAJ, "trajectory",
+                                      {"type": "csv", "file": "traj_bom.csv"})),
+    "traj_bom.csv": b"\xef\xbb\xbft,x,y,z\r\n0,0,0,1\r\n1,nan,0,1\r\n",
+    "s_traj_csv_long.toml": toml(_edit(SHORT_TRAJ, "trajectory",
+                                       {"type": "csv", "file": "traj_long.csv"})),
+    "traj_long.csv": "t,x,y,z\n" + "".join(f"{i / 10:g},0,0,1\n" for i in range(11)),
+    "s_traj_csv_far.toml": toml(_edit(SHORT_TRAJ, "trajectory",
+                                      {"type": "csv", "file": "traj_far.csv"})),
+    "traj_far.csv": "t,x,y,z\n0,0,0,1\n1,1e300,0,1\n",
+    "s_traj_csv_binary.toml": toml(_edit(SHORT_TRAJ, "trajectory",
+                                         {"type": "csv", "file": "traj_binary.csv"})),
+    "traj_binary.csv": b"t,x,y,z\n0,0,0,1\n1,\xff\xfe,0,1\n",
+    "s_traj_csv_long_line.toml": toml(_edit(SHORT_TRAJ, "trajectory",
+                                            {"type": "csv", "file": "traj_long_line.csv"})),
+    "traj_long_line.csv": "t,x,y,z\n0,0,0,1\n1," + "0" * 100_000 + ",0,1\n",
+    "s_traj_circle_far.toml": toml(_edit(SHORT_TRAJ, "trajectory", {
+        "type": "circle", "radius": 1.0, "height": 1.0, "period": 10.0, "centre": [1e300, 0.0]})),
+    "s_traj_helix_out.toml": toml(_edit(SHORT_TRAJ, "trajectory", {
+        "type": "helix", "radius": 1.0, "height": 1.0, "period": 10.0, "climb_rate": 2e4})),
 }
 
 
@@ -772,6 +810,67 @@ ROWS: list[Row] = [
       "existing file"),
     R("export-out-foreign-folder", "export c --controller iadrc --out @foreign", "--out",
       MANIFEST),
+    # ---- issue 25: vehicle, conditions and trajectory files; argparse in one line -------
+    R("simulate-vehicle-iz-above-ix-iy", SIM + " --vehicle @v_iz_above_ix_iy.toml",
+      "v_iz_above_ix_iy.toml: body.Iz = 0.02", "at most Ix + Iy", "no rigid body",
+      kind="vehicle"),
+    R("vehicles-iz-above-ix-iy", "vehicles @v_iz_above_ix_iy.toml", "body.Iz = 0.02",
+      "no rigid body", kind="vehicle"),
+    R("export-vehicle-iz-above-ix-iy", "export c --controller lpid --vehicle "
+      "@v_iz_above_ix_iy.toml --out @out", "body.Iz = 0.02", "no rigid body", kind="vehicle"),
+    R("simulate-conditions-fault-after-the-run", SIM + " --conditions @c_fault_late.toml",
+      "c_fault_late.toml: fault[0].time = 5.0", "a time within the run, at most its 1 s",
+      kind="conditions"),
+    R("simulate-conditions-gust-after-the-run",
+      "simulate hover --duration 20 --conditions @c_gust_late.toml --out @out",
+      "c_gust_late.toml: wind.gust[0].start = 50.0", "at most its 20 s", kind="conditions"),
+    R("simulate-conditions-delay-of-the-whole-run", SIM + " --conditions @c_delay_1000.toml",
+      "c_delay_1000.toml: sensors.delay = 1000", "fewer control periods than the run's 100",
+      kind="conditions"),
+    R("simulate-conditions-delay-of-10-s",
+      "simulate hover --duration 20 --conditions @c_delay_1000.toml --out @out",
+      "sensors.delay = 1000", "a delay of at most 1 s, 100 control periods at T = 0.01 s",
+      kind="conditions"),
+    R("tune-conditions-delay-of-the-whole-run", TUNE_OUT + " --conditions @c_delay_1000.toml",
+      "sensors.delay = 1000", "fewer control periods", kind="conditions"),
+    R("campaign-drawn-fault-after-the-run", "campaign @camp_fault_late.toml --out @out",
+      "fault[0].time", "at most its 50 s", "scenario 'disturbance-roll-pitch'",
+      "sample fault.time = ", kind="campaign"),
+    R("scenarios-trajectory-csv-bom", "scenarios @s_traj_csv_bom.toml",
+      "traj_bom.csv: row 3, column x = 'nan'", kind="scenario", extra=("traj_bom.csv",)),
+    R("scenarios-trajectory-csv-rows", "scenarios @s_traj_csv_long.toml "
+      "--max-trajectory-rows 10", "trajectory.file: traj_long.csv: rows = 'more than 10 lines'",
+      "--max-trajectory-rows N", kind="scenario", extra=("traj_long.csv",)),
+    R("simulate-trajectory-csv-rows", "simulate @s_traj_csv_long.toml --max-trajectory-rows 5 "
+      "--out @out", "traj_long.csv: rows = 'more than 5 lines'", "--max-trajectory-rows N",
+      kind="scenario", extra=("traj_long.csv",)),
+    R("simulate-trajectory-csv-rows-subprocess", "simulate @s_traj_csv_long.toml "
+      "--max-trajectory-rows 5 --out @out", "more than 5 lines", kind="scenario",
+      extra=("traj_long.csv",), sub=True),
+    R("scenarios-trajectory-csv-memory", "scenarios @s_traj_csv_long.toml --max-memory 1e-9",
+      "trajectory file traj_long.csv of 12 lines", "--max-memory", kind="scenario",
+      extra=("traj_long.csv",)),
+    R("scenarios-max-trajectory-rows-zero", "scenarios @short.toml --max-trajectory-rows 0",
+      "--max-trajectory-rows", "not a positive number"),
+    R("scenarios-trajectory-csv-1e300-m", "scenarios @s_traj_csv_far.toml",
+      "traj_far.csv: row 3, column x = '1e300'", "a position within +-10000 m",
+      kind="scenario", extra=("traj_far.csv",)),
+    R("scenarios-trajectory-csv-not-utf8", "scenarios @s_traj_csv_binary.toml",
+      "traj_binary.csv", "line 3 is not UTF-8", kind="scenario", extra=("traj_binary.csv",)),
+    R("scenarios-trajectory-csv-long-line", "scenarios @s_traj_csv_long_line.toml",
+      "traj_long_line.csv: row 3", "a line of at most 4096 characters", kind="scenario",
+      extra=("traj_long_line.csv",)),
+    R("scenarios-trajectory-circle-1e300-m", "scenarios @s_traj_circle_far.toml",
+      "trajectory.centre[0] = 1e+300", "a shape within +-10000 m", kind="scenario"),
+    R("scenarios-trajectory-helix-climbs-out", "scenarios @s_traj_helix_out.toml",
+      "trajectory.climb_rate = 20000.0", "= 20001 m", kind="scenario"),
+    R("tune-bad-controller", TUNE_OUT.replace("--controller iadrc", "--controller pid"),
+      "iadrc tune: error: argument --controller: invalid choice: 'pid'",
+      "iadrc tune --help lists the options"),
+    R("simulate-bad-controller-subprocess", "simulate hover --controller pid --out @out",
+      "iadrc simulate: error: argument --controller: invalid choice", sub=True),
+    R("presets-unknown-option-names-the-command", "presets --colour",
+      "iadrc presets: error: unrecognized arguments: --colour"),
     # ---- the command line itself -------------------------------------------------------
     R("cli-unknown-command", "fly", "invalid choice"),
     R("cli-unknown-option", "presets --colour", "unrecognized arguments"),
@@ -811,12 +910,33 @@ def test_hostile_input_is_refused(row: Row, tmp_path, monkeypatch, capsys):
     assert _files(tmp_path) == before, "a refused command wrote files"
 
 
+#: words of argparse's own refusals (one line each, :class:`iadrc.cli.Parser`)
+_ARGPARSE = ("invalid choice", "unrecognized arguments", "are required", "invalid float value",
+             "invalid int value", "not a positive number", "not a number")
+
+
+@pytest.mark.parametrize("row", [pytest.param(r, id=r.id) for r in ROWS
+                                 if any(w in " ".join(r.words) for w in _ARGPARSE)])
+def test_a_command_line_argparse_refuses_is_one_line(row: Row, tmp_path, monkeypatch, capsys):
+    """Like every other input error: one line naming the option, no usage block."""
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exc:
+        main(_argv(tmp_path, row.argv, row.extra))
+    err = capsys.readouterr().err
+    assert exc.value.code == 2
+    assert err.count("\n") == 1, err
+    assert "usage:" not in err
+    assert err.startswith(("iadrc: error: ", f"iadrc {row.argv[0]}: error: ")), err
+    assert err.endswith(" --help lists the options\n"), err
+
+
 def test_the_table_covers_every_command_and_file_type():
     commands = {r.argv[0] for r in ROWS}
     assert {"simulate", "reproduce", "stability", "tune", "presets", "scenarios",
             "campaign", "export"} <= commands
     kinds = {r.kind for r in ROWS}
-    assert {"preset", "scenario", "weights", "bounds", "plant", "checkpoint", "campaign"} <= kinds
+    assert {"preset", "scenario", "weights", "bounds", "plant", "checkpoint", "campaign",
+            "vehicle", "conditions"} <= kinds
     assert len(ROWS) >= 60
     assert len({r.id for r in ROWS}) == len(ROWS)
     assert sum(r.subprocess for r in ROWS) >= 3
