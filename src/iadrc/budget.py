@@ -11,7 +11,10 @@ The limits are process-wide settings in the spirit of python-control's
 ``config.defaults``: :data:`LIMITS` holds them, :func:`limits` changes them for
 a block (the command line's ``--max-substeps`` and ``--max-memory`` do this),
 and every entry point (:func:`iadrc.sim.simulate`, :func:`iadrc.study.run_study`,
-the tuner, the stability check) calls :func:`check`.
+the tuner, the stability check) calls :func:`check`. A third limit bounds an
+input of unbounded size: the lines of a trajectory CSV file
+(``--max-trajectory-rows``), counted before the file is parsed
+(:func:`iadrc.trajectory.read_csv`).
 """
 
 from __future__ import annotations
