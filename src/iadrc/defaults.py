@@ -24,6 +24,9 @@ __all__ = [
     "MAX_MEMORY_GIB",
     "SUBSTEPS_PER_SECOND",
     "MAX_STEP_SUBSTEPS",
+    "MAX_TRAJECTORY_ROWS",
+    "MAX_COORDINATE",
+    "MAX_SENSOR_DELAY_S",
 ]
 
 #: Control period of the paper's study cases, s (docs/readings.md#study-cases).
@@ -53,3 +56,12 @@ MAX_STEP_SUBSTEPS: Final = 1e6
 #: The vehicle of ``--vehicle`` when none is named, and the one a preset's gains were
 #: made for when its ``[meta]`` does not say (the paper's airframe, Table A).
 VEHICLE: Final = "paper"
+#: Largest number of lines of a trajectory CSV file read without being told
+#: (``--max-trajectory-rows``; counted before the file is parsed, see iadrc.budget).
+MAX_TRAJECTORY_ROWS: Final = 1_000_000
+#: Positions of a trajectory (waypoints, CSV samples, shapes) lie within this many metres
+#: of the origin on each axis (10 km: a quadrotor's flight, far from float round-off).
+MAX_COORDINATE: Final = 1.0e4
+#: Longest sensor delay a run accepts, s (``sensors.delay`` x T): motion capture and
+#: on-board estimates lag 1-50 ms; a second of lag makes every feedback loop here unstable.
+MAX_SENSOR_DELAY_S: Final = 1.0
