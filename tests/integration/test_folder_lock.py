@@ -21,8 +21,8 @@ import pytest
 import tomli_w
 
 import iadrc.campaign.run as campaign_run
-import iadrc.commands.reproduce as reproduce_cmd
 import iadrc.commands.simulate as simulate_cmd
+import iadrc.report as report_pkg
 from iadrc import cli
 from iadrc.cli import main
 from iadrc.outdir import LOCK, MANIFEST, OutputFolder
@@ -108,7 +108,8 @@ def no_work(monkeypatch) -> list[str]:
 
     monkeypatch.setattr(simulate_cmd, "_demo", record("simulate"))
     monkeypatch.setattr(simulate_cmd, "_scenario", record("simulate"))
-    monkeypatch.setattr(reproduce_cmd, "reproduce", record("reproduce"))
+    # the command imports the report stack when it runs: replaced where it is taken from
+    monkeypatch.setattr(report_pkg, "reproduce", record("reproduce"))
     monkeypatch.setattr(campaign_run, "run_campaign", record("campaign"))
     return calls
 

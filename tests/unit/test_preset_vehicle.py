@@ -60,8 +60,16 @@ def test_a_preset_flown_on_another_vehicle_warns_naming_both_and_the_way_out() -
     assert "'robust'" in text
     assert "'paper'" in text
     assert "'hummingbird'" in text
-    assert "iadrc tune --vehicle hummingbird" in text
+    assert "iadrc tune --preset with this --vehicle" in text
     assert '[meta] vehicle = "hummingbird"' in text
+
+
+def test_the_warning_quotes_names_it_takes_from_files() -> None:
+    d = _paper_dict()
+    d["meta"]["name"] = "x\n#error x"
+    with pytest.warns(VehicleMismatchWarning) as rec:
+        build_controller("iadrc", Preset.from_dict(d), vehicle="hummingbird")
+    assert "\n" not in str(rec[0].message)
 
 
 def test_no_warning_on_the_vehicle_it_was_made_for_or_without_a_vehicle() -> None:

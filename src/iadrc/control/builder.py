@@ -33,6 +33,7 @@ low-pass (and, with ``itd_start = "output"``, the ITD) from its own measurement.
 
 from __future__ import annotations
 
+import json
 import math
 import warnings
 from collections.abc import Mapping
@@ -461,8 +462,8 @@ def warn_other_vehicle(preset: Preset, vehicle: str) -> None:
     warnings.warn(
         f"preset {preset.name!r} holds gains made for the vehicle {preset.vehicle!r}, flown "
         f"here on {vehicle!r}: they may ring or crash on it; tune them for it (iadrc tune "
-        f"--vehicle {vehicle} --conditions realistic --preset {preset.name} ...), or, if they "
-        f"were made for it, say so in the preset ([meta] vehicle = \"{vehicle}\")",
+        f"--preset with this --vehicle and --conditions), or, if they were made for it, say "
+        f"so in the preset ([meta] vehicle = {json.dumps(vehicle)})",
         VehicleMismatchWarning, stacklevel=3)
 
 
