@@ -179,13 +179,17 @@ def test_forward_euler_xy_observer_beyond_its_limit_is_refused():
     bad = adrc_preset(**{"options.observer": "euler", "position.x": fast})
     with pytest.raises(ConfigError, match=r"position\.x\.omega_o"):
         pack_params("lpid", bad, T=T, position_loop=True)
-    # the same row written directly: NaN commands (reported as nonfinite_command)
+    # the same row written directly: the step's arithmetic overflows; the per-step API
+    # refuses it (no command to hold before the first good step) and keeps its state
     row = pack_params("lpid", ok, T=T, position_loop=True)
     row[L.POS_OFF + L.X_WO] = 250.0
     step = make_controller("lpid", ok, T=T, position_loop=True)
     step.params[:] = row
-    cmd = step.step(np.zeros(12), np.zeros(6))
-    assert np.isnan(cmd).all()
+    step.reset()
+    before = step.state.copy()
+    with pytest.raises(ValueError, match="non-finite step"):
+        step.step(np.zeros(12), np.zeros(6))
+    assert np.array_equal(step.state, before, equal_nan=True)
 
 
 def test_position_loop_dataclass_refuses_a_mismatched_axis():
