@@ -10,6 +10,12 @@ payload is sent to the workers once. ``fn`` must be a pure function of its
 arguments for the two to agree, which is what makes a chunk the same on a
 worker as here.
 
+A scheduler address is checked before anything is sent (:func:`cluster`):
+its form, then, within a stated time-out (:data:`CONNECT_TIMEOUT_S`), a TCP
+connection and Dask's handshake, so a wrong address, a closed port or a peer
+that is not a Dask scheduler is a :class:`~iadrc.errors.ConfigError` in
+seconds, not a wait without end.
+
 Ctrl-C: locally the running chunk is abandoned (its result is never handed
 on); on a cluster the pending tasks are cancelled. Either way
 :class:`KeyboardInterrupt` propagates after the chunks already done were handed on.
@@ -17,18 +23,65 @@ on); on a cluster the pending tasks are cancelled. Either way
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
+import re
+import socket
+import threading
+import time
 import uuid
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 from ._jitcache import code_stamp
 from .errors import config_error
 
-__all__ = ["run_chunks"]
+__all__ = ["CONNECT_TIMEOUT_S", "cluster", "run_chunks", "scheduler_address"]
+
+#: How long connecting to a scheduler may take before it is refused, s
+#: (``--connect-timeout``): a Dask scheduler answers in milliseconds on a network.
+CONNECT_TIMEOUT_S = 5.0
+
+#: What a scheduler address may be: Dask's TCP transport, host and port.
+ADDRESS_FORMS = ("tcp://HOST:PORT or HOST:PORT (a Dask scheduler's TCP address, e.g. "
+                 "tcp://10.0.0.1:8786; for TLS or another transport, pass a "
+                 "distributed.Client to run_campaign from Python)")
+
+# a host name (RFC 1123 labels), an IPv4 address, or an IPv6 address in brackets
+_ADDRESS = re.compile(r"(?:tcp://)?(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9](?:[A-Za-z0-9.-]*"
+                      r"[A-Za-z0-9])?):(?P<port>[0-9]{1,5})")
+
+
+def scheduler_address(address: Any, field: str = "scheduler") -> str:
+    """The scheduler address in Dask's form, ``tcp://HOST:PORT``; checked, not contacted.
+
+    Parameters
+    ----------
+    address : str
+        ``tcp://HOST:PORT`` or ``HOST:PORT`` (Dask's default transport);
+        HOST a name, an IPv4 address or an IPv6 address in brackets, PORT 1 to 65535.
+    field : str
+        The option or key that gave it, for the message.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    ConfigError
+        Naming ``field``: anything else (no port, another scheme such as
+        ``http://``, ``tls://``, ``inproc://`` or ``ucx://``, an empty string).
+    """
+    m = _ADDRESS.fullmatch(address) if isinstance(address, str) else None
+    if m is None or not 1 <= int(m["port"]) <= 65535:
+        raise config_error(field, address, ADDRESS_FORMS)
+    return f"tcp://{m['host']}:{int(m['port'])}"
 
 
 def run_chunks(fn: Callable[[Any, int], Any], payload: Any, chunks: Sequence[int],
-               on_done: Callable[[int, Any], None], scheduler: str | Any | None = None) -> str:
+               on_done: Callable[[int, Any], None], scheduler: str | Any | None = None,
+               connect_timeout: float = CONNECT_TIMEOUT_S) -> str:
     """Run ``fn(payload, c)`` for every chunk ``c``; ``on_done(c, result)`` as each finishes.
 
     Parameters
@@ -45,7 +98,9 @@ def run_chunks(fn: Callable[[Any, int], Any], payload: Any, chunks: Sequence[int
         (locally: in the order given).
     scheduler : str, distributed.Client or None
         None: run here. A string: the address of a Dask scheduler
-        (``tcp://host:8786``) to connect to. A client: use it.
+        (:func:`scheduler_address`) to connect to. A client: use it.
+    connect_timeout : float
+        Seconds connecting to ``scheduler`` may take (:func:`cluster`).
 
     Returns
     -------
@@ -55,35 +110,160 @@ def run_chunks(fn: Callable[[Any, int], Any], payload: Any, chunks: Sequence[int
     Raises
     ------
     ConfigError
-        When the ``distributed`` package is missing, the scheduler cannot be
-        reached, or a worker cannot import iadrc or runs other code of it
-        (checked when the chunks are sent; a worker that joins later is not).
+        As :func:`cluster`.
+    """
+    with cluster(scheduler, connect_timeout) as client:
+        if client is None:
+            for c in chunks:
+                on_done(c, fn(payload, c))
+            return "local"
+        return _on_cluster(client, fn, payload, chunks, on_done)
+
+
+@contextlib.contextmanager
+def cluster(scheduler: str | Any | None, timeout: float = CONNECT_TIMEOUT_S,
+            field: str = "scheduler") -> Iterator[Any]:
+    """A checked Dask client for the ``with`` block (None for None: run here).
+
+    A string is parsed (:func:`scheduler_address`), then contacted: a TCP
+    connection within ``timeout`` seconds, then a Dask handshake and the
+    scheduler's identity within what is left of them; the client made for it
+    is closed at the end of the block. A client is used as it is. Either
+    way every worker must run this iadrc's code (:func:`_check_workers`).
+
+    Parameters
+    ----------
+    scheduler : str, distributed.Client or None
+    timeout : float
+        Seconds, > 0.
+    field : str
+        The option or key that gave the address, for the messages.
+
+    Yields
+    ------
+    distributed.Client or None
+
+    Raises
+    ------
+    ConfigError
+        Naming ``field``: a malformed address, the ``distributed`` package
+        missing, nothing answering at the address within ``timeout`` (refused,
+        unreachable, unknown host), a peer that is not a Dask scheduler (an
+        HTTP server, a listener that never answers, one that answers
+        garbage, a Dask worker), or workers without this iadrc.
     """
     if scheduler is None:
-        for c in chunks:
-            on_done(c, fn(payload, c))
-        return "local"
-    client, own = _client(scheduler)
-    try:
-        return _on_cluster(client, fn, payload, chunks, on_done)
-    finally:
-        if own:
-            client.close()
-
-
-def _client(scheduler: str | Any) -> tuple[Any, bool]:
+        yield None
+        return
     if not isinstance(scheduler, str):
-        return scheduler, False
+        _check_workers(scheduler)
+        yield scheduler
+        return
+    client = _connect(scheduler_address(scheduler, field), float(timeout), field)
+    try:
+        _check_workers(client)
+        yield client
+    finally:
+        client.close()
+
+
+def _connect(address: str, timeout: float, field: str) -> Any:
+    """A client of the Dask scheduler at ``address`` (checked), or a ConfigError."""
     try:
         from distributed import Client
     except ImportError:
-        raise config_error("scheduler", scheduler, "an address used with the 'dask' extra "
+        raise config_error(field, address, "an address used with the 'dask' extra "
                            "installed (pip install 'iadrc[dask]')") from None
+    deadline = time.monotonic() + timeout
+    _reach(address, deadline, timeout, field)
+    _identify(address, deadline, field)
     try:
-        return Client(scheduler, timeout="10s"), True
+        return Client(address, timeout=max(deadline - time.monotonic(), 0.5))
     except (OSError, TimeoutError) as exc:
-        raise config_error("scheduler", scheduler,
-                           f"the address of a running Dask scheduler ({exc})") from None
+        raise config_error(field, address, f"a Dask scheduler that answers within "
+                           f"{timeout:g} s (see --connect-timeout; {_reason(exc)})") from None
+
+
+def _reason(exc: BaseException) -> str:
+    """The innermost cause of an exception, in a few words."""
+    while exc.__cause__ is not None:
+        exc = exc.__cause__
+    text = str(exc).strip()
+    return type(exc).__name__ + (f": {text}" if text else "")
+
+
+def _reach(address: str, deadline: float, timeout: float, field: str) -> None:
+    """A TCP connection to ``address`` before ``deadline``, or a ConfigError.
+
+    A refused connection is tried again until then: a scheduler being started
+    is not listening yet.
+    """
+    host, _, port = address.removeprefix("tcp://").rpartition(":")
+    host = host.strip("[]")
+    while True:
+        left = deadline - time.monotonic()
+        try:
+            socket.create_connection((host, int(port)), timeout=max(left, 0.01)).close()
+            return
+        except socket.gaierror as exc:
+            raise config_error(field, address, f"the address of a running Dask scheduler "
+                               f"(the host {host!r} is unknown: {exc.strerror})") from None
+        except OSError as exc:
+            if deadline - time.monotonic() <= 0.1:
+                raise config_error(field, address, f"the address of a running Dask scheduler "
+                                   f"(no connection within {timeout:g} s: {_reason(exc)}; "
+                                   "see --connect-timeout)") from None
+            time.sleep(0.1)
+
+
+async def _identity(address: str, timeout: float) -> Any:
+    """The peer's answer to Dask's handshake and an ``identity`` request."""
+    from distributed.comm import connect
+
+    comm = await connect(address, timeout=timeout)
+    try:
+        await comm.write({"op": "identity", "reply": True})
+        return await comm.read()
+    finally:
+        comm.abort()
+
+
+def _identify(address: str, deadline: float, field: str) -> None:
+    """Refuse a peer at ``address`` that does not answer as a Dask scheduler before ``deadline``.
+
+    Runs in a thread of its own with its own event loop (the caller may be
+    inside one, as in a notebook); a daemon thread, so one left waiting on a
+    silent peer never delays the end of the process.
+    """
+    left = max(deadline - time.monotonic(), 0.05)
+    out: dict[str, Any] = {}
+
+    def ask() -> None:
+        try:
+            out["reply"] = asyncio.run(asyncio.wait_for(_identity(address, left), left))
+        except BaseException as exc:    # MemoryError too: garbage read as a frame length
+            out["error"] = exc
+
+    worker = threading.Thread(target=ask, name="iadrc-scheduler-probe", daemon=True)
+    worker.start()
+    worker.join(left + 1.0)
+    reply = out.get("reply")
+    if isinstance(reply, dict) and reply.get("type") == "Scheduler":
+        return
+    if "error" in out:
+        exc = out["error"]
+        why = (f"no Dask answer within {left:.3g} s; see --connect-timeout"
+               if isinstance(exc, TimeoutError)
+               else "its reply does not decode as Dask's protocol"
+               if isinstance(exc, MemoryError) else _reason(exc))
+    elif "reply" not in out:
+        why = f"no Dask answer within {left:.3g} s; see --connect-timeout"
+    elif isinstance(reply, dict) and isinstance(reply.get("type"), str):
+        why = f"it is a Dask {reply['type']}, not the scheduler"
+    else:
+        why = f"it answered {str(reply)[:60]!r}"
+    raise config_error(field, address, f"the address of a Dask scheduler, but what listens "
+                       f"there is not a Dask scheduler ({why})")
 
 
 def _worker_version() -> str:
@@ -112,7 +292,6 @@ def _on_cluster(client: Any, fn: Callable[[Any, int], Any], payload: Any,
                 chunks: Sequence[int], on_done: Callable[[int, Any], None]) -> str:
     from distributed import as_completed
 
-    _check_workers(client)
     shared = client.scatter(payload, broadcast=True)
     # keys unique to this call: on a shared scheduler another client's (or a later call's)
     # task must never be taken for one of these

@@ -42,7 +42,8 @@ from ..conditions import Conditions, Gust, LossOfEffectiveness, StuckRotor, Vehi
 from ..errors import ConfigError, config_error
 from ..vocab import STATE_NAMES
 
-__all__ = ["PARAMETERS", "NEW_GUST", "NEW_FAULT", "apply_values", "check_parameter"]
+__all__ = ["PARAMETERS", "NEW_GUST", "NEW_FAULT", "DrawError", "apply_values",
+           "check_parameter"]
 
 _VEHICLE_FIELDS = ("m", "Ix", "Iy", "Iz", "b", "d", "l", "omega_min", "omega_max", "tau_up",
                    "tau_down", "motor_noise_std")
@@ -194,6 +195,47 @@ def _faults(c: Conditions, values: Mapping[str, tuple[float, bool]]) -> Conditio
     return replace(c, faults=tuple(faults))
 
 
+class DrawError(ConfigError):
+    """A sampled value that makes no valid vehicle or conditions.
+
+    Parameters
+    ----------
+    message : str
+        The whole message (the internal field's error, then the sample).
+    parameter : str or None
+        The parameter that is refused by itself (applied alone to the nominal
+        vehicle and conditions), or None when only the combination is (a
+        payload the motors cannot lift).
+    value : float
+        Its value (NaN for a combination).
+    reason : str
+        Why, as the vehicle or conditions put it.
+    """
+
+    def __init__(self, message: str, parameter: str | None, value: float, reason: str) -> None:
+        super().__init__(message)
+        self.parameter = parameter
+        self.value = value
+        self.reason = reason
+
+
+def _apply(vehicle: Vehicle, conditions: Conditions,
+           values: Mapping[str, tuple[float, bool]]) -> tuple[Vehicle, Conditions]:
+    groups: dict[str, dict[str, tuple[float, bool]]] = {}
+    for name, xv in values.items():
+        groups.setdefault(name.split(".", 1)[0], {})[name] = xv
+    v = _vehicle(vehicle, groups["vehicle"]) if "vehicle" in groups else vehicle
+    c = conditions
+    if "sensors" in groups:
+        c = _sensors(c, groups["sensors"])
+    if "wind" in groups:
+        c = _wind(c, groups["wind"])
+    if "fault" in groups:
+        c = _faults(c, groups["fault"])
+    c.check_vehicle(v)
+    return v, c
+
+
 def apply_values(vehicle: Vehicle, conditions: Conditions,
                  values: Mapping[str, tuple[float, bool]]) -> tuple[Vehicle, Conditions]:
     """The vehicle and conditions of one sample.
@@ -212,24 +254,23 @@ def apply_values(vehicle: Vehicle, conditions: Conditions,
 
     Raises
     ------
-    ConfigError
+    DrawError
         When a value is not allowed (a negative mass, a thrust-to-weight ratio
-        at or below 1, a fractional delay, ...), naming the parameter.
+        at or below 1, a fractional delay, ...), naming the parameter refused
+        by itself when there is one.
     """
-    groups: dict[str, dict[str, tuple[float, bool]]] = {}
-    for name, xv in values.items():
-        groups.setdefault(name.split(".", 1)[0], {})[name] = xv
     try:
-        v = _vehicle(vehicle, groups["vehicle"]) if "vehicle" in groups else vehicle
-        c = conditions
-        if "sensors" in groups:
-            c = _sensors(c, groups["sensors"])
-        if "wind" in groups:
-            c = _wind(c, groups["wind"])
-        if "fault" in groups:
-            c = _faults(c, groups["fault"])
-        c.check_vehicle(v)
+        return _apply(vehicle, conditions, values)
     except ConfigError as exc:
-        shown = ", ".join(f"{k} = {x:g}" for k, (x, _) in values.items())
-        raise ConfigError(f"{exc} (sample {shown})") from None
-    return v, c
+        reason = str(exc)
+    # which value is at fault: the first refused alone (only on this path, so the cost of
+    # trying each is paid by a refused sample only)
+    culprit: tuple[str | None, float] = (None, math.nan)
+    for name, xv in values.items():
+        try:
+            _apply(vehicle, conditions, {name: xv})
+        except ConfigError as exc:
+            culprit, reason = (name, xv[0]), str(exc)
+            break
+    shown = ", ".join(f"{k} = {x:g}" for k, (x, _) in values.items())
+    raise DrawError(f"{reason} (sample {shown})", culprit[0], culprit[1], reason) from None

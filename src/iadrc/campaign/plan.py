@@ -21,26 +21,36 @@ Metrics of a run (one row; angles in degrees, lengths in m):
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import re
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..conditions import Conditions, Vehicle
 from ..control import build_controller, pack_params
+from ..errors import ConfigError, config_error
 from ..metrics import itae, peak_error_after
 from ..presets import Preset
+from ..progress import ProgressBar
 from ..scenarios import Scenario
 from ..sim import simulate
 from ..sim.rng import derive_seed
 from ..sim.signals import output, reference, to_display
 from ..vocab import STATE_INDEX, STATUS_NAMES
-from .params import apply_values
+from .params import DrawError, apply_values
 from .sampling import draw_unit
 from .spec import CampaignSpec
 
-__all__ = ["Plan", "make_plan", "run_chunk", "metric_names"]
+__all__ = ["Plan", "make_plan", "run_chunk", "metric_names", "run_columns", "ID_COLUMNS",
+           "PLAN_PROGRESS_DRAWS"]
+
+#: The first columns of the run table: which run it is, and who flew it where.
+ID_COLUMNS = ("run", "cell", "draw", "scenario", "case", "preset", "controller", "run_id")
+#: A plan of this many draws or more shows a progress bar while its draws are checked.
+PLAN_PROGRESS_DRAWS = 10_000
 
 
 @dataclass(frozen=True)
@@ -136,14 +146,25 @@ class Plan:
         return derive_seed(self.spec.seed, "campaign-run", g % self.spec.samples, scenario, case)
 
 
-def make_plan(spec: CampaignSpec) -> Plan:
+def make_plan(spec: CampaignSpec, progress: bool = False, check: bool = True) -> Plan:
     """Resolve a campaign and draw its samples (all of them, from its seed).
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+    progress : bool
+        A progress bar on stderr while the draws are checked, for a campaign
+        of :data:`PLAN_PROGRESS_DRAWS` draws or more (about 0.15 ms a draw).
+    check : bool
+        Check that every draw makes a valid vehicle and conditions (False: a
+        campaign that already ran, as a replay's).
 
     Raises
     ------
     ConfigError
         When a drawn value is not allowed (checked for every draw, before any
-        run), naming the parameter and the sample.
+        run), naming the campaign file, the ``[vary]`` or ``[grid]`` key, the
+        draw and its runs.
     """
     random = [(n, d) for n, d in spec.vary.items() if d.random]
     fixed = [(n, d) for n, d in spec.vary.items() if not d.random]
@@ -159,9 +180,61 @@ def make_plan(spec: CampaignSpec) -> Plan:
     plan = Plan(spec, spec.load_vehicle(), spec.load_conditions(), tuple(spec.load_scenarios()),
                 tuple(spec.load_presets()), names, rel, np.ascontiguousarray(draws),
                 np.ascontiguousarray(cells, dtype=np.float64), spec.digest())
-    for g in range(plan.n_draws):     # every draw must be a valid vehicle and world
-        plan.world(g)
+    if check:
+        _check_draws(plan, progress)
     return plan
+
+
+def _check_draws(plan: Plan, progress: bool) -> None:
+    """Every draw must be a valid vehicle and world; a bar for a large plan."""
+    n = plan.n_draws
+    bar = ProgressBar(n, label=f"planning {plan.spec.name}", unit="draw",
+                      enabled=progress and n >= PLAN_PROGRESS_DRAWS)
+    step = max(1, n // 100)
+    try:
+        for g in range(n):
+            try:
+                plan.world(g)
+            except DrawError as exc:
+                raise _draw_error(plan, g, exc) from None
+            if (g + 1) % step == 0:
+                bar.advance(g + 1, "every draw's vehicle and conditions checked")
+    finally:
+        bar.close()
+
+
+def _draw_error(plan: Plan, g: int, exc: DrawError) -> ConfigError:
+    """The error of draw ``g`` in the user's words: file, key, draw, runs.
+
+    When the drawn value is refused as the quantity it sets (a negative
+    ``vehicle.m``), only what is allowed is kept of the vehicle's message, not
+    the vehicle file's key (``body.m``); when it makes another quantity
+    invalid (a mass the motors cannot lift), that one is named as a result.
+    """
+    spec = plan.spec
+    rpd = plan.runs_per_draw
+    cell, j = divmod(g, spec.samples)
+    runs = f"run {g * rpd}" if rpd == 1 else f"runs {g * rpd}..{(g + 1) * rpd - 1}"
+    where = f"draw {j}" + (f" of grid cell {cell}" if spec.grid else "") + f", {runs}"
+    file = Path(spec.path).name if spec.path else spec.name
+    if exc.parameter is None:       # only the combination of the values is refused
+        return ConfigError(f"{file}: {exc} in {where}")
+    grid = {a.name for a in spec.grid}
+    key = ("grid." if exc.parameter in grid else "vary.") + exc.parameter
+    relative = plan.relative[plan.names.index(exc.parameter)]
+    m = _INVALID.fullmatch(exc.reason)
+    leaf = exc.parameter.rsplit(".", 1)[-1]
+    if m is not None and m["field"].rsplit(".", 1)[-1].split("[")[0].startswith(leaf):
+        allowed = m["allowed"]          # the quantity itself: body.m is vehicle.m
+    else:
+        allowed = f"a value that makes a valid vehicle and conditions (with it, {exc.reason})"
+    scale = "; the value times the nominal one" if relative else ""
+    return ConfigError(f"{file}: " + str(config_error(
+        key, exc.value, f"{allowed} (drawn in {where}{scale})")))
+
+
+_INVALID = re.compile(r"(?P<field>[\w.\[\]]+) = (?P<value>.*?) is invalid: (?P<allowed>.*)",
+                      re.DOTALL)
 
 
 def metric_names(scenarios: tuple[Scenario, ...] | list[Scenario]) -> list[str]:
@@ -171,6 +244,18 @@ def metric_names(scenarios: tuple[Scenario, ...] | list[Scenario]) -> list[str]:
         chans += [c for c in sc.channels if c not in chans]
     names = [f"peak_error_{c}" for c in chans] + [f"itae_{c}" for c in chans]
     return names + ["max_tilt_deg", "saturated_share"]
+
+
+def run_columns(names: Sequence[str], scenarios: Sequence[Scenario]) -> list[str]:
+    """The columns of a campaign's run table, in order (:func:`run_chunk`'s).
+
+    Parameters
+    ----------
+    names : sequence of str
+        The varied parameters (:attr:`Plan.names`).
+    scenarios : sequence of Scenario
+    """
+    return [*ID_COLUMNS, *names, "status", "stop_time", *metric_names(list(scenarios))]
 
 
 def _metrics(res: Any, sc: Scenario, rows: np.ndarray, cases: np.ndarray,

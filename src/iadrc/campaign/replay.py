@@ -16,14 +16,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
 
 from .._jitcache import code_stamp
-from ..errors import config_error
+from ..errors import ConfigError, config_error
 from ..io import read_toml
 from ..outdir import MANIFEST
 from ..sim import SimResult
 from ..vocab import STATUS_NAMES
-from .plan import Plan, _fly, _metrics, make_plan, metric_names
+from .plan import Plan, _fly, _metrics, make_plan, metric_names, run_columns
 from .run import SPEC_FILE, read_table, stored_provenance
 from .spec import CampaignSpec
 
@@ -80,8 +81,14 @@ def load_folder(folder: str | Path) -> tuple[Plan, Any]:
         raise config_error("DIR", str(root), f"the output folder of a finished campaign (with "
                            f"{SPEC_FILE} and runs.parquet or runs.csv)")
     spec = CampaignSpec.from_dict(read_toml(spec_path, "campaign"), path=str(spec_path))
-    plan = make_plan(spec)
-    table = read_table(table_path)
+    # its draws were checked when it ran (the digest below says it is that campaign); the
+    # replayed run's own draw is built again when it flies
+    plan = make_plan(spec, check=False)
+    try:
+        table = read_table(table_path)
+    except (OSError, ValueError, pa.ArrowException) as exc:
+        raise _bad_table(table_path, f"does not read as a {_FORMATS[table_path.suffix]} "
+                         f"table ({type(exc).__name__}: {str(exc).strip()[:200]})") from None
     meta = stored_provenance(root, table)
     if not meta:
         raise config_error("DIR", str(root), "the output folder of a finished campaign whose "
@@ -96,7 +103,51 @@ def load_folder(folder: str | Path) -> tuple[Plan, Any]:
         raise config_error("DIR", str(root), "a campaign whose files are unchanged since it ran "
                            "(its vehicle, conditions, scenarios or presets now differ, or the "
                            "order of its [vary] or [grid] entries)")
+    _check_table(table_path, plan, table)
     return plan, table
+
+
+_FORMATS = {".parquet": "Parquet", ".csv": "CSV"}
+
+
+def _bad_table(path: Path, what: str) -> ConfigError:
+    return config_error("DIR", str(path.parent), f"the output folder of a finished campaign, "
+                        f"but its run table {str(path)!r} {what}")
+
+
+def _check_table(path: Path, plan: Plan, table: Any) -> None:
+    """The run table holds the campaign's runs, in order, with the columns it writes.
+
+    Raises
+    ------
+    ConfigError
+        Naming the file: a missing column, a number column of text (or with
+        empty cells), a row dropped or added, runs out of order.
+    """
+    cols = run_columns(plan.names, plan.scenarios)
+    missing = [c for c in cols if c not in table.column_names]
+    if missing:
+        raise _bad_table(path, f"has no column {', '.join(map(repr, missing))} (a campaign "
+                         f"writes {', '.join(cols)})")
+    for c in ("run", "cell", "draw", "run_id", *plan.names, "stop_time",
+              *metric_names(plan.scenarios)):
+        col = table.column(c)
+        integer = c in ("run", "cell", "draw", "run_id")
+        ok = pa.types.is_integer(col.type) or (not integer and pa.types.is_floating(col.type))
+        if not ok or col.null_count:
+            what = "empty cells" if ok else f"values of type {col.type}"
+            raise _bad_table(path, f"has {what} in column {c!r} (a campaign writes "
+                             f"{'integers' if integer else 'numbers'} there)")
+    if not pa.types.is_string(table.column("status").type):
+        raise _bad_table(path, "has a column 'status' that is not text")
+    if table.num_rows != plan.n_runs:
+        raise _bad_table(path, f"has {table.num_rows:,} rows, not the campaign's {plan.n_runs:,} "
+                         "runs (a row was dropped or added since it ran)")
+    runs = table.column("run").to_numpy()
+    wrong = np.flatnonzero(runs != np.arange(plan.n_runs))
+    if wrong.size:
+        raise _bad_table(path, f"has runs out of order (row {int(wrong[0])} holds run "
+                         f"{int(runs[wrong[0]])}; a campaign writes run r in row r)")
 
 
 def _same(a: Any, b: Any) -> bool:
@@ -133,9 +184,7 @@ def replay(folder: str | Path, run: int) -> Replay:
     job = jobs[off]
     _, sc, preset, kind, ci = job
     res = _fly(plan, sc, [job], range(g, g + 1), [plan.world(g)], record=True)
-    runs = table.column("run").to_numpy()
-    idx = int(np.flatnonzero(runs == run)[0])
-    stored = {c: table.column(c)[idx].as_py() for c in table.column_names}
+    stored = {c: table.column(c)[run].as_py() for c in table.column_names}   # row r is run r
     mets = {m: np.full(1, np.nan) for m in metric_names(plan.scenarios)}
     _metrics(res, sc, np.zeros(1, dtype=np.int64), np.array([ci]), mets)
     now: dict[str, Any] = {"status": STATUS_NAMES[int(res.status[0])],

@@ -23,9 +23,10 @@ ran, see :func:`iadrc.campaign.plan.run_chunk`).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -38,15 +39,17 @@ import tomli_w
 
 from .. import __version__, budget
 from .._jitcache import code_stamp
+from ..errors import config_error, in_file
+from ..executor import CONNECT_TIMEOUT_S, cluster, run_chunks
 from ..io import atomic_path, atomic_write
 from ..outdir import MANIFEST, OutputFolder
 from ..progress import ProgressBar
 from ..vocab import CAMPAIGN_FORMATS
-from .plan import Plan, make_plan, run_chunk
+from .plan import Plan, make_plan, run_chunk, run_columns
 from .spec import CampaignSpec, _resolve, load_campaign
 
-__all__ = ["CampaignResult", "run_campaign", "read_table", "stored_provenance", "write_mat",
-           "SPEC_FILE"]
+__all__ = ["CampaignResult", "run_campaign", "campaign_cluster", "check_budget", "read_table",
+           "stored_provenance", "write_mat", "SPEC_FILE"]
 
 #: The campaign as run, in the output folder.
 SPEC_FILE = "campaign.toml"
@@ -246,8 +249,14 @@ def run_campaign(
     progress: bool = True,
     report: Callable[[Plan, pa.Table, OutputFolder], list[Path]] | None = None,
     command: str = "",
+    connect_timeout: float = CONNECT_TIMEOUT_S,
 ) -> CampaignResult:
     """Run a campaign into a checked output folder, reusing the chunks already there.
+
+    Before anything is written to ``out``: the campaign's work is checked
+    against the budget from the file alone (:func:`check_budget`), the
+    scheduler is contacted (:func:`iadrc.executor.cluster`), the campaign is
+    planned, and every file it will write is checked not to be a folder.
 
     Parameters
     ----------
@@ -261,12 +270,15 @@ def run_campaign(
         Format of the run table (chunks are always Parquet); ``"mat"`` writes
         ``runs.mat`` (:func:`write_mat`) beside ``runs.parquet``.
     progress : bool
-        A progress bar on stderr, one step per chunk.
+        A progress bar on stderr, one step per chunk (and one per draw while
+        a large campaign is planned, :func:`iadrc.campaign.plan.make_plan`).
     report : callable, optional
         ``report(plan, table, out) -> files``: the summary and report writer,
         called when every chunk is done.
     command : str
         The command line, for the provenance.
+    connect_timeout : float
+        Seconds connecting to a scheduler address may take.
 
     Returns
     -------
@@ -275,14 +287,93 @@ def run_campaign(
     Raises
     ------
     ConfigError
-        For an invalid campaign, format, or scheduler.
+        For an invalid campaign, format, or scheduler, a campaign above the
+        budget, or a folder where one of its files goes.
     """
     t0 = time.perf_counter()
     spec = load_campaign(spec)
     if fmt not in CAMPAIGN_FORMATS:
-        from ..errors import config_error
         raise config_error("format", fmt, f"one of {list(CAMPAIGN_FORMATS)}")
-    plan = make_plan(spec)
+    check_budget(spec)
+    with campaign_cluster(spec, scheduler, connect_timeout) as client:
+        plan = make_plan(spec, progress=progress)
+        return _fly_campaign(spec, plan, out, client, fmt, progress, report, command, t0)
+
+
+@contextlib.contextmanager
+def campaign_cluster(spec: CampaignSpec, scheduler: str | Any | None = None,
+                     timeout: float = CONNECT_TIMEOUT_S, field: str = "scheduler"
+                     ) -> Iterator[Any]:
+    """The checked Dask client of a campaign for a ``with`` block (None: run here).
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+    scheduler : str, distributed.Client or None
+        Given (an option, a parameter), else the file's ``[cluster]``.
+    timeout : float
+        Seconds connecting may take.
+    field : str
+        What gave ``scheduler``, for the messages (the file's key names itself,
+        with the file).
+
+    Yields
+    ------
+    distributed.Client or None
+
+    Raises
+    ------
+    ConfigError
+        As :func:`iadrc.executor.cluster`.
+    """
+    if scheduler is not None:
+        with cluster(scheduler, timeout, field) as client:
+            yield client
+        return
+    with contextlib.ExitStack() as stack:
+        with in_file(spec.path, spec.name):     # only the connecting: errors name the file
+            client = stack.enter_context(cluster(spec.scheduler, timeout, "cluster.scheduler"))
+        yield client
+
+
+def check_budget(spec: CampaignSpec) -> None:
+    """Refuse a campaign whose work or run table is above the budget, from its file alone.
+
+    Counted before it is planned (drawing and checking every draw of a huge
+    campaign takes minutes by itself): its runs, ``n_cells x samples x
+    runs_per_draw``, each ``duration / h`` plant sub-steps, and a float per
+    column and run for the run table.
+
+    Raises
+    ------
+    ConfigError
+        As :func:`iadrc.budget.check`.
+    """
+    scs = spec.load_scenarios()
+    n = spec.n_draws * spec.runs_per_draw(scs)
+    sc0 = scs[0]
+    columns = len(run_columns([*spec.vary, *(a.name for a in spec.grid)], scs))
+    budget.check(f"the campaign {spec.name!r} ({n:,} runs of {sc0.duration:g} s)",
+                 substeps=n * round(sc0.duration / sc0.h), memory_bytes=8.0 * n * columns,
+                 memory_hint="fewer samples, grid values, cases, controllers or presets (or "
+                 "split it into campaigns of other seeds)")
+
+
+def _refuse_folders(out: OutputFolder, rels: list[str]) -> None:
+    """Refuse, before any chunk is flown, an output file of the campaign that is a folder."""
+    for rel in rels:
+        p = out.root / rel
+        if p.is_dir() or (p.parent != out.root and p.parent.exists() and not p.parent.is_dir()):
+            blocker = p if p.is_dir() else p.parent
+            kind = "folder" if p.is_dir() else "file"
+            raise config_error(out.option, str(out.root), f"a folder where {rel} can be "
+                               f"written, but {str(blocker)!r} is a {kind}")
+
+
+def _fly_campaign(spec: CampaignSpec, plan: Plan, out: OutputFolder, client: Any, fmt: str,
+                  progress: bool, report: Callable[[Plan, pa.Table, OutputFolder], list[Path]]
+                  | None, command: str, t0: float) -> CampaignResult:
+    """:func:`run_campaign` once the campaign is planned and its cluster (or None) reached."""
     files: list[Path] = []
     tables: dict[int, pa.Table] = {}
     todo = []
@@ -293,10 +384,9 @@ def run_campaign(
         else:
             todo.append(c)
     reused = len(tables)
-    n_todo = sum(len(plan.chunk_draws(c)) for c in todo) * plan.runs_per_draw
-    sc0 = plan.scenarios[0]
-    budget.check(f"the campaign {spec.name!r} ({n_todo:,} runs of {sc0.duration:g} s left)",
-                 substeps=n_todo * round(sc0.duration / sc0.h))
+    table_name = "runs.csv" if fmt == "csv" else "runs.parquet"
+    _refuse_folders(out, [SPEC_FILE, table_name, *(["runs.mat"] if fmt == "mat" else []),
+                          *(f"chunks/{_chunk_name(c)}" for c in todo)])
     for c in tables:
         out.path("chunks", _chunk_name(c))     # kept: listed in the manifest again
     spec_path = out.path(SPEC_FILE)
@@ -322,10 +412,10 @@ def run_campaign(
         ok = sum(1 for s in cols["status"] if s == "ok")
         bar.advance(len(tables), f"{runs_done[0]} runs, {ok}/{table.num_rows} ok in the last")
 
-    where = "local"
-    sched = scheduler if scheduler is not None else spec.scheduler
+    where = "local" if client is None else str(client.scheduler.address)
     try:
-        where = _run(plan, todo, done, sched)
+        if todo:
+            where = run_chunks(run_chunk, plan, todo, done, scheduler=client)
     except KeyboardInterrupt:
         bar.close()
         out.commit(campaign_provenance(plan, command=command, complete=False))
@@ -338,7 +428,7 @@ def run_campaign(
     table = pa.concat_tables([tables[c] for c in range(plan.n_chunks)])
     table = table.replace_schema_metadata({_META_KEY: json.dumps(campaign_provenance(
         plan, command=command, where=where)).encode()})
-    tpath = out.path("runs.csv" if fmt == "csv" else "runs.parquet")
+    tpath = out.path(table_name)
     (_write_csv if fmt == "csv" else _write_parquet)(tpath, table)
     files.append(tpath)
     if fmt == "mat":
@@ -349,11 +439,3 @@ def run_campaign(
     out.commit(campaign_provenance(plan, command=command, complete=True, where=where))
     return CampaignResult(plan, table, files, plan.n_chunks - reused, reused, False, where,
                           time.perf_counter() - t0)
-
-
-def _run(plan: Plan, todo: list[int], done: Callable[[int, Any], None], sched: Any) -> str:
-    from ..executor import run_chunks
-
-    if not todo:
-        return "local" if sched is None else str(sched)
-    return run_chunks(run_chunk, plan, todo, done, scheduler=sched)

@@ -53,6 +53,7 @@ from typing import Any
 from .. import validate
 from ..conditions import Conditions, Vehicle, load_conditions, load_vehicle
 from ..errors import ConfigError, config_error, in_file
+from ..executor import scheduler_address
 from ..io import load_named_file, packaged_files
 from ..presets import Preset, as_preset
 from ..scenarios import Scenario, load_scenario
@@ -407,11 +408,8 @@ def _cluster(v: Any) -> str | None:
     if v is None:
         return None
     d = validate.table("cluster", v, ("scheduler",), ("scheduler",))
-    s = d["scheduler"]
-    if not isinstance(s, str) or not s.strip():
-        raise config_error("cluster.scheduler", s, "a scheduler address such as "
-                           "'tcp://10.0.0.1:8786'")
-    return s
+    # the form only: it is contacted when the campaign runs (iadrc.executor.cluster)
+    return scheduler_address(d["scheduler"], "cluster.scheduler")
 
 
 def campaign_names() -> list[str]:

@@ -1,6 +1,7 @@
 """``iadrc campaign``: run a robustness campaign, or replay one of its runs.
 
-``iadrc campaign SPEC [--out DIR] [--format parquet|csv|mat] [--scheduler ADDRESS]``
+``iadrc campaign SPEC [--out DIR] [--format parquet|csv|mat] [--scheduler ADDRESS]
+[--connect-timeout S]``
 runs the campaign file SPEC (a packaged name or a .toml path) in chunks,
 keeping each chunk as it finishes, so the same command after Ctrl-C or a kill
 continues where it stopped. ``iadrc campaign replay DIR RUN [--out OUT]``
@@ -16,8 +17,9 @@ import sys
 from pathlib import Path
 
 from ..errors import config_error
+from ..executor import CONNECT_TIMEOUT_S
 from ..vocab import CAMPAIGN_FORMATS
-from ._common import add_budget_options, budget_limits, output_folder
+from ._common import add_budget_options, budget_limits, output_folder, positive_float
 
 __all__ = ["register", "run"]
 
@@ -46,8 +48,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "(runs.mat for MATLAB, the table as a struct of columns and the summary, "
                    "beside runs.parquet)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="Dask scheduler address, e.g. tcp://10.0.0.1:8786 (default: the "
-                   "file's [cluster] table, else this machine)")
+                   help="Dask scheduler address, tcp://HOST:PORT or HOST:PORT, e.g. "
+                   "tcp://10.0.0.1:8786 (default: the file's [cluster] table, else this "
+                   "machine); checked before anything is written: an address nothing "
+                   "answers at, or not a Dask scheduler's, is refused (exit 2)")
+    p.add_argument("--connect-timeout", type=positive_float, default=CONNECT_TIMEOUT_S,
+                   metavar="S", help="seconds connecting to the scheduler may take (default "
+                   f"{CONNECT_TIMEOUT_S:g})")
     p.add_argument("--seed", type=int, default=None,
                    help="replace the file's seed (new draws and new noise: a held-out campaign)")
     p.add_argument("--presets", default=None, metavar="P[,P...]",
@@ -83,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
 def _campaign(args: argparse.Namespace) -> int:
     from ..campaign import load_campaign
     from ..campaign.report import write_report
-    from ..campaign.run import run_campaign
+    from ..campaign.run import campaign_cluster, check_budget, run_campaign
     from ..outdir import safe_name
 
     spec = _with_overrides(load_campaign(args.target[0]), args)
@@ -92,14 +99,20 @@ def _campaign(args: argparse.Namespace) -> int:
     stem = (spec.name + ("" if args.seed is None else f"-seed{args.seed}")
             + ("" if args.presets is None else "-" + "+".join(Path(p).stem for p in spec.presets)))
     out = args.out if args.out is not None else str(Path("results/campaign") / safe_name(stem))
-    folder = output_folder(out, expect=("runs.parquet", "summary.json", "report.html"))
     command = " ".join(["iadrc", "campaign", args.target[0], "--out", out]
                        + (["--format", args.format] if args.format != "parquet" else [])
                        + ([] if args.seed is None else ["--seed", str(args.seed)])
                        + ([] if args.presets is None else ["--presets", args.presets]))
+    table = "runs.csv" if args.format == "csv" else "runs.parquet"
     with budget_limits(args):
-        res = run_campaign(spec, folder, scheduler=args.scheduler, fmt=args.format,
-                           progress=not args.quiet, report=write_report, command=command)
+        check_budget(spec)
+        # the scheduler answers (or is refused) before --out is touched: a refusal writes nothing
+        with campaign_cluster(spec, args.scheduler, args.connect_timeout,
+                              "--scheduler") as client:
+            folder = output_folder(out, expect=(table, "summary.json", "report.html",
+                                                *(["runs.mat"] if args.format == "mat" else [])))
+            res = run_campaign(spec, folder, scheduler=client, fmt=args.format,
+                               progress=not args.quiet, report=write_report, command=command)
     done = res.chunks_run + res.chunks_reused
     if res.interrupted:
         print(f"iadrc campaign: interrupted; {done} of {res.plan.n_chunks} chunks kept in {out}; "
