@@ -33,14 +33,18 @@ import uuid
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
+from . import validate
 from ._jitcache import code_stamp
 from .errors import config_error
 
-__all__ = ["CONNECT_TIMEOUT_S", "cluster", "run_chunks", "scheduler_address"]
+__all__ = ["CONNECT_TIMEOUT_S", "MAX_CONNECT_TIMEOUT_S", "cluster", "connect_timeout",
+           "run_chunks", "scheduler_address"]
 
 #: How long connecting to a scheduler may take before it is refused, s
 #: (``--connect-timeout``): a Dask scheduler answers in milliseconds on a network.
 CONNECT_TIMEOUT_S = 5.0
+#: The longest connect time-out allowed, s (a day).
+MAX_CONNECT_TIMEOUT_S = 86400.0
 
 #: What a scheduler address may be: Dask's TCP transport, host and port.
 ADDRESS_FORMS = ("tcp://HOST:PORT or HOST:PORT (a Dask scheduler's TCP address, e.g. "
@@ -77,6 +81,32 @@ def scheduler_address(address: Any, field: str = "scheduler") -> str:
     if m is None or not 1 <= int(m["port"]) <= 65535:
         raise config_error(field, address, ADDRESS_FORMS)
     return f"tcp://{m['host']}:{int(m['port'])}"
+
+
+def connect_timeout(timeout: Any, field: str = "connect_timeout") -> float:
+    """A connect time-out, checked: seconds in (0, :data:`MAX_CONNECT_TIMEOUT_S`].
+
+    Parameters
+    ----------
+    timeout : float
+        Seconds.
+    field : str
+        The option or parameter that gave it, for the message.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ConfigError
+        Naming ``field``: not a number, not positive, not finite, above a day.
+    """
+    what = f"a positive number of seconds, at most {MAX_CONNECT_TIMEOUT_S:g}"
+    t = validate.positive(field, timeout, what)
+    if t > MAX_CONNECT_TIMEOUT_S:
+        raise config_error(field, timeout, what)
+    return t
 
 
 def run_chunks(fn: Callable[[Any, int], Any], payload: Any, chunks: Sequence[int],
@@ -135,7 +165,7 @@ def cluster(scheduler: str | Any | None, timeout: float = CONNECT_TIMEOUT_S,
     ----------
     scheduler : str, distributed.Client or None
     timeout : float
-        Seconds, > 0.
+        Seconds, in (0, :data:`MAX_CONNECT_TIMEOUT_S`] (:func:`connect_timeout`).
     field : str
         The option or key that gave the address, for the messages.
 
@@ -159,7 +189,8 @@ def cluster(scheduler: str | Any | None, timeout: float = CONNECT_TIMEOUT_S,
         _check_workers(scheduler)
         yield scheduler
         return
-    client = _connect(scheduler_address(scheduler, field), float(timeout), field)
+    address = scheduler_address(scheduler, field)
+    client = _connect(address, connect_timeout(timeout), field)
     try:
         _check_workers(client)
         yield client
@@ -250,20 +281,20 @@ def _identify(address: str, deadline: float, field: str) -> None:
     reply = out.get("reply")
     if isinstance(reply, dict) and reply.get("type") == "Scheduler":
         return
-    if "error" in out:
-        exc = out["error"]
-        why = (f"no Dask answer within {left:.3g} s; see --connect-timeout"
-               if isinstance(exc, TimeoutError)
-               else "its reply does not decode as Dask's protocol"
-               if isinstance(exc, MemoryError) else _reason(exc))
-    elif "reply" not in out:
-        why = f"no Dask answer within {left:.3g} s; see --connect-timeout"
+    silent = f"no Dask answer within {left:.3g} s; see --connect-timeout"
+    exc = out.get("error")
+    if exc is None and "reply" not in out or isinstance(exc, TimeoutError):
+        why = silent
+    elif isinstance(exc, OSError):       # distributed's CommClosedError too
+        why = f"it closed the connection without a Dask answer: {_reason(exc)}"
+    elif exc is not None:                # MemoryError, ValueError, ...: not Dask's frames
+        why = f"its reply does not decode as Dask's protocol: {_reason(exc)}"
     elif isinstance(reply, dict) and isinstance(reply.get("type"), str):
         why = f"it is a Dask {reply['type']}, not the scheduler"
     else:
         why = f"it answered {str(reply)[:60]!r}"
     raise config_error(field, address, f"the address of a Dask scheduler, but what listens "
-                       f"there is not a Dask scheduler ({why})")
+                       f"there does not answer as one ({why})")
 
 
 def _worker_version() -> str:

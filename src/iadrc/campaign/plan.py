@@ -204,12 +204,13 @@ def _check_draws(plan: Plan, progress: bool) -> None:
 
 
 def _draw_error(plan: Plan, g: int, exc: DrawError) -> ConfigError:
-    """The error of draw ``g`` in the user's words: file, key, draw, runs.
+    """The error of draw ``g`` in the user's words: file, ``[vary]`` or ``[grid]`` key, draw, runs.
 
     When the drawn value is refused as the quantity it sets (a negative
     ``vehicle.m``), only what is allowed is kept of the vehicle's message, not
     the vehicle file's key (``body.m``); when it makes another quantity
     invalid (a mass the motors cannot lift), that one is named as a result.
+    When no value is refused alone, the values drawn together are named.
     """
     spec = plan.spec
     rpd = plan.runs_per_draw
@@ -217,20 +218,44 @@ def _draw_error(plan: Plan, g: int, exc: DrawError) -> ConfigError:
     runs = f"run {g * rpd}" if rpd == 1 else f"runs {g * rpd}..{(g + 1) * rpd - 1}"
     where = f"draw {j}" + (f" of grid cell {cell}" if spec.grid else "") + f", {runs}"
     file = Path(spec.path).name if spec.path else spec.name
-    if exc.parameter is None:       # only the combination of the values is refused
-        return ConfigError(f"{file}: {exc} in {where}")
     grid = {a.name for a in spec.grid}
-    key = ("grid." if exc.parameter in grid else "vary.") + exc.parameter
+
+    def key(name: str) -> str:
+        return ("grid." if name in grid else "vary.") + name
+
+    if exc.parameter is None:       # only the combination of the values is refused
+        shown = ", ".join(f"{key(n)} = {x:.6g}" for n, (x, _) in plan.values(g).items())
+        return ConfigError(f"{file}: {shown} (drawn together in {where}) are invalid: values "
+                           f"that together make a valid vehicle and conditions (with them, "
+                           f"{exc.reason})")
     relative = plan.relative[plan.names.index(exc.parameter)]
     m = _INVALID.fullmatch(exc.reason)
-    leaf = exc.parameter.rsplit(".", 1)[-1]
-    if m is not None and m["field"].rsplit(".", 1)[-1].split("[")[0].startswith(leaf):
+    if m is not None and _sets(exc.parameter, m["field"]):
         allowed = m["allowed"]          # the quantity itself: body.m is vehicle.m
+        if relative:
+            allowed = f"a factor of the nominal value that makes it {allowed}"
     else:
-        allowed = f"a value that makes a valid vehicle and conditions (with it, {exc.reason})"
-    scale = "; the value times the nominal one" if relative else ""
+        allowed = (f"a {'factor' if relative else 'value'} that makes a valid vehicle and "
+                   f"conditions (with it, {exc.reason})")
     return ConfigError(f"{file}: " + str(config_error(
-        key, exc.value, f"{allowed} (drawn in {where}{scale})")))
+        key(exc.parameter), exc.value, f"{allowed} (drawn in {where})")))
+
+
+def _sets(parameter: str, field: str) -> bool:
+    """Whether the field of a vehicle's or conditions' message is the one ``parameter`` sets.
+
+    ``vehicle.m`` sets ``body.m``, ``vehicle.tau`` ``motors.tau_up``,
+    ``vehicle.c_lin`` ``drag.c_lin[0]``, ``vehicle.motor_noise_std``
+    ``motor.noise_std``, ``sensors.delay`` itself.
+    """
+    leaf = parameter.split(".", 1)[1]            # noise_std.phi, gust.length, m
+    name = field.split("[", 1)[0]                 # noise_std.phi, length, body.m
+    last = name.rsplit(".", 1)[-1]
+    if leaf == "tau":
+        return last in ("tau_up", "tau_down")
+    flat = name.replace(".", "_")
+    return (last == parameter.rsplit(".", 1)[-1] or flat == leaf.replace(".", "_")
+            or flat.endswith("_" + leaf.replace(".", "_")))
 
 
 _INVALID = re.compile(r"(?P<field>[\w.\[\]]+) = (?P<value>.*?) is invalid: (?P<allowed>.*)",

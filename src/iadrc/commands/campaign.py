@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from ..errors import config_error
-from ..executor import CONNECT_TIMEOUT_S
+from ..executor import CONNECT_TIMEOUT_S, MAX_CONNECT_TIMEOUT_S
 from ..vocab import CAMPAIGN_FORMATS
 from ._common import add_budget_options, budget_limits, output_folder, positive_float
 
@@ -53,8 +53,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "machine); checked before anything is written: an address nothing "
                    "answers at, or not a Dask scheduler's, is refused (exit 2)")
     p.add_argument("--connect-timeout", type=positive_float, default=CONNECT_TIMEOUT_S,
-                   metavar="S", help="seconds connecting to the scheduler may take (default "
-                   f"{CONNECT_TIMEOUT_S:g})")
+                   metavar="S", help="seconds connecting to the scheduler and its answer may "
+                   f"take before it is refused (default {CONNECT_TIMEOUT_S:g}, at most "
+                   f"{MAX_CONNECT_TIMEOUT_S:g})")
     p.add_argument("--seed", type=int, default=None,
                    help="replace the file's seed (new draws and new noise: a held-out campaign)")
     p.add_argument("--presets", default=None, metavar="P[,P...]",
@@ -91,8 +92,13 @@ def _campaign(args: argparse.Namespace) -> int:
     from ..campaign import load_campaign
     from ..campaign.report import write_report
     from ..campaign.run import campaign_cluster, check_budget, run_campaign
+    from ..executor import connect_timeout, scheduler_address
     from ..outdir import safe_name
 
+    # the options' form first: refused before the campaign is even read
+    if args.scheduler is not None:
+        scheduler_address(args.scheduler, "--scheduler")
+    timeout = connect_timeout(args.connect_timeout, "--connect-timeout")
     spec = _with_overrides(load_campaign(args.target[0]), args)
     # a held-out or comparison campaign gets its own default folder: it never replaces the
     # plain campaign's results
@@ -107,8 +113,7 @@ def _campaign(args: argparse.Namespace) -> int:
     with budget_limits(args):
         check_budget(spec)
         # the scheduler answers (or is refused) before --out is touched: a refusal writes nothing
-        with campaign_cluster(spec, args.scheduler, args.connect_timeout,
-                              "--scheduler") as client:
+        with campaign_cluster(spec, args.scheduler, timeout, "--scheduler") as client:
             folder = output_folder(out, expect=(table, "summary.json", "report.html",
                                                 *(["runs.mat"] if args.format == "mat" else [])))
             res = run_campaign(spec, folder, scheduler=client, fmt=args.format,
