@@ -186,28 +186,33 @@ def cluster(scheduler: str | Any | None, timeout: float = CONNECT_TIMEOUT_S,
         yield None
         return
     if not isinstance(scheduler, str):
-        _check_workers(scheduler)
+        _check_workers(scheduler, field)
         yield scheduler
         return
     address = scheduler_address(scheduler, field)
     client = _connect(address, connect_timeout(timeout), field)
     try:
-        _check_workers(client)
+        _check_workers(client, field)
         yield client
     finally:
         client.close()
 
 
 def _connect(address: str, timeout: float, field: str) -> Any:
-    """A client of the Dask scheduler at ``address`` (checked), or a ConfigError."""
+    """A client of the Dask scheduler at ``address`` (checked), or a ConfigError.
+
+    Three steps share the ``timeout``: a TCP connection and the first bytes
+    the peer sends (:func:`_probe`), Dask's handshake and an ``identity``
+    request (:func:`_identify`), then the client itself.
+    """
     try:
         from distributed import Client
     except ImportError:
         raise config_error(field, address, "an address used with the 'dask' extra "
                            "installed (pip install 'iadrc[dask]')") from None
     deadline = time.monotonic() + timeout
-    _reach(address, deadline, timeout, field)
-    _identify(address, deadline, field)
+    _probe(address, deadline, timeout, field)
+    _identify(address, deadline, timeout, field)
     try:
         return Client(address, timeout=max(deadline - time.monotonic(), 0.5))
     except (OSError, TimeoutError) as exc:
@@ -223,7 +228,18 @@ def _reason(exc: BaseException) -> str:
     return type(exc).__name__ + (f": {text}" if text else "")
 
 
-def _reach(address: str, deadline: float, timeout: float, field: str) -> None:
+#: Largest first message a Dask peer sends, bytes: its handshake is a few hundred.
+_HANDSHAKE_MAX = 1 << 20
+#: What is sent to a peer that sent nothing, to tell a web server (a dashboard) from a mute one.
+_HTTP_PROBE = b"HEAD / HTTP/1.0\r\n\r\n"
+
+
+def _not_dask(field: str, address: str, why: str) -> Exception:
+    return config_error(field, address, f"the address of a Dask scheduler, but what listens "
+                        f"there does not answer as one ({why})")
+
+
+def _reach(address: str, deadline: float, timeout: float, field: str) -> socket.socket:
     """A TCP connection to ``address`` before ``deadline``, or a ConfigError.
 
     A refused connection is tried again until then: a scheduler being started
@@ -234,8 +250,7 @@ def _reach(address: str, deadline: float, timeout: float, field: str) -> None:
     while True:
         left = deadline - time.monotonic()
         try:
-            socket.create_connection((host, int(port)), timeout=max(left, 0.01)).close()
-            return
+            return socket.create_connection((host, int(port)), timeout=max(left, 0.01))
         except socket.gaierror as exc:
             raise config_error(field, address, f"the address of a running Dask scheduler "
                                f"(the host {host!r} is unknown: {exc.strerror})") from None
@@ -245,6 +260,66 @@ def _reach(address: str, deadline: float, timeout: float, field: str) -> None:
                                    f"(no connection within {timeout:g} s: {_reason(exc)}; "
                                    "see --connect-timeout)") from None
             time.sleep(0.1)
+
+
+def _receive(sock: socket.socket, n: int, until: float) -> tuple[bytes, bool]:
+    """Up to ``n`` bytes from ``sock`` before ``until`` (monotonic s), and whether it closed."""
+    got = b""
+    while len(got) < n:
+        left = until - time.monotonic()
+        if left <= 0:
+            return got, False
+        sock.settimeout(left)
+        try:
+            part = sock.recv(n - len(got))
+        except TimeoutError:
+            return got, False
+        except OSError:
+            return got, True
+        if not part:
+            return got, True
+        got += part
+    return got, False
+
+
+def _probe(address: str, deadline: float, timeout: float, field: str) -> None:
+    """Connect, and refuse a peer whose first bytes are not the start of Dask's handshake.
+
+    A Dask scheduler sends its handshake as soon as it accepts a connection:
+    eight bytes of length (little-endian), then that many bytes of frames.
+    Read here, without Dask, so that a peer sending garbage is never taken
+    for a length to allocate (a reply read as a frame of 3 EiB). A peer that
+    sends nothing within half the time left is asked for a web page: a web
+    server (a Dask dashboard's port given for the scheduler's) is named as
+    one, a peer that still says nothing is refused at ``deadline``.
+    """
+    sock = _reach(address, deadline, timeout, field)
+    try:
+        now = time.monotonic()
+        first, closed = _receive(sock, 8, now + (deadline - now) / 2)
+        if len(first) == 8:
+            if first.startswith(b"HTTP/"):
+                raise _not_dask(field, address, "it is a web server")
+            if int.from_bytes(first, "little") > _HANDSHAKE_MAX:
+                raise _not_dask(field, address, f"its reply is not Dask's protocol: it begins "
+                                f"{first!r}")
+            return
+        if closed:
+            raise _not_dask(field, address, "it closed the connection without a Dask answer"
+                            + (f" after sending {first!r}" if first else ""))
+        if first:
+            raise _not_dask(field, address, f"its reply is not Dask's protocol: {first!r}, "
+                            "then nothing")
+        with contextlib.suppress(OSError):
+            sock.sendall(_HTTP_PROBE)
+        reply, _ = _receive(sock, 5, deadline)
+        if reply == b"HTTP/":
+            raise _not_dask(field, address, "it is a web server, perhaps a Dask dashboard; "
+                            "the scheduler's own port is 8786 unless it was told otherwise")
+        raise _not_dask(field, address, f"no Dask answer within {timeout:g} s; see "
+                        "--connect-timeout")
+    finally:
+        sock.close()
 
 
 async def _identity(address: str, timeout: float) -> Any:
@@ -259,7 +334,7 @@ async def _identity(address: str, timeout: float) -> Any:
         comm.abort()
 
 
-def _identify(address: str, deadline: float, field: str) -> None:
+def _identify(address: str, deadline: float, timeout: float, field: str) -> None:
     """Refuse a peer at ``address`` that does not answer as a Dask scheduler before ``deadline``.
 
     Runs in a thread of its own with its own event loop (the caller may be
@@ -281,10 +356,9 @@ def _identify(address: str, deadline: float, field: str) -> None:
     reply = out.get("reply")
     if isinstance(reply, dict) and reply.get("type") == "Scheduler":
         return
-    silent = f"no Dask answer within {left:.3g} s; see --connect-timeout"
     exc = out.get("error")
     if exc is None and "reply" not in out or isinstance(exc, TimeoutError):
-        why = silent
+        why = f"no Dask answer within {timeout:g} s; see --connect-timeout"
     elif isinstance(exc, OSError):       # distributed's CommClosedError too
         why = f"it closed the connection without a Dask answer: {_reason(exc)}"
     elif exc is not None:                # MemoryError, ValueError, ...: not Dask's frames
@@ -293,8 +367,7 @@ def _identify(address: str, deadline: float, field: str) -> None:
         why = f"it is a Dask {reply['type']}, not the scheduler"
     else:
         why = f"it answered {str(reply)[:60]!r}"
-    raise config_error(field, address, f"the address of a Dask scheduler, but what listens "
-                       f"there does not answer as one ({why})")
+    raise _not_dask(field, address, why)
 
 
 def _worker_version() -> str:
@@ -304,17 +377,17 @@ def _worker_version() -> str:
     return stamp()
 
 
-def _check_workers(client: Any) -> None:
+def _check_workers(client: Any, field: str = "scheduler") -> None:
     """Every worker of the cluster runs this iadrc's code: the chunks' rows depend on it."""
     address = str(client.scheduler.address)
     try:
         versions = client.run(_worker_version)
     except Exception as exc:
-        raise config_error("scheduler", address, "a cluster whose workers can import iadrc "
+        raise config_error(field, address, "a cluster whose workers can import iadrc "
                            f"(pip install iadrc on them; {type(exc).__name__}: {exc})") from None
     bad = {w: v for w, v in versions.items() if v != code_stamp()}
     if bad:
-        raise config_error("scheduler", address, f"a cluster whose workers run this iadrc "
+        raise config_error(field, address, f"a cluster whose workers run this iadrc "
                            f"({code_stamp()}: version and source hash), as this process does "
                            f"(these do not: {bad})")
 
