@@ -217,11 +217,109 @@ def test_bad_campaign_files_name_the_key(change, key):
         CampaignSpec.from_dict({**BASE, **change})
 
 
-def test_a_drawn_value_that_is_not_allowed_is_refused_before_any_run():
-    spec = CampaignSpec.from_dict({**BASE, "vary": {
-        "vehicle.m": {"dist": "normal", "mean": 1.0, "std": 3.0, "relative": True}}})
-    with pytest.raises(ConfigError, match=r"body\.m"):
+def _plan_error(change: dict, tmp_path=None) -> str:
+    doc = {**BASE, **change}
+    if tmp_path is None:
+        spec = CampaignSpec.from_dict(doc)
+    else:
+        import tomli_w
+        path = tmp_path / "mine.toml"
+        path.write_text(tomli_w.dumps(doc))
+        spec = load_campaign(str(path))
+    with pytest.raises(ConfigError) as info:
         make_plan(spec)
+    msg = str(info.value)
+    assert "\n" not in msg
+    return msg
+
+
+def _first_bad(draws: np.ndarray, bad) -> int:
+    return int(np.flatnonzero(bad(draws))[0])
+
+
+def test_a_drawn_value_that_is_not_allowed_names_the_users_key_and_file(tmp_path):
+    """A uniform mass going negative: the [vary] key, not the vehicle file's body.m."""
+    change = {"vary": {"vehicle.m": {"dist": "uniform", "low": -1.0, "high": 1.0}}}
+    draws = make_plan(CampaignSpec.from_dict({**BASE, **change}), check=False).draws[:, 0]
+    j = _first_bad(draws, lambda d: d <= 0)
+    msg = _plan_error(change, tmp_path)
+    assert msg == (f"mine.toml: vary.vehicle.m = {float(draws[j])!r} is invalid: a positive finite "
+                   f"number in kg (in draw {j}, runs {3 * j}..{3 * j + 2})")
+    assert "body" not in msg
+
+
+def test_a_relative_draw_is_named_as_a_factor_of_the_nominal_value():
+    change = {"vary": {"vehicle.m": {"dist": "normal", "mean": 1.0, "std": 3.0,
+                                     "relative": True}}}
+    msg = _plan_error(change)
+    assert msg.startswith("campaign: vary.vehicle.m = -")
+    assert "is invalid: a factor of the nominal value that makes it a positive finite number " \
+           "in kg (in draw " in msg
+    assert "body.m" not in msg
+
+
+def test_a_value_that_breaks_another_quantity_names_the_key_then_the_consequence():
+    """A payload the motors cannot lift: the drawn key, and why (the vehicle could not hover)."""
+    msg = _plan_error({"vary": {"vehicle.m": {"dist": "uniform", "low": 3.0, "high": 4.0,
+                                              "relative": True}}})
+    assert msg.startswith("campaign: vary.vehicle.m = 3.")
+    assert "is invalid: a factor that makes a valid vehicle and conditions (with it, " in msg
+    assert "could not hover" in msg
+
+
+def test_a_grid_value_names_the_grid_key_and_cell():
+    msg = _plan_error({"vary": {}, "grid": {"vehicle.tau": {"values": [0.01, -0.01]}}})
+    assert msg == ("campaign: grid.vehicle.tau = -0.01 is invalid: a finite number >= 0 in s "
+                   "(in grid cell 1, draw 0, runs 12..14)")
+
+
+def test_values_refused_only_together_are_named_together():
+    msg = _plan_error({"vary": {"vehicle.m": {"dist": "uniform", "low": 1.5, "high": 1.6,
+                                              "relative": True}},
+                       "grid": {"vehicle.thrust_to_weight": {"values": [1.3]}}})
+    assert msg.startswith("campaign: vary.vehicle.m = 1.5")
+    assert ", grid.vehicle.thrust_to_weight = 1.3 (together in grid cell 0, draw 0, runs 0..2) " \
+           "are invalid: values that together make a valid vehicle and conditions" in msg
+    assert "could not hover" in msg
+
+
+@pytest.mark.parametrize(("name", "low", "high", "allowed"), [
+    ("vehicle.tau", -1.0, -0.5, "a finite number >= 0 in s"),
+    ("vehicle.motor_noise_std", -2.0, -1.0, "a finite number >= 0 in rad/s"),
+    ("sensors.noise_std.phi", -1.0, -0.5, "a finite number >= 0 in rad"),
+    ("wind.gust.length", -1.0, -0.5, "a positive duration in s"),
+    ("sensors.delay", 0.2, 0.8, "a whole number of control periods"),
+    ("fault.remaining", 1.5, 2.0, "a fraction in (0, 1]"),
+])
+def test_every_group_of_parameters_names_its_key(name, low, high, allowed):
+    msg = _plan_error({"vary": {name: {"dist": "uniform", "low": low, "high": high}}})
+    assert msg.startswith(f"campaign: vary.{name} = ")
+    assert f"is invalid: {allowed}" in msg
+    assert "(in draw 0, runs 0..2)" in msg
+
+
+def test_a_large_plan_shows_its_progress_a_small_one_does_not(monkeypatch, capsys):
+    from iadrc.campaign import plan as plan_mod
+
+    spec = CampaignSpec.from_dict({**BASE, "samples": 40})
+    monkeypatch.setattr(plan_mod, "PLAN_PROGRESS_DRAWS", 40)
+    checked = []
+    world = plan_mod.Plan.world
+    monkeypatch.setattr(plan_mod.Plan, "world", lambda self, g: checked.append(g)
+                        or world(self, g))
+    make_plan(spec, progress=True)
+    err = capsys.readouterr().err
+    assert "planning campaign" in err
+    assert "draw 40/40" in err
+    assert checked == list(range(40))               # every draw checked, once
+    make_plan(spec, progress=False)
+    assert capsys.readouterr().err == ""
+    monkeypatch.setattr(plan_mod, "PLAN_PROGRESS_DRAWS", 41)
+    make_plan(spec, progress=True)
+    assert capsys.readouterr().err == ""
+    checked.clear()
+    make_plan(spec, check=False)                    # a replay's: its draws were checked
+    assert checked == []
 
 
 def test_packaged_campaigns_load_and_round_trip():

@@ -216,7 +216,7 @@ def _draw_error(plan: Plan, g: int, exc: DrawError) -> ConfigError:
     rpd = plan.runs_per_draw
     cell, j = divmod(g, spec.samples)
     runs = f"run {g * rpd}" if rpd == 1 else f"runs {g * rpd}..{(g + 1) * rpd - 1}"
-    where = f"draw {j}" + (f" of grid cell {cell}" if spec.grid else "") + f", {runs}"
+    where = (f"grid cell {cell}, " if spec.grid else "") + f"draw {j}, {runs}"
     file = Path(spec.path).name if spec.path else spec.name
     grid = {a.name for a in spec.grid}
 
@@ -225,7 +225,7 @@ def _draw_error(plan: Plan, g: int, exc: DrawError) -> ConfigError:
 
     if exc.parameter is None:       # only the combination of the values is refused
         shown = ", ".join(f"{key(n)} = {x:.6g}" for n, (x, _) in plan.values(g).items())
-        return ConfigError(f"{file}: {shown} (drawn together in {where}) are invalid: values "
+        return ConfigError(f"{file}: {shown} (together in {where}) are invalid: values "
                            f"that together make a valid vehicle and conditions (with them, "
                            f"{exc.reason})")
     relative = plan.relative[plan.names.index(exc.parameter)]
@@ -238,7 +238,7 @@ def _draw_error(plan: Plan, g: int, exc: DrawError) -> ConfigError:
         allowed = (f"a {'factor' if relative else 'value'} that makes a valid vehicle and "
                    f"conditions (with it, {exc.reason})")
     return ConfigError(f"{file}: " + str(config_error(
-        key(exc.parameter), exc.value, f"{allowed} (drawn in {where})")))
+        key(exc.parameter), exc.value, f"{allowed} (in {where})")))
 
 
 def _sets(parameter: str, field: str) -> bool:
