@@ -722,7 +722,8 @@ ROWS: list[Row] = [
     R("campaign-over-the-work-budget", "campaign @camp_work.toml --out @out",
       "campaign 'c'", "--max-substeps", kind="campaign"),
     R("campaign-drawn-mass-cannot-hover", "campaign @camp_bad_draw.toml --out @out",
-      "could not hover", "sample vehicle.m", kind="campaign"),
+      "camp_bad_draw.toml: vary.vehicle.m = ", "could not hover", "(in draw 0, runs 0..2)",
+      kind="campaign"),
     R("campaign-malformed", "campaign @malformed.toml --out @out", "malformed.toml",
       kind="campaign"),
     R("campaign-missing-file", "campaign @missing.toml --out @out", "missing.toml",
@@ -771,6 +772,192 @@ ROWS: list[Row] = [
     R("cli-unknown-command", "fly", "invalid choice"),
     R("cli-unknown-option", "presets --colour", "unrecognized arguments"),
 ]
+
+
+# ---- issue 25: --scheduler, campaign plans, replayed run tables, chunk files -------------
+# (one block, to ease merging with the other rows of the issue)
+class CampaignDir(Dir):
+    """The output folder of a finished campaign of :data:`CAMPAIGN`, made without flying it.
+
+    Its files are the ones a campaign writes (``campaign.toml``, the run table
+    with its provenance, the manifest), its rows those of the plan with
+    made-up metrics; ``damage`` changes the table before it is written,
+    ``cut`` the file's bytes. Built when a row first needs it (planning reads
+    the packaged files).
+    """
+
+    def __init__(self, fmt: str = "parquet", damage: Any = None, cut: Any = None):
+        self.fmt, self.damage, self.cut = fmt, damage, cut
+
+    @property
+    def files(self) -> dict[str, str | bytes]:  # type: ignore[override]
+        import io
+
+        import pyarrow.csv as pacsv
+        import pyarrow.parquet as pq
+
+        from iadrc.campaign.run import SPEC_FILE, campaign_provenance, spec_document, to_table
+
+        plan, cols = _finished_campaign()
+        table = to_table(cols, campaign_provenance(plan, command="iadrc campaign c.toml",
+                                                   where="local"))
+        if self.damage is not None:
+            table = self.damage(table)
+        buf = io.BytesIO()
+        (pacsv.write_csv if self.fmt == "csv" else pq.write_table)(table, buf)
+        name = "runs.csv" if self.fmt == "csv" else "runs.parquet"
+        manifest = {"files": sorted([SPEC_FILE, name]),
+                    **campaign_provenance(plan, complete=True, where="local")}
+        return {SPEC_FILE: tomli_w.dumps(spec_document(plan.spec)),
+                name: buf.getvalue() if self.cut is None else self.cut(buf.getvalue()),
+                MANIFEST: json.dumps(manifest)}
+
+
+_FINISHED: list[Any] = []
+
+
+def _finished_campaign() -> tuple[Any, dict[str, Any]]:
+    """The plan of :data:`CAMPAIGN` and run-table columns as its chunks would hold them."""
+    if not _FINISHED:
+        import numpy as np
+
+        from iadrc.campaign import CampaignSpec, make_plan
+        from iadrc.campaign.plan import metric_names
+
+        plan = make_plan(CampaignSpec.from_dict(CAMPAIGN, "c"))
+        jobs = list(plan.jobs())
+        draws = range(plan.n_draws)
+        cols: dict[str, Any] = {
+            "run": np.arange(plan.n_runs, dtype=np.int64),
+            "cell": np.array([g // plan.spec.samples for g in draws for _ in jobs]),
+            "draw": np.array([g % plan.spec.samples for g in draws for _ in jobs]),
+            "scenario": np.array([sc.name for _ in draws for _, sc, *_ in jobs], dtype=object),
+            "case": np.array([sc.cases[i].name for _ in draws for _, sc, _, _, i in jobs],
+                             dtype=object),
+            "preset": np.array([p.name for _ in draws for _, _, p, _, _ in jobs], dtype=object),
+            "controller": np.array([k for _ in draws for *_, k, _ in jobs], dtype=object),
+            "run_id": np.array([plan.run_id(g, sc.name, sc.cases[i].name)
+                                for g in draws for _, sc, _, _, i in jobs], dtype=np.int64),
+            "status": np.array(["ok"] * plan.n_runs, dtype=object),
+            "stop_time": np.full(plan.n_runs, plan.scenarios[0].duration),
+            **{m: np.full(plan.n_runs, 0.5) for m in metric_names(plan.scenarios)},
+        }
+        _FINISHED.append((plan, cols))
+    return _FINISHED[0]
+
+
+def _string_runs(t: Any) -> Any:
+    import pyarrow as pa
+
+    return t.set_column(0, "run", pa.array([f"run{r}" for r in range(t.num_rows)]))
+
+
+FILES.update({
+    # campaigns whose [cluster] scheduler, size or files are hostile
+    "camp_cluster_http.toml": campaign("cluster", {"scheduler": "http://10.0.0.1:8786"}),
+    "camp_cluster_empty.toml": campaign("cluster", {"scheduler": ""}),
+    "camp_10m_runs.toml": campaign("samples", 3_333_333),
+    # campaign output folders with a folder (or a file) where the campaign writes a file
+    "chunk_is_dir": Dir(**{MANIFEST: '{"files": []}', "chunks/chunk-00000.parquet/keep": "x\n"}),
+    "chunks_is_file": Dir(**{MANIFEST: '{"files": []}', "chunks": "x\n"}),
+    "spec_is_dir": Dir(**{MANIFEST: '{"files": []}', "campaign.toml/keep": "x\n"}),
+    # finished campaigns whose run table was damaged since
+    "rp_truncated": CampaignDir(cut=lambda b: b[:len(b) // 2]),   # a copy interrupted
+    "rp_garbage": CampaignDir(cut=lambda b: BINARY),
+    "rp_empty": CampaignDir(cut=lambda b: b""),
+    "rp_row_dropped": CampaignDir(damage=lambda t: t.slice(0, t.num_rows - 1)),
+    "rp_row_added": CampaignDir(damage=lambda t: __import__("pyarrow").concat_tables(
+        [t, t.slice(0, 1)])),
+    "rp_shuffled": CampaignDir(damage=lambda t: t.take([2, 0, 1])),
+    "rp_run_strings": CampaignDir(damage=_string_runs),
+    "rp_no_run": CampaignDir(damage=lambda t: t.drop_columns(["run"])),
+    "rp_no_metric": CampaignDir(damage=lambda t: t.drop_columns(["itae_phi"])),
+    "rp_csv_empty": CampaignDir("csv", cut=lambda b: b""),
+    "rp_csv_garbage": CampaignDir("csv", cut=lambda b: BINARY),
+    "rp_csv_row_dropped": CampaignDir("csv", damage=lambda t: t.slice(1)),
+    "rp_csv_run_strings": CampaignDir("csv", damage=_string_runs),
+    "rp_csv_truncated": CampaignDir("csv", cut=lambda b: b[:len(b) // 2]),
+})
+
+_REFUSED_ADDRESS = "tcp://HOST:PORT or HOST:PORT"
+_CAMP = "campaign @camp_ok.toml --out @out"
+_TABLE = "the output folder of a finished campaign, but its run table"
+
+ROWS.extend([
+    # ---- campaign --scheduler: the form, before anything is read or written ------------
+    *(R(f"campaign-scheduler-{i}", [*_CAMP.split(), "--scheduler", addr], "--scheduler",
+        repr(addr), _REFUSED_ADDRESS)
+      for i, addr in enumerate(["garbage", "tcp://", "tcp://127.0.0.1", "", "http://10.0.0.1:80",
+                                "inproc://x", "ucx://10.0.0.1:8786", "tcp://10.0.0.1:0",
+                                "tls://10.0.0.1:8786"])),
+    R("campaign-scheduler-refused-connection", _CAMP + " --scheduler tcp://127.0.0.1:1 "
+      "--connect-timeout 0.2", "--scheduler = 'tcp://127.0.0.1:1'", "no connection within "
+      "0.2 s", "ConnectionRefusedError", "see --connect-timeout"),
+    R("campaign-scheduler-unknown-host", _CAMP + " --scheduler no-such-host.invalid:8786",
+      "--scheduler", "the host 'no-such-host.invalid' is unknown"),
+    R("campaign-connect-timeout-inf", _CAMP + " --scheduler 10.0.0.1:8786 --connect-timeout inf",
+      "--connect-timeout = inf", "at most 86400"),
+    R("campaign-connect-timeout-zero", _CAMP + " --connect-timeout 0", "--connect-timeout",
+      "not a positive number"),
+    R("campaign-cluster-scheduler-http", "campaign @camp_cluster_http.toml --out @out",
+      "camp_cluster_http.toml", "cluster.scheduler = 'http://10.0.0.1:8786'", _REFUSED_ADDRESS,
+      kind="campaign"),
+    R("campaign-cluster-scheduler-empty", "campaign @camp_cluster_empty.toml --out @out",
+      "camp_cluster_empty.toml", "cluster.scheduler = ''", kind="campaign"),
+    # ---- a plan of ten million runs: budgeted from the file, before it is planned ------
+    R("campaign-ten-million-runs-work", "campaign @camp_10m_runs.toml --out @out",
+      "campaign 'c' (9,999,999 runs", "--max-substeps", kind="campaign"),
+    R("campaign-ten-million-runs-memory", "campaign @camp_10m_runs.toml --max-substeps inf "
+      "--max-memory 1 --out @out", "campaign 'c' (9,999,999 runs", "GiB of memory",
+      "--max-memory", kind="campaign"),
+    # ---- a folder where a campaign file goes: refused before any chunk is flown --------
+    R("campaign-chunk-is-a-folder", "campaign @camp_ok.toml --out @chunk_is_dir", "--out",
+      "a folder where chunks/chunk-00000.parquet can be written",
+      "chunk-00000.parquet' is a folder"),
+    R("campaign-chunks-is-a-file", "campaign @camp_ok.toml --out @chunks_is_file", "--out",
+      "a folder where chunks/chunk-00000.parquet can be written", "chunks' is a file"),
+    R("campaign-spec-is-a-folder", "campaign @camp_ok.toml --out @spec_is_dir", "--out",
+      "campaign.toml", "is a folder"),
+    # ---- campaign replay of a damaged run table: exit 2 naming the file ----------------
+    R("replay-truncated-table", "campaign replay @rp_truncated 0", "rp_truncated/runs.parquet",
+      _TABLE, "does not read as a Parquet table"),
+    R("replay-garbage-table", "campaign replay @rp_garbage 0", "rp_garbage/runs.parquet",
+      "does not read as a Parquet table"),
+    R("replay-empty-table", "campaign replay @rp_empty 0", "rp_empty/runs.parquet",
+      "does not read as a Parquet table", "0 bytes"),
+    R("replay-row-dropped", "campaign replay @rp_row_dropped 0", "rp_row_dropped/runs.parquet",
+      "has 2 rows, not the campaign's 3 runs"),
+    R("replay-row-added", "campaign replay @rp_row_added 0", "has 4 rows, not the campaign's 3"),
+    R("replay-rows-out-of-order", "campaign replay @rp_shuffled 0", "rp_shuffled/runs.parquet",
+      "runs out of order (row 0 holds run 2"),
+    R("replay-run-column-of-strings", "campaign replay @rp_run_strings 1",
+      "rp_run_strings/runs.parquet", "values of type string in column 'run'", "integers"),
+    R("replay-no-run-column", "campaign replay @rp_no_run 0", "rp_no_run/runs.parquet",
+      "has no column 'run'"),
+    R("replay-no-metric-column", "campaign replay @rp_no_metric 0", "has no column 'itae_phi'"),
+    R("replay-csv-empty", "campaign replay @rp_csv_empty 0", "rp_csv_empty/runs.csv",
+      "does not read as a CSV table"),
+    R("replay-csv-garbage", "campaign replay @rp_csv_garbage 0", "rp_csv_garbage/runs.csv",
+      "does not read as a CSV table", "UnicodeDecodeError"),
+    R("replay-csv-row-dropped", "campaign replay @rp_csv_row_dropped 0",
+      "rp_csv_row_dropped/runs.csv", "has 2 rows, not the campaign's 3 runs"),
+    R("replay-csv-run-column-of-strings", "campaign replay @rp_csv_run_strings 0",
+      "rp_csv_run_strings/runs.csv", "values of type string in column 'run'"),
+    R("replay-csv-truncated", "campaign replay @rp_csv_truncated 0",
+      "rp_csv_truncated/runs.csv"),
+])
+
+
+def test_the_made_campaign_folders_replay_when_whole(tmp_path):
+    """The damaged folders above differ from a replayable one by their damage only."""
+    from iadrc.campaign.replay import load_folder
+
+    for fmt in ("parquet", "csv"):
+        FILES[f"whole_{fmt}"] = CampaignDir(fmt)
+        _create(tmp_path, f"whole_{fmt}")
+        plan, table = load_folder(tmp_path / f"whole_{fmt}")
+        assert table.num_rows == plan.n_runs == 3
+        del FILES[f"whole_{fmt}"]
 
 
 def _files(root: Path) -> set[str]:

@@ -86,6 +86,7 @@ def load_folder(folder: str | Path) -> tuple[Plan, Any]:
     plan = make_plan(spec, check=False)
     try:
         table = read_table(table_path)
+        table.column_names      # noqa: B018 - a CSV's header is decoded here (UTF-8 or not)
     except (OSError, ValueError, pa.ArrowException) as exc:
         raise _bad_table(table_path, f"does not read as a {_FORMATS[table_path.suffix]} "
                          f"table ({type(exc).__name__}: {str(exc).strip()[:200]})") from None

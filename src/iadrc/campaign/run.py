@@ -336,13 +336,24 @@ def campaign_cluster(spec: CampaignSpec, scheduler: str | Any | None = None,
         yield client
 
 
+#: Text columns of the run table (the others hold one 8-byte number a run).
+_TEXT_COLUMNS = ("scenario", "case", "preset", "controller", "status")
+#: Bytes a text cell takes in an Arrow table: a 4-byte offset and a short name.
+_TEXT_CELL_BYTES = 32
+
+
 def check_budget(spec: CampaignSpec) -> None:
     """Refuse a campaign whose work or run table is above the budget, from its file alone.
 
     Counted before it is planned (drawing and checking every draw of a huge
     campaign takes minutes by itself): its runs, ``n_cells x samples x
-    runs_per_draw``, each ``duration / h`` plant sub-steps, and a float per
-    column and run for the run table.
+    runs_per_draw``, each ``duration / h`` plant sub-steps; and its run
+    table held twice (the chunks, then the whole table), 8 bytes a number
+    and :data:`_TEXT_CELL_BYTES` a text cell, with the plan's draws.
+
+    Parameters
+    ----------
+    spec : CampaignSpec
 
     Raises
     ------
@@ -352,9 +363,12 @@ def check_budget(spec: CampaignSpec) -> None:
     scs = spec.load_scenarios()
     n = spec.n_draws * spec.runs_per_draw(scs)
     sc0 = scs[0]
-    columns = len(run_columns([*spec.vary, *(a.name for a in spec.grid)], scs))
+    names = [*spec.vary, *(a.name for a in spec.grid)]
+    columns = run_columns(names, scs)
+    row = sum(_TEXT_CELL_BYTES if c in _TEXT_COLUMNS else 8 for c in columns)
+    memory = 2.0 * n * row + 16.0 * spec.n_draws * max(len(names), 1)
     budget.check(f"the campaign {spec.name!r} ({n:,} runs of {sc0.duration:g} s)",
-                 substeps=n * round(sc0.duration / sc0.h), memory_bytes=8.0 * n * columns,
+                 substeps=n * round(sc0.duration / sc0.h), memory_bytes=memory,
                  memory_hint="fewer samples, grid values, cases, controllers or presets (or "
                  "split it into campaigns of other seeds)")
 
