@@ -1139,3 +1139,161 @@ def test_an_unexpected_error_is_one_line_without_traceback(exc, code, line, monk
         monkeypatch.setenv("IADRC_DEBUG", "1")
         with pytest.raises(RuntimeError, match="boom"):
             main(["presets"])
+
+
+# ---- issue 25: a scheduler address where something else listens; work counted ------------
+def _serve(kind: str):
+    """A local peer that is not a Dask scheduler, as a context manager yielding HOST:PORT."""
+    import contextlib
+    import http.server
+    import socket
+    import threading
+
+    @contextlib.contextmanager
+    def listener():
+        if kind == "http":
+            class Quiet(http.server.BaseHTTPRequestHandler):
+                def log_message(self, *a: Any) -> None:    # not on the command's stderr
+                    pass
+
+            srv = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Quiet)
+            threading.Thread(target=srv.serve_forever, daemon=True).start()
+            try:
+                yield f"127.0.0.1:{srv.server_address[1]}"
+            finally:
+                srv.shutdown()
+                srv.server_close()
+            return
+        sock = socket.create_server(("127.0.0.1", 0))
+        held: list[socket.socket] = []
+
+        def loop() -> None:
+            while True:
+                try:
+                    conn, _ = sock.accept()
+                except OSError:
+                    return
+                held.append(conn)                   # "silent": never a byte back
+                if kind == "garbage":
+                    conn.sendall(b"HTTP/1.0 \xff\xff\xff\xff\xff garbage")
+        threading.Thread(target=loop, daemon=True).start()
+        try:
+            yield f"127.0.0.1:{sock.getsockname()[1]}"
+        finally:
+            sock.close()
+            for c in held:
+                c.close()
+
+    return listener()
+
+
+@pytest.mark.parametrize(("kind", "why"), [
+    ("silent", "(no Dask answer within 0.5 s; see --connect-timeout)"),
+    ("http", "(it is a web server, perhaps a Dask dashboard"),
+    ("garbage", "(it is a web server)"),
+])
+def test_a_scheduler_address_where_no_dask_scheduler_listens_is_exit_2_writing_nothing(
+        kind, why, tmp_path, monkeypatch, capsys):
+    pytest.importorskip("distributed", reason="the dask extra is not installed")
+    import iadrc.campaign.run as run_mod
+
+    monkeypatch.setattr(run_mod, "make_plan", _never("planned"))
+    spec = tmp_path / "c.toml"
+    spec.write_text(toml(CAMPAIGN))
+    out = tmp_path / "out"
+    with _serve(kind) as address:
+        code = main(["campaign", str(spec), "--out", str(out), "--scheduler", address,
+                     "--connect-timeout", "0.5"])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.count("\n") == 1
+    assert err.startswith(f"iadrc campaign: error: --scheduler = 'tcp://{address}' is invalid: "
+                          "the address of a Dask scheduler, but what listens there does not "
+                          "answer as one ")
+    assert why in err
+    assert "memory" not in err
+    assert not out.exists()
+
+
+def test_the_files_cluster_scheduler_is_named_with_the_file_when_it_does_not_answer(
+        tmp_path, monkeypatch, capsys):
+    pytest.importorskip("distributed", reason="the dask extra is not installed")
+    out = tmp_path / "out"
+    with _serve("silent") as address:
+        spec = tmp_path / "mine.toml"
+        spec.write_text(toml({**CAMPAIGN, "cluster": {"scheduler": address}}))
+        code = main(["campaign", str(spec), "--out", str(out), "--connect-timeout", "0.3"])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.startswith(f"iadrc campaign: error: mine.toml: cluster.scheduler = "
+                          f"'tcp://{address}' is invalid: ")
+    assert "(no Dask answer within 0.3 s; see --connect-timeout)" in err
+    assert not out.exists()
+
+
+def _never(what: str):
+    def fail(*a, **kw):
+        raise AssertionError(f"{what} before the refusal")
+
+    return fail
+
+
+def test_a_ten_million_run_campaign_is_refused_before_it_is_planned(tmp_path, monkeypatch,
+                                                                    capsys):
+    import iadrc.campaign.run as run_mod
+
+    monkeypatch.setattr(run_mod, "make_plan", _never("planned"))
+    spec = tmp_path / "c.toml"
+    spec.write_text(toml({**CAMPAIGN, "samples": 3_333_333}))
+    for extra, words in (([], "--max-substeps"),
+                         (["--max-substeps", "inf", "--max-memory", "1"], "--max-memory")):
+        assert main(["campaign", str(spec), "--out", str(tmp_path / "out"), *extra]) == 2
+        err = capsys.readouterr().err
+        assert "the campaign 'c' (9,999,999 runs of " in err
+        assert words in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_large_campaign_within_the_budget_shows_its_planning(tmp_path, monkeypatch, capsys):
+    """The progress of planning, counted in draws (the flying itself is not started)."""
+    import iadrc.campaign.plan as plan_mod
+    import iadrc.campaign.run as run_mod
+
+    monkeypatch.setattr(plan_mod, "PLAN_PROGRESS_DRAWS", 20)
+    monkeypatch.setattr(run_mod, "run_chunks", _never("flown"))
+    spec = tmp_path / "c.toml"
+    spec.write_text(toml({**CAMPAIGN, "samples": 20}))
+    out = tmp_path / "out"
+    (out / "chunks" / "chunk-00000.parquet").mkdir(parents=True)   # refused after planning
+    (out / MANIFEST).write_text('{"files": []}')
+    assert main(["campaign", str(spec), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "planning c" in err
+    assert "draw 20/20" in err
+    assert "chunks/chunk-00000.parquet' is a folder" in err
+
+
+@pytest.mark.parametrize("blocker", ["chunks/chunk-00001.parquet/keep", "chunks"])
+def test_a_folder_where_a_chunk_goes_is_refused_before_any_chunk_is_flown(blocker, tmp_path,
+                                                                         monkeypatch, capsys):
+    import iadrc.campaign.run as run_mod
+
+    flown: list[int] = []
+    monkeypatch.setattr(run_mod, "run_chunks", lambda fn, plan, todo, *a, **kw:
+                        flown.extend(todo))
+    spec = tmp_path / "c.toml"
+    spec.write_text(toml({**CAMPAIGN, "samples": 2, "chunk_runs": 3}))   # two chunks
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / MANIFEST).write_text('{"files": []}')
+    path = out / blocker
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("x\n")
+    before = _files(tmp_path)
+    assert main(["campaign", str(spec), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert flown == []
+    assert "--out = " in err
+    assert "a folder where chunks/chunk-0000" in err
+    assert ".part" not in err                      # the output file is named, not a temporary
+    assert _files(tmp_path) == before

@@ -130,7 +130,11 @@ def _closes(conn: socket.socket) -> None:
 
 @contextlib.contextmanager
 def _http() -> Iterator[str]:
-    srv = http.server.ThreadingHTTPServer(("127.0.0.1", 0), http.server.BaseHTTPRequestHandler)
+    class Quiet(http.server.BaseHTTPRequestHandler):
+        def log_message(self, *a) -> None:
+            pass
+
+    srv = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Quiet)
     t = threading.Thread(target=srv.serve_forever, daemon=True)
     t.start()
     try:
