@@ -23,7 +23,6 @@ on); on a cluster the pending tasks are cancelled. Either way
 
 from __future__ import annotations
 
-import asyncio
 import contextlib
 import re
 import socket
@@ -341,6 +340,8 @@ def _identify(address: str, deadline: float, timeout: float, field: str) -> None
     inside one, as in a notebook); a daemon thread, so one left waiting on a
     silent peer never delays the end of the process.
     """
+    import asyncio  # here: a local campaign never needs it
+
     left = max(deadline - time.monotonic(), 0.05)
     out: dict[str, Any] = {}
 
