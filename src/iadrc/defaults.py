@@ -15,6 +15,8 @@ __all__ = [
     "T",
     "H",
     "VEHICLE",
+    "CONNECT_TIMEOUT_S",
+    "MAX_CONNECT_TIMEOUT_S",
     "TIME_TOL",
     "SETTLING_BAND",
     "OPI_UNIT_WEIGHT",
@@ -65,3 +67,8 @@ MAX_COORDINATE: Final = 1.0e4
 #: Longest sensor delay a run accepts, s (``sensors.delay`` x T): motion capture and
 #: on-board estimates lag 1-50 ms; a second of lag makes every feedback loop here unstable.
 MAX_SENSOR_DELAY_S: Final = 1.0
+#: How long connecting to a scheduler may take before it is refused, s
+#: (``--connect-timeout``): a Dask scheduler answers in milliseconds on a network.
+CONNECT_TIMEOUT_S: Final = 5.0
+#: The longest connect time-out allowed, s (a day).
+MAX_CONNECT_TIMEOUT_S: Final = 86400.0
