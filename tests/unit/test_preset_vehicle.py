@@ -112,3 +112,42 @@ def test_a_tuned_preset_records_the_vehicle_it_was_tuned_on(tmp_path: Path) -> N
     assert Preset.from_dict(tuned.to_dict()).vehicle == "hummingbird"
     # the ideal world flies the scenario's plant (Table A): the paper vehicle
     assert prepare(TuneConfig(**cfg)).start.vehicle == "paper"
+
+
+def _b0_rows(out: str) -> dict[str, list[str]]:
+    rows = {}
+    for line in out.splitlines():
+        parts = line.lstrip("#").split()
+        if len(parts) >= 4 and parts[0] in ("z", "phi", "theta", "psi"):
+            rows[parts[0]] = parts[1:]
+    return rows
+
+
+#: True input gains by hand from the vehicle files (as tests/unit/test_vehicle_gains.py):
+#: 1/m, b l/Ix, b l/Iy, d/Iz.
+HAND = {
+    "paper": {"z": 1 / 0.964, "phi": 7.66e-5 * 0.22 / 8.553e-3,
+              "theta": 7.66e-5 * 0.22 / 8.553e-3, "psi": 5.63e-6 / 1.476e-2},
+    "hummingbird": {"z": 1 / 0.5, "phi": 5.57e-6 * 0.17 / 3.665e-3,
+                    "theta": 5.57e-6 * 0.17 / 3.665e-3, "psi": 1.36e-7 / 7.03e-3},
+}
+
+
+@pytest.mark.parametrize("vehicle", sorted(HAND))
+def test_presets_with_a_vehicle_compares_b0_with_its_true_gains(vehicle: str, capsys) -> None:
+    assert main(["presets", "robust", "--vehicle", vehicle]) == 0
+    out = capsys.readouterr().out
+    rows = _b0_rows(out)
+    robust = load_preset("robust").iadrc
+    outside = 0
+    for unit, gain in HAND[vehicle].items():
+        ratio = robust[unit].b0 / gain                      # by hand, from the vehicle file
+        assert float(rows[unit][2]) == pytest.approx(ratio, rel=2e-3), unit
+        bad = not 0.5 <= ratio <= 2.0                       # eq. (12): within +-50 %
+        outside += bad
+        assert ("outside" in rows[unit]) == bad, unit
+    assert f"{outside} of 4 units outside the band" in out
+    assert "made for paper" in out
+    # the finding the table shows: 3 of 4 off on the Hummingbird (8-56x), and even on its
+    # own vehicle the GA left z and psi beyond eq. (12)'s band (2.35 and 2.82)
+    assert outside == {"paper": 2, "hummingbird": 3}[vehicle]
