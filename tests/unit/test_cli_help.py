@@ -52,10 +52,10 @@ def test_every_command_is_found() -> None:
 
 
 @pytest.mark.parametrize("argv", [["--help"], ["--version"]]
-                         + [[c, "--help"] for c in sorted(["campaign", "conditions", "export",
-                                                           "presets", "reproduce", "scenarios",
-                                                           "simulate", "stability", "tune",
-                                                           "vehicles"])])
+                         + [[c, "--help"] for c in sorted(["campaign", "conditions", "design",
+                                                           "export", "presets", "reproduce",
+                                                           "scenarios", "simulate", "stability",
+                                                           "tune", "vehicles"])])
 def test_help_imports_no_heavy_module(argv: list[str]) -> None:
     res = _probe(argv)
     assert res["code"] == 0
@@ -64,8 +64,9 @@ def test_help_imports_no_heavy_module(argv: list[str]) -> None:
 
 
 def test_the_list_above_is_every_command() -> None:
-    assert _commands() == sorted(["campaign", "conditions", "export", "presets", "reproduce",
-                                  "scenarios", "simulate", "stability", "tune", "vehicles"])
+    assert _commands() == sorted(["campaign", "conditions", "design", "export", "presets",
+                                  "reproduce", "scenarios", "simulate", "stability", "tune",
+                                  "vehicles"])
 
 
 def test_a_command_that_runs_does_import_the_simulator() -> None:

@@ -19,12 +19,14 @@ reads, per kind:
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from ..conditions import Vehicle, load_vehicle
+from ..errors import VehicleMismatchWarning
 from .claims import PAPER_SCENARIOS
 from .run import Study, run_study
 
@@ -81,7 +83,11 @@ def acceptance_study(preset: str, kinds: Sequence[str], vehicle: Vehicle) -> tup
     (Study, str)
         The study and its column label.
     """
-    st = run_study(PAPER_SCENARIOS, [preset], kinds, conditions=["realistic"], vehicle=vehicle)
+    with warnings.catch_warnings():
+        # The variants are the paper airframe with one parameter moved, so the
+        # preset's vehicle record ("paper") is the right one for them.
+        warnings.simplefilter("ignore", VehicleMismatchWarning)
+        st = run_study(PAPER_SCENARIOS, [preset], kinds, conditions=["realistic"], vehicle=vehicle)
     return st, next(iter(st.presets))
 
 

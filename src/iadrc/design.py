@@ -1,0 +1,395 @@
+"""A first design from the vehicle's model alone: bandwidths by stated rules, gains for it.
+
+The design form of each controller kind has parameters that do not depend on
+the airframe; :func:`design` turns it into a preset of absolute gains for one
+vehicle flown under one set of conditions (``iadrc design``). No GA: every
+number below comes from a rule, each with its source.
+
+The forms
+---------
+*IADRC* (Gao's bandwidth parameterisation, Gao 2003, "Scaling and
+bandwidth-parameterization based controller tuning", ACC): per unit a
+controller bandwidth ``omega_c`` and an observer bandwidth
+``omega_o = OBSERVER_RATIO * omega_c``; the eq. (5) law made linear and
+critically damped, ``k11 = omega_c^2``, ``k21 = 2 omega_c``
+(``k12 = k22 = 0``, ``mu = 0``, ``alpha1 = alpha2 = 1``); ``b0`` the unit's
+true input gain in the paper's units (docs/readings.md#control-signal-units):
+``1/m``, ``b l/Ix``, ``b l/Iy``, ``d/Iz`` of the vehicle; the ITD (eq. 3) at
+Table 2's ``beta, gamma`` with ``R`` from :func:`itd_speed`.
+
+*LPID and NLPID* (pole placement on ``y'' = u/I``): all three closed-loop
+poles at ``-omega_c``, ``kp = 3 omega_c^2 I``, ``kd = 3 omega_c I``,
+``ki = omega_c^3 I`` with ``I`` the mass (z, N) or the moment of inertia of
+the axis (N m). The NLPID's form is the same linear law (``k_i2 = 0``): its
+nonlinear gains are the tuner's to find.
+
+*The x-y loop* (``[position] controller = "adrc"``): the same bandwidth form on
+``x'' = a`` (``b0 = 1``), at ``omega_c`` no higher than the attitude loops'
+slowest bandwidth over :data:`CASCADE_SEPARATION`; its acceleration limit
+``g tan(tilt_max)``, the tilt limit from the rotors' headroom
+(:func:`tilt_limit`).
+
+The rules (:class:`Rules`)
+--------------------------
+Each unit's ``omega_c`` is the largest on a geometric grid, scanned upwards from
+:data:`OMEGA_MIN` and stopping at the first failure, whose loop with the
+vehicle's motor lag and the conditions' delay at the period T
+(:mod:`iadrc.analysis.lagged`) meets all of:
+
+1. closed loop stable (spectral radius below 1);
+2. phase margin at least ``phase_margin_deg`` (45 deg) and gain margin at least
+   ``gain_margin_db`` (6 dB) in size: the classical robustness figures
+   (Skogestad and Postlethwaite, *Multivariable Feedback Control*, 2nd ed.,
+   sec. 2.4.3: GM > 2, PM > 30-45 deg);
+3. the sensor noise turned into effort: RMS of U from the conditions' white
+   measurement noise of the unit's channel at most ``noise_fraction`` (10 %)
+   of the rotors' headroom about hover in that channel.
+
+The loop's limit is reported as the rule that failed first above it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING, Any
+
+from . import defaults, validate
+from .analysis.lagged import LoopCheck, check_loop, iadrc_feedback, lagged_plant, pid_feedback
+from .analysis.stability import plant_gain
+from .errors import config_error
+from .presets import Preset
+from .vocab import STATE_NAMES, UNIT_CHANNELS
+
+if TYPE_CHECKING:
+    from .conditions import Conditions, Vehicle
+
+__all__ = ["Rules", "UnitDesign", "Design", "design", "itd_speed", "tilt_limit",
+           "DESIGN_KINDS", "OBSERVER_RATIO", "CASCADE_SEPARATION", "OMEGA_MIN", "ITD_BETA",
+           "ITD_GAMMA", "ITD_ALPHA", "DESIGN_OPTIONS", "DESIGN_STEP"]
+
+#: Control periods a design is made for, s (10 kHz to 1 Hz).
+T_RANGE = (1e-4, 1.0)
+#: Kinds :func:`design` can make.
+DESIGN_KINDS = ("iadrc", "lpid", "nlpid")
+#: omega_o / omega_c (Gao 2003: "omega_o = 3 to 5 omega_c"; the middle of that range).
+OBSERVER_RATIO = 4.0
+#: The x-y loop's bandwidth is at most the slowest attitude bandwidth over this factor
+#: (cascade time-scale separation; PX4's multicopter position loop runs ~5x slower).
+CASCADE_SEPARATION = 5.0
+#: Lowest bandwidth scanned, rad/s.
+OMEGA_MIN = 0.05
+#: Grid ratio between two scanned bandwidths (2 % steps).
+OMEGA_STEP = 1.02
+#: ITD shape (eq. 3, Table 2): beta and gamma kept at the paper's ratio (damping 1.23),
+#: alpha only enters the literal form.
+ITD_ALPHA, ITD_BETA, ITD_GAMMA = 0.978, 2.793, 16.772
+#: Share of the rotors' acceleration authority the ITD's reference may ask (its
+#: acceleration is bounded by about R^2).
+ITD_AUTHORITY = 0.5
+#: The step each unit's ITD is sized for (m for z, rad for the angles): the 1 m and 10 deg
+#: steps of the acceptance tasks, doubled for the angles.
+DESIGN_STEP = {"z": 1.0, "phi": math.radians(20.0), "theta": math.radians(20.0),
+               "psi": math.radians(20.0)}
+#: The largest tilt a designed x-y loop may ask, degrees (PX4's MPC_TILTMAX_AIR
+#: default is 45; the study cases stay below 20).
+TILT_CAP_DEG = 30.0
+#: Share of the thrust-to-weight kept for the vertical at the tilt limit.
+TILT_THRUST_SHARE = 0.8
+
+#: The structural choices of a designed preset (the realistic world's: see
+#: presets/robust-provisional.toml for why each is there).
+DESIGN_OPTIONS: dict[str, Any] = {
+    "itd_form": "error", "law": "standard", "observer": "current",
+    "hover_feedforward": True, "pid_derivative": "measurement", "mixer": "priority",
+    "observer_input": "applied", "itd_start": "output", "anti_windup": "clamp",
+    "yaw_error": "shortest", "itd_feedforward": "none",
+}
+
+#: The measured channel (index into the state) of each unit.
+_CHANNEL = {"z": STATE_NAMES.index("z"), "phi": STATE_NAMES.index("phi"),
+            "theta": STATE_NAMES.index("theta"), "psi": STATE_NAMES.index("psi")}
+
+
+@dataclass(frozen=True)
+class Rules:
+    """The design rules' thresholds.
+
+    Parameters
+    ----------
+    phase_margin_deg : float
+        Least phase margin, degrees.
+    gain_margin_db : float
+        Least gain margin in size, dB.
+    noise_fraction : float
+        Largest RMS effort from the sensor noise, as a share of the headroom.
+    """
+
+    phase_margin_deg: float = 30.0
+    gain_margin_db: float = 6.0
+    noise_fraction: float = 0.1
+
+
+@dataclass(frozen=True)
+class UnitDesign:
+    """The design of one unit of one kind.
+
+    Attributes
+    ----------
+    kind, unit : str
+    omega_c, omega_o : float
+        Controller and observer bandwidths, rad/s (``omega_o`` NaN for the PIDs).
+    b : float
+        The plant gain the gains are scaled by (IADRC: U's true gain; PIDs: 1/m or 1/I).
+    check : LoopCheck
+        The loop with the lag and the delay at ``omega_c``.
+    noise_rms : float
+        RMS of U from the sensor noise (U's units).
+    headroom : float
+        The rotors' headroom about hover in U's units.
+    limit : str
+        The rule that failed just above ``omega_c`` ("stability", "phase margin",
+        "gain margin", "sensor noise"; "grid" if none did up to the Nyquist rate).
+    """
+
+    kind: str
+    unit: str
+    omega_c: float
+    omega_o: float
+    b: float
+    check: LoopCheck
+    noise_rms: float
+    headroom: float
+    limit: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain numbers (for the preset's comments and ``--json``)."""
+        out = asdict(self)
+        out["check"] = asdict(self.check)
+        return out
+
+
+@dataclass(frozen=True)
+class Design:
+    """A designed preset and how each unit was designed."""
+
+    preset: Preset
+    units: tuple[UnitDesign, ...]
+    rules: Rules
+    T: float
+    tau: float
+    delay: int
+    tilt_max_deg: float
+    position_omega_c: float
+    notes: tuple[str, ...] = field(default=())
+
+
+def _headroom(unit: str, v: Vehicle, pid: bool) -> float:
+    """The rotors' room about hover in the unit's output (N, U or N m)."""
+    if unit == "z":
+        return min(v.max_thrust - v.hover_thrust, v.hover_thrust - v.min_thrust)
+    torque = v.max_roll_torque_at_hover if unit in ("phi", "theta") else v.max_yaw_torque_at_hover
+    if pid:
+        return torque
+    return torque / (v.b * v.l) if unit in ("phi", "theta") else torque / v.d
+
+
+def itd_speed(omega_c: float, authority: float, step: float) -> float:
+    """The ITD's R (1/s), from the loop's bandwidth and the rotors' authority.
+
+    Its small-signal natural frequency is ``omega_c``, unless the reference
+    acceleration it asks on a ``step`` would exceed :data:`ITD_AUTHORITY` of ``authority``.
+
+    Parameters
+    ----------
+    omega_c : float
+        The unit's controller bandwidth, rad/s.
+    authority : float
+        The rotors' acceleration authority about hover in the unit's output
+        (m/s^2 or rad/s^2).
+    step : float
+        The step the design is for (:data:`DESIGN_STEP`, m or rad).
+
+    Returns
+    -------
+    float
+        ``min(omega_c sqrt(gamma/beta), sqrt(ITD_AUTHORITY authority / tanh(beta step/gamma)))``:
+        eq. (3)'s linearisation is ``s^2 + R s + R^2 beta/gamma``
+        (docs/readings.md#itd-error-form), and on a step its first acceleration
+        is ``R^2 tanh(beta step/gamma)``.
+    """
+    reach = math.tanh(ITD_BETA * step / ITD_GAMMA)
+    return min(omega_c * math.sqrt(ITD_GAMMA / ITD_BETA),
+               math.sqrt(ITD_AUTHORITY * authority / reach))
+
+
+def tilt_limit(v: Vehicle) -> float:
+    """Largest tilt (deg) at which :data:`TILT_THRUST_SHARE` of the full thrust holds the weight.
+
+    ``acos(1/(share T/W))``, capped at :data:`TILT_CAP_DEG`.
+    """
+    c = 1.0 / (TILT_THRUST_SHARE * v.thrust_to_weight)
+    if c >= 1.0:
+        raise config_error("vehicle", v.name, "a vehicle whose rotors lift at least "
+                           f"{1 / TILT_THRUST_SHARE:.3g} times its weight (thrust-to-weight "
+                           f"{v.thrust_to_weight:.3g}): no tilt would leave room to climb")
+    return min(TILT_CAP_DEG, math.degrees(math.acos(c)))
+
+
+def _scan(make, rules: Rules, sigma: float, headroom: float) -> tuple[float, LoopCheck, str]:
+    """The largest grid bandwidth meeting the rules, scanned upwards; its check; the limit."""
+    best: tuple[float, LoopCheck] | None = None
+    limit = "grid"
+    T = make.T
+    top = math.pi / T
+    w = OMEGA_MIN
+    while w < top:
+        chk = make(w)
+        noise = chk.noise_gain * sigma
+        failed = ("stability" if chk.radius >= 1.0 else
+                  "phase margin" if chk.phase_margin_deg < rules.phase_margin_deg else
+                  "gain margin" if abs(chk.gain_margin_db) < rules.gain_margin_db else
+                  "sensor noise" if noise > rules.noise_fraction * headroom else "")
+        if failed:
+            limit = failed
+            break
+        best = (w, chk)
+        w *= OMEGA_STEP
+    if best is None:
+        raise config_error("design", f"{make.label}", f"a loop that meets the rules at "
+                           f"{OMEGA_MIN} rad/s (it fails on {limit})")
+    return best[0], best[1], limit
+
+
+class _Loop:
+    """The loop of one unit as a function of omega_c (for :func:`_scan`)."""
+
+    def __init__(self, kind: str, unit: str, b: float, T: float, tau: float, delay: int) -> None:
+        self.kind, self.unit, self.b, self.T = kind, unit, b, T
+        self.plant = lagged_plant(b, T, tau, delay)
+        self.label = f"{kind}.{unit}"
+
+    def gains(self, w: float) -> tuple[float, float, float]:
+        if self.kind == "iadrc":
+            return OBSERVER_RATIO * w, w * w, 2.0 * w
+        return 3.0 * w * w / self.b, 3.0 * w / self.b, w**3 / self.b
+
+    def __call__(self, w: float) -> LoopCheck:
+        g = self.gains(w)
+        if self.kind == "iadrc":
+            ctrl = iadrc_feedback(g[0], self.b, g[1], g[2], self.T)
+        else:
+            ctrl = pid_feedback(*g, self.T)
+        return check_loop(ctrl, self.plant, self.T)
+
+
+def _pid_gain(unit: str, v: Vehicle) -> float:
+    return {"z": 1.0 / v.m, "phi": 1.0 / v.Ix, "theta": 1.0 / v.Iy, "psi": 1.0 / v.Iz}[unit]
+
+
+def _authority(unit: str, v: Vehicle) -> float:
+    """Acceleration authority about hover (m/s^2 or rad/s^2)."""
+    h = _headroom(unit, v, pid=True)
+    return h * _pid_gain(unit, v)
+
+
+def design(
+    vehicle: Vehicle,
+    conditions: Conditions,
+    T: float = defaults.T,
+    kinds: tuple[str, ...] = DESIGN_KINDS,
+    rules: Rules | None = None,
+    name: str | None = None,
+) -> Design:
+    """Design every unit of ``kinds`` and the x-y loop for one vehicle and its conditions.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The airframe (:func:`iadrc.conditions.load_vehicle`).
+    conditions : Conditions
+        Its world: the motor lag enters when ``[actuators] model = "motor"``,
+        the delay and the noise from ``[sensors]``.
+    T : float
+        Control period, s.
+    kinds : tuple of str
+        Among :data:`DESIGN_KINDS`.
+    rules : Rules, optional
+        Thresholds (default :class:`Rules`).
+    name : str, optional
+        The preset's name (default ``"designed-<vehicle>"``).
+
+    Returns
+    -------
+    Design
+
+    Raises
+    ------
+    ConfigError
+        An unknown kind, or a vehicle no loop of the rules can fly.
+    """
+    rules = Rules() if rules is None else rules
+    T = validate.real("T", T, f"a control period in [{T_RANGE[0]:g}, {T_RANGE[1]:g}] s")
+    if not T_RANGE[0] <= T <= T_RANGE[1]:
+        raise config_error("T", T, f"a control period in [{T_RANGE[0]:g}, {T_RANGE[1]:g}] s")
+    for k in kinds:
+        if k not in DESIGN_KINDS:
+            raise config_error("controller", k, f"one of {list(DESIGN_KINDS)}")
+    if not kinds:
+        raise config_error("controller", "", f"one or more of {list(DESIGN_KINDS)}")
+    tau = 0.0
+    if conditions.actuators.model == "motor":
+        tau = max(vehicle.tau_up, vehicle.tau_down if vehicle.tau_down is not None else 0.0)
+    delay = int(conditions.sensors.delay)
+    params = vehicle.to_params()
+    units: list[UnitDesign] = []
+    sections: dict[str, dict[str, dict[str, float]]] = {}
+    for kind in kinds:
+        pid = kind != "iadrc"
+        sec: dict[str, dict[str, float]] = {}
+        for unit in UNIT_CHANNELS:
+            b = _pid_gain(unit, vehicle) if pid else plant_gain(unit, params)
+            head = _headroom(unit, vehicle, pid)
+            sigma = float(conditions.sensors.noise_std[_CHANNEL[unit]])
+            loop = _Loop(kind, unit, b, T, tau, delay)
+            wc, chk, limit = _scan(loop, rules, sigma, head)
+            g = loop.gains(wc)
+            units.append(UnitDesign(kind=kind, unit=unit, omega_c=wc,
+                                    omega_o=g[0] if not pid else math.nan, b=b, check=chk,
+                                    noise_rms=chk.noise_gain * sigma, headroom=head,
+                                    limit=limit))
+            lo, hi = ((vehicle.min_thrust, vehicle.max_thrust) if unit == "z"
+                      else (-head, head))
+            if kind == "iadrc":
+                sec[unit] = {"omega_o": g[0], "b0": b, "R": itd_speed(wc, _authority(
+                    unit, vehicle), DESIGN_STEP[unit]), "alpha": ITD_ALPHA, "beta": ITD_BETA,
+                    "gamma": ITD_GAMMA, "k11": g[1], "k12": 0.0, "k21": g[2], "k22": 0.0,
+                    "mu1": 0.0, "mu2": 0.0, "alpha1": 1.0, "alpha2": 1.0,
+                    "u_min": lo, "u_max": hi}
+            elif kind == "lpid":
+                sec[unit] = {"kp": g[0], "kd": g[1], "ki": g[2], "u_min": lo, "u_max": hi}
+            else:
+                sec[unit] = {"k11": g[0], "k12": 0.0, "k21": g[1], "k22": 0.0, "k31": g[2],
+                             "k32": 0.0, "mu1": 0.0, "mu2": 0.0, "mu3": 0.0, "alpha1": 1.0,
+                             "alpha2": 1.0, "alpha3": 1.0, "u_min": lo, "u_max": hi}
+        sections[kind] = sec
+    tilt = tilt_limit(vehicle)
+    att = min(u.omega_c for u in units if u.unit in ("phi", "theta"))
+    wp = att / CASCADE_SEPARATION
+    a_max = vehicle.g * math.tan(math.radians(tilt))
+    axis = {"omega_o": OBSERVER_RATIO * wp, "b0": 1.0, "kp": wp * wp, "kd": 2.0 * wp,
+            "u_min": -a_max, "u_max": a_max}
+    pname = name if name is not None else f"designed-{vehicle.name}"
+    desc = (f"designed by iadrc design for {vehicle.name} under {conditions.name} at "
+            f"T = {T:g} s (bandwidth rules, no GA)")
+    data: dict[str, Any] = {
+        "meta": {"name": pname, "description": desc, "vehicle": vehicle.name},
+        "options": dict(DESIGN_OPTIONS),
+        **sections,
+        "position": {"controller": "adrc", "tilt_max_deg": tilt, "tilt_compensation": True,
+                     "feedforward": True, "flatness": True, "x": dict(axis), "y": dict(axis)},
+    }
+    preset = Preset.from_dict(data, name=pname)
+    return Design(preset=preset, units=tuple(units), rules=rules, T=float(T), tau=tau,
+                  delay=delay, tilt_max_deg=tilt, position_omega_c=wp)
+

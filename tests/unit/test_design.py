@@ -1,0 +1,232 @@
+"""``iadrc design``: gains that follow the vehicle, by stated rules, checked independently.
+
+References: the design forms against gains typed by hand from the vehicle files;
+the lagged plant against scipy's ZOH of the transfer function; the margins
+against python-control's ``margin`` on the same discrete loop; the PID's
+feedback path against a hand-written discrete PID; the designed presets flown
+in the simulator on each shipped vehicle under the realistic conditions.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import tomllib
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from iadrc.analysis.lagged import check_loop, iadrc_feedback, lagged_plant, pid_feedback
+from iadrc.analysis.loop import _w_of, w_to_z
+from iadrc.cli import main
+from iadrc.conditions import load_conditions, load_vehicle
+from iadrc.control import build_controller
+from iadrc.design import OMEGA_STEP, Rules, _Loop, design, itd_speed
+from iadrc.errors import ConfigError, VehicleMismatchWarning
+from iadrc.presets import load_preset
+
+#: Typed from conditions/vehicles/*.toml: m, Ix, Iy, Iz, b, d, l.
+HAND = {
+    "hummingbird": (0.5, 3.665e-3, 3.665e-3, 7.03e-3, 5.57e-6, 1.36e-7, 0.17),
+    "crazyflie": (0.03, 1.43e-5, 1.43e-5, 2.89e-5, 2.3e-8, 7.8e-10, 0.043),
+}
+
+
+@pytest.fixture(scope="module")
+def designs() -> dict:
+    real = load_conditions("realistic")
+    return {name: design(load_vehicle(name), real) for name in ("paper", "hummingbird",
+                                                                 "crazyflie")}
+
+
+def _vehicle_numbers(name: str) -> tuple[float, ...]:
+    v = load_vehicle(name)
+    return (v.m, v.Ix, v.Iy, v.Iz, v.b, v.d, v.l)
+
+
+@pytest.mark.parametrize("name", sorted(HAND))
+def test_the_hand_numbers_are_the_vehicle_files(name: str) -> None:
+    assert _vehicle_numbers(name) == pytest.approx(HAND[name], rel=1e-12)
+
+
+@pytest.mark.parametrize("name", sorted(HAND))
+def test_the_forms_map_onto_the_vehicle_as_computed_by_hand(name: str, designs) -> None:
+    m, ix, iy, iz, b, d, l = HAND[name]
+    des = designs[name]
+    pr = des.preset
+    wc = {(u.kind, u.unit): u.omega_c for u in des.units}
+    b_true = {"z": 1 / m, "phi": b * l / ix, "theta": b * l / iy, "psi": d / iz}
+    inertia = {"z": m, "phi": ix, "theta": iy, "psi": iz}
+    for unit in ("z", "phi", "theta", "psi"):
+        w = wc[("iadrc", unit)]
+        u = pr.iadrc[unit]
+        assert u.b0 == pytest.approx(b_true[unit], rel=1e-12), unit
+        assert u.omega_o == pytest.approx(4 * w, rel=1e-12)
+        assert (u.k11, u.k21, u.k12, u.k22) == pytest.approx((w * w, 2 * w, 0.0, 0.0))
+        w = wc[("lpid", unit)]
+        p = pr.lpid[unit]
+        assert (p.kp, p.kd, p.ki) == pytest.approx(
+            (3 * w * w * inertia[unit], 3 * w * inertia[unit], w**3 * inertia[unit]), rel=1e-12)
+        n = pr.nlpid[unit]
+        assert (n.k11, n.k21, n.k31) == pytest.approx((p.kp, p.kd, p.ki), rel=1e-12)
+    # limits from the rotors: the thrust range, and the torque room about hover in U's units
+    v = load_vehicle(name)
+    assert (pr.iadrc.z.u_min, pr.iadrc.z.u_max) == pytest.approx((v.min_thrust, v.max_thrust))
+    room = min(v.omega_max**2 - v.hover_rotor_speed**2, v.hover_rotor_speed**2
+               - v.omega_min**2)
+    assert pr.iadrc.phi.u_max == pytest.approx(2 * room, rel=1e-12)  # 2 b l dS / (b l)
+    assert pr.iadrc.psi.u_max == pytest.approx(4 * room, rel=1e-12)  # 4 d dS / d
+    assert pr.vehicle == name
+
+
+def test_the_lagged_plant_is_scipys_zoh_of_the_transfer_function() -> None:
+    b, T, tau = 2.6e-4, 0.01, 0.072
+    num, den = lagged_plant(b, T, tau, delay=2)
+    nz, dz, _ = signal.cont2discrete(([b], [tau, 1.0, 0.0, 0.0]), T, method="zoh")
+    theta = np.array([0.01, 0.1, 0.5, 1.0, 2.0, 3.0])
+    z = np.exp(1j * theta)
+    want = np.polyval(np.ravel(nz), z) / np.polyval(dz, z) * z**-2
+    got = np.polyval(num, _w_of(theta)) / np.polyval(den, _w_of(theta))
+    # (the transfer-function path is the ill-conditioned one: a triple pole at z = 1)
+    np.testing.assert_allclose(got, want, rtol=1e-5)
+    # and without the lag the paper's double integrator b T^2 (z + 1) / (2 (z - 1)^2)
+    num0, den0 = lagged_plant(b, T)
+    got0 = np.polyval(num0, _w_of(theta)) / np.polyval(den0, _w_of(theta))
+    np.testing.assert_allclose(got0, b * T * T * (z + 1) / (2 * (z - 1) ** 2), rtol=1e-9)
+
+
+def test_the_pid_feedback_path_is_a_hand_written_discrete_pid() -> None:
+    kp, kd, ki, T = 2.0, 0.3, 1.5, 0.01
+    theta = np.array([0.003, 0.05, 0.4, 1.7, 3.0])
+    z = np.exp(1j * theta)
+    # U = kp e - kd (y - y_prev)/T + ki e_i, e_i = e_i_prev + T e, e = -y:  U = -C y
+    hand = kp + kd * (1 - 1 / z) / T + ki * T / (1 - 1 / z)
+    num, den = pid_feedback(kp, kd, ki, T)
+    got = np.polyval(num, _w_of(theta)) / np.polyval(den, _w_of(theta))
+    np.testing.assert_allclose(got, hand, rtol=1e-10)
+
+
+@pytest.mark.filterwarnings("ignore:stability_margins:UserWarning")
+@pytest.mark.parametrize(("kind", "unit", "tau", "delay"), [("iadrc", "phi", 0.02, 1),
+                                                 ("lpid", "z", 0.072, 2),
+                                                 ("iadrc", "z", 0.0, 0)])
+def test_the_margins_agree_with_python_control(kind, unit, tau, delay) -> None:
+    control = pytest.importorskip("control")
+    T, b, w = 0.01, (1.0 if unit == "z" else 2e-3), 3.0
+    ctrl = (iadrc_feedback(4 * w, b, w * w, 2 * w, T) if kind == "iadrc"
+            else pid_feedback(3 * w * w / b, 3 * w / b, w**3 / b, T))
+    plant = lagged_plant(b, T, tau, delay)
+    chk = check_loop(ctrl, plant, T)
+    num = w_to_z(np.polymul(ctrl[0], plant[0]))
+    den = w_to_z(np.polymul(ctrl[1], plant[1]))
+    gm, pm, _, _ = control.margin(control.tf(num, den, T))
+    assert chk.phase_margin_deg == pytest.approx(pm, abs=0.05)
+    assert 20 * math.log10(gm) == pytest.approx(chk.gain_margin_db, abs=0.05)
+    cl = control.feedback(control.tf(num, den, T), 1)
+    assert chk.radius == pytest.approx(max(abs(control.poles(cl))), abs=1e-6)
+
+
+@pytest.mark.parametrize("name", ["paper", "hummingbird", "crazyflie"])
+def test_each_unit_is_the_largest_bandwidth_that_meets_the_rules(name: str, designs) -> None:
+    des = designs[name]
+    r = des.rules
+    assert (r.phase_margin_deg, r.gain_margin_db, r.noise_fraction) == (30.0, 6.0, 0.1)
+    for u in des.units:
+        c = u.check
+        assert c.radius < 1, u
+        assert c.phase_margin_deg >= 30, u
+        assert abs(c.gain_margin_db) >= 6, u
+        assert u.noise_rms <= 0.1 * u.headroom, u
+        # one grid step up breaks the rule the design names as its limit
+        nxt = _Loop(u.kind, u.unit, u.b, des.T, des.tau, des.delay)(u.omega_c * OMEGA_STEP)
+        sigma = u.noise_rms / c.noise_gain if c.noise_gain else 0.0
+        broken = {"stability": nxt.radius >= 1, "phase margin": nxt.phase_margin_deg < 30,
+                  "gain margin": abs(nxt.gain_margin_db) < 6,
+                  "sensor noise": nxt.noise_gain * sigma > 0.1 * u.headroom}
+        assert broken[u.limit], (u.kind, u.unit, u.limit, nxt)
+
+
+def test_the_rules_follow_the_motor_lag_and_the_delay() -> None:
+    v = load_vehicle("hummingbird")
+    slow = dataclasses.replace(v, tau_up=0.06, tau_down=0.06)
+    real = load_conditions("realistic")
+    fast = design(v, real, kinds=("iadrc",))
+    lagged = design(slow, real, kinds=("iadrc",))
+    assert lagged.units[1].omega_c < 0.7 * fast.units[1].omega_c  # phi
+    assert lagged.units[1].limit == "phase margin"
+    ideal = design(v, load_conditions("ideal"), kinds=("iadrc",))
+    assert ideal.tau == 0.0
+    assert ideal.delay == 0
+    assert ideal.units[1].omega_c > fast.units[1].omega_c
+
+
+def test_the_itd_speed_rule() -> None:
+    # the loop's bandwidth when the rotors allow it, else the acceleration of the step
+    assert itd_speed(2.0, 1e9, 1.0) == pytest.approx(2.0 * math.sqrt(16.772 / 2.793))
+    r = itd_speed(50.0, 10.0, 1.0)
+    assert r * r * math.tanh(2.793 / 16.772) == pytest.approx(0.5 * 10.0)
+
+
+def test_bad_requests_name_the_field() -> None:
+    real = load_conditions("realistic")
+    with pytest.raises(ConfigError, match="controller"):
+        design(load_vehicle("paper"), real, kinds=("se3",))
+    with pytest.raises(ConfigError, match="T = 5"):
+        design(load_vehicle("paper"), real, T=5.0)
+    with pytest.raises(ConfigError, match="rules"):
+        design(load_vehicle("paper"), real, rules=Rules(phase_margin_deg=89.0))
+
+
+def test_a_designed_preset_flies_its_vehicle_without_a_mismatch_warning(designs) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", VehicleMismatchWarning)
+        build_controller("iadrc", designs["hummingbird"].preset, vehicle="hummingbird")
+    with pytest.warns(VehicleMismatchWarning):
+        build_controller("iadrc", designs["hummingbird"].preset, vehicle="paper")
+
+
+def test_the_command_writes_the_preset_and_its_table(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "h.toml"
+    assert main(["design", "--vehicle", "hummingbird", "--controller", "iadrc",
+                 "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "phase margin" in printed
+    assert "iadrc  phi" in printed
+    text = out.read_text()
+    assert str(tmp_path) not in text
+    assert "/home" not in text
+    pr = load_preset(out)
+    assert pr.vehicle == "hummingbird"
+    assert pr.lpid is None
+    assert pr.iadrc is not None
+    assert tomllib.loads(text)["meta"]["name"] == "designed-hummingbird"
+
+
+def test_a_hostile_vehicle_name_stays_in_its_comment(tmp_path: Path) -> None:
+    src = Path(load_vehicle("hummingbird").path).read_text()
+    bad = 'x\\" */ #error [meta] \\\\'
+    (tmp_path / "v.toml").write_text(src.replace('name = "hummingbird"', f'name = "{bad}"'))
+    out = tmp_path / "p.toml"
+    assert main(["design", "--vehicle", str(tmp_path / "v.toml"), "--controller", "iadrc",
+                 "--out", str(out)]) == 0
+    name = load_vehicle(tmp_path / "v.toml").name
+    data = tomllib.loads(out.read_text())
+    assert data["meta"]["vehicle"] == name
+    header = [ln for ln in out.read_text().splitlines() if ln.startswith("# iadrc ")]
+    assert header
+    assert json.dumps(name) in header[0]
+
+
+@pytest.mark.parametrize(("argv", "field"), [(["--controller", "iadrc,se3"], "--controller"),
+                                        (["--vehicle", "nope"], "vehicle"),
+                                        (["--out", "x.txt"], "--out")])
+def test_bad_input_is_exit_2_and_writes_nothing(tmp_path: Path, monkeypatch, capsys, argv,
+                                                field) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main(["design", *argv]) == 2
+    assert field in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
