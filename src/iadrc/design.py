@@ -55,7 +55,14 @@ from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from . import defaults, validate
-from .analysis.lagged import LoopCheck, check_loop, iadrc_feedback, lagged_plant, pid_feedback
+from .analysis.lagged import (
+    LoopCheck,
+    check_loop,
+    iadrc_feedback,
+    lagged_plant,
+    pid_feedback,
+    unit_world,
+)
 from .analysis.stability import plant_gain
 from .errors import config_error
 from .presets import Preset
@@ -337,10 +344,7 @@ def design(
             raise config_error("controller", k, f"one of {list(DESIGN_KINDS)}")
     if not kinds:
         raise config_error("controller", "", f"one or more of {list(DESIGN_KINDS)}")
-    tau = 0.0
-    if conditions.actuators.model == "motor":
-        tau = max(vehicle.tau_up, vehicle.tau_down if vehicle.tau_down is not None else 0.0)
-    delay = int(conditions.sensors.delay)
+    tau, delay = unit_world(vehicle, conditions)
     params = vehicle.to_params()
     units: list[UnitDesign] = []
     sections: dict[str, dict[str, dict[str, float]]] = {}

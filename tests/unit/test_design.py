@@ -230,3 +230,35 @@ def test_bad_input_is_exit_2_and_writes_nothing(tmp_path: Path, monkeypatch, cap
     assert main(["design", *argv]) == 2
     assert field in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_stability_with_the_vehicle_and_conditions_checks_the_lagged_loop(tmp_path: Path,
+                                                                         capsys) -> None:
+    # robust (made for the paper vehicle) on the Hummingbird: the roll loop has next to no
+    # phase margin once the motor lag and the delay are in it (its limit cycle), yaw diverges
+    assert main(["stability", "--preset", "robust", "--vehicle", "hummingbird",
+                 "--conditions", "realistic", "--json"]) == 1
+    rows = json.loads(capsys.readouterr().out)
+    by = {r["unit"]: r for r in rows}
+    assert abs(by["phi"]["lagged"]["phase_margin_deg"]) < 5.0
+    assert by["psi"]["lagged"]["closed_loop_radius"] > 1.0
+    assert by["psi"]["stable"] is False
+    # without --conditions the same preset passes the bare double-integrator check
+    assert main(["stability", "--preset", "robust", "--vehicle", "hummingbird"]) == 0
+    capsys.readouterr()
+    out = tmp_path / "h.toml"
+    assert main(["design", "--vehicle", "hummingbird", "--controller", "iadrc",
+                 "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["stability", "--preset", str(out), "--vehicle", "hummingbird",
+                 "--conditions", "realistic"]) == 0
+    text = capsys.readouterr().out
+    assert text.count("design rule 30 deg / 6 dB: met") == 4
+
+
+@pytest.mark.parametrize(("argv", "field"), [(["--conditions", "realistic"], "--conditions"),
+                                        (["--vehicle", "paper", "--plant", "p.toml"],
+                                         "--plant")])
+def test_stability_refuses_a_world_without_its_vehicle(argv, field, capsys) -> None:
+    assert main(["stability", *argv]) == 2
+    assert field in capsys.readouterr().err

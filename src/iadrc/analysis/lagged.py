@@ -35,6 +35,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -57,12 +59,16 @@ from ..control.layout import (
 )
 from ..control.pid import pid_step
 from ..errors import config_error
-from ..vocab import OPTION_CHOICES
+from ..presets import Preset
+from ..vocab import OPTION_CHOICES, UNIT_CHANNELS
 from .loop import _ss_to_w, _w_of, feedback_transfer, plant_transfer, stability_margins
-from .stability import controller_maps, plant_zoh
+from .stability import controller_maps, linear_unit, plant_gain, plant_zoh
 
-__all__ = ["LoopCheck", "check_loop", "iadrc_feedback", "lagged_plant", "pid_feedback",
-           "pid_maps", "NOISE_GRID"]
+if TYPE_CHECKING:
+    from ..conditions import Conditions, Vehicle
+
+__all__ = ["LoopCheck", "check_loop", "check_preset_lagged", "iadrc_feedback", "lagged_plant",
+           "pid_feedback", "pid_maps", "unit_world", "NOISE_GRID"]
 
 #: Points of the unit-circle grid of the noise gain (``w T`` from 0 to pi).
 NOISE_GRID = 8192
@@ -249,3 +255,48 @@ def check_loop(
     return LoopCheck(radius=radius, gain_margin_db=mg.gain_margin_db,
                      phase_margin_deg=mg.phase_margin_deg, crossover=mg.phase_margin_omega,
                      noise_gain=noise)
+
+
+def unit_world(vehicle: Vehicle, conditions: Conditions) -> tuple[float, int]:
+    """The motor lag (s) and the measurement delay (periods) a vehicle's loops meet.
+
+    ``tau`` is the larger of the vehicle's up and down time constants when the
+    conditions fly the motors (``[actuators] model = "motor"``), else 0; the
+    delay is ``[sensors] delay``.
+    """
+    tau = 0.0
+    if conditions.actuators.model == "motor":
+        tau = max(vehicle.tau_up, vehicle.tau_down if vehicle.tau_down is not None else 0.0)
+    return tau, int(conditions.sensors.delay)
+
+
+def check_preset_lagged(
+    preset: Preset | str | Path, vehicle: Vehicle, conditions: Conditions, T: float
+) -> list[LoopCheck]:
+    """:func:`check_loop` for every IADRC unit of a preset on a vehicle under conditions.
+
+    Parameters
+    ----------
+    preset : Preset, or str or Path
+        Its ``[iadrc]`` units at their small-signal gains
+        (:func:`iadrc.analysis.stability.linear_unit`) and its ``law`` and ``observer``.
+    vehicle : Vehicle
+        The true plant gain of each unit and the motor time constant.
+    conditions : Conditions
+        Whether the motors lag, and the delay (:func:`unit_world`).
+    T : float
+        Control period, s.
+
+    Returns
+    -------
+    list of LoopCheck
+        One per unit, in the order z, phi, theta, psi.
+    """
+    tau, delay = unit_world(vehicle, conditions)
+    params = vehicle.to_params()
+    out = []
+    for unit in UNIT_CHANNELS:
+        lu = linear_unit(preset, unit)
+        ctrl = iadrc_feedback(lu.omega_o, lu.b0, lu.kp, lu.kd, T, lu.law, lu.observer)
+        out.append(check_loop(ctrl, lagged_plant(plant_gain(unit, params), T, tau, delay), T))
+    return out

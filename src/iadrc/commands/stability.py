@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 from ..errors import ConfigError, config_error
 
 if TYPE_CHECKING:  # the analysis stack is imported when the command runs, not for --help
+    from ..analysis.lagged import LoopCheck
     from ..analysis.stability import UnitStability
 
 __all__ = ["register", "run", "format_report", "json_report"]
@@ -64,6 +65,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="PATH",
         help="plant parameters TOML (a [plant] table); default Table A",
     )
+    p.add_argument("--vehicle", default=None, metavar="NAME",
+                   help="vehicle name or .toml path: its true plant gains (instead of --plant) "
+                   "and, with --conditions, its motor lag")
+    p.add_argument("--conditions", default=None, metavar="NAME",
+                   help="conditions name or .toml path (needs --vehicle): also check each "
+                   "unit's loop with the motor lag and the sensor delay (docs/design.md); "
+                   "then that loop must be stable too")
     p.add_argument("--json", action="store_true", help="print a JSON list, one object per unit")
     p.set_defaults(func=run)
 
@@ -84,19 +92,57 @@ def run(args: argparse.Namespace) -> int:
     from ..analysis.stability import check_preset
     from ..params import QuadrotorParams
 
+    lagged: list[LoopCheck] | None = None
+    world = ""
     try:
         if not (math.isfinite(args.T) and args.T > 0):
             raise config_error("T", args.T, "a positive sampling period in s")
+        vehicle_arg = getattr(args, "vehicle", None)
+        conditions_arg = getattr(args, "conditions", None)
+        if vehicle_arg is not None and args.plant is not None:
+            raise config_error("--plant", str(args.plant), "unset with --vehicle (the vehicle "
+                               "gives the plant)")
+        if conditions_arg is not None and vehicle_arg is None:
+            raise config_error("--conditions", conditions_arg, "given with --vehicle (the "
+                               "motor lag is the vehicle's)")
         plant = QuadrotorParams.from_toml(args.plant) if args.plant is not None else None
+        if vehicle_arg is not None:
+            from ..conditions import load_conditions, load_vehicle
+
+            vehicle = load_vehicle(vehicle_arg)
+            plant = vehicle.to_params()
         results = check_preset(args.preset, T=args.T, plant=plant)
+        if conditions_arg is not None:
+            from ..analysis.lagged import check_preset_lagged, unit_world
+
+            conditions = load_conditions(conditions_arg)
+            lagged = check_preset_lagged(args.preset, vehicle, conditions, args.T)
+            tau, delay = unit_world(vehicle, conditions)
+            world = (f"vehicle {vehicle.name} under {conditions.name}: motor lag {tau:g} s, "
+                     f"delay {delay} period(s)")
     except (ConfigError, FileNotFoundError, OSError) as exc:
         print(f"iadrc stability: error: {exc}", file=sys.stderr)
         return 2
     if args.json:
-        print(json.dumps(json_report(results), indent=2, allow_nan=False))
+        rows = json_report(results)
+        if lagged is not None:
+            for row, chk in zip(rows, lagged, strict=True):
+                row["lagged"] = _lagged_dict(chk)
+                row["stable"] = bool(row["stable"] and chk.radius < 1.0)
+        print(json.dumps(rows, indent=2, allow_nan=False))
     else:
-        print(format_report(results, preset=str(args.preset)))
-    return 0 if all(r.stable for r in results) else 1
+        print(format_report(results, preset=str(args.preset), lagged=lagged, world=world))
+    ok = all(r.stable for r in results)
+    if lagged is not None:
+        ok = ok and all(c.radius < 1.0 for c in lagged)
+    return 0 if ok else 1
+
+
+def _lagged_dict(chk: LoopCheck) -> dict:
+    """JSON-safe numbers of a lagged loop check (infinite margins as None)."""
+    return {k: (v if math.isfinite(v) else None) for k, v in
+            (("closed_loop_radius", chk.radius), ("gain_margin_db", chk.gain_margin_db),
+             ("phase_margin_deg", chk.phase_margin_deg), ("crossover", chk.crossover))}
 
 
 def json_report(results: list[UnitStability]) -> list[dict]:
@@ -142,7 +188,8 @@ def _yes(ok: bool) -> str:
     return "yes" if ok else "NO"
 
 
-def format_report(results: list[UnitStability], preset: str = "") -> str:
+def format_report(results: list[UnitStability], preset: str = "",
+                  lagged: list[LoopCheck] | None = None, world: str = "") -> str:
     """Readable per-unit report of :func:`~iadrc.analysis.stability.check_preset`.
 
     Parameters
@@ -151,6 +198,11 @@ def format_report(results: list[UnitStability], preset: str = "") -> str:
         One per unit.
     preset : str
         Preset name or path, for the heading.
+    lagged : list of LoopCheck, optional
+        Each unit's loop with the motor lag and the delay
+        (:func:`iadrc.analysis.lagged.check_preset_lagged`); it must be stable too.
+    world : str
+        What ``lagged`` was computed for, for the heading.
 
     Returns
     -------
@@ -163,7 +215,7 @@ def format_report(results: list[UnitStability], preset: str = "") -> str:
         r0 = results[0]
         lines.append(
             f"IADRC stability of preset {preset!r} at T = {_g(r0.T)} s "
-            f"(law {r0.law}, observer {r0.observer})"
+            f"(law {r0.law}, observer {r0.observer})" + (f"; {world}" if world else "")
         )
         lines.append("")
     for r in results:
@@ -216,7 +268,16 @@ def format_report(results: list[UnitStability], preset: str = "") -> str:
             + ", ".join(f"{abs(z):.6f}" for z in sorted(r.closed_loop_poles, key=abs, reverse=True))
         )
         lines.append("             loop at hover: " + _margins(r))
-        lines.append(f"  verdict: {'STABLE' if r.stable else 'NOT STABLE'}")
+        stable = r.stable
+        if lagged is not None:
+            c = lagged[results.index(r)]
+            lines.append(f"  With the motor lag and the delay: spectral radius {c.radius:.6f}, "
+                         f"gain margin {_g(c.gain_margin_db, 3)} dB, phase margin "
+                         f"{_g(c.phase_margin_deg, 3)} deg at {_g(c.crossover)} rad/s "
+                         f"(design rule 30 deg / 6 dB: "
+                         f"{'met' if c.meets(30.0, 6.0) else 'NOT met'})")
+            stable = stable and c.radius < 1.0
+        lines.append(f"  verdict: {'STABLE' if stable else 'NOT STABLE'}")
         lines.append("")
     if any(r.gain_margin_db < 0.0 for r in results):
         lines.append(
@@ -225,7 +286,10 @@ def format_report(results: list[UnitStability], preset: str = "") -> str:
             "the loop gain by that many dB destabilises it."
         )
         lines.append("")
-    n_bad = sum(not r.stable for r in results)
+    bad = [not r.stable for r in results]
+    if lagged is not None:
+        bad = [b or c.radius >= 1.0 for b, c in zip(bad, lagged, strict=True)]
+    n_bad = sum(bad)
     lines.append(
         "all units stable" if n_bad == 0 else f"{n_bad} of {len(results)} units NOT stable"
     )
