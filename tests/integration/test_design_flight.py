@@ -39,7 +39,7 @@ reference = { z = { type = "steps", initial = 2.0, steps = [[1.0, 1.0]] } }
 """
 
 
-@pytest.mark.parametrize("name", ["paper", "hummingbird", "crazyflie"])
+@pytest.mark.parametrize("name", ["paper", "hummingbird", "crazyflie", "x500"])
 def test_the_designed_iadrc_meets_the_step_targets(name: str, tmp_path: Path) -> None:
     (tmp_path / "steps.toml").write_text(STEPS)
     d = design(load_vehicle(name), load_conditions("realistic"), kinds=("iadrc",))

@@ -34,9 +34,11 @@ def _paper_dict() -> dict:
     return load_preset("paper").to_dict()
 
 
-def test_every_packaged_preset_says_it_was_made_for_the_paper_vehicle() -> None:
+def test_every_packaged_preset_says_the_vehicle_it_was_made_for() -> None:
+    # the designed-V presets are iadrc design's for V; every other one holds paper gains
     for name, _ in list_presets():
-        assert load_preset(name).vehicle == "paper", name
+        want = name.removeprefix("designed-") if name.startswith("designed-") else "paper"
+        assert load_preset(name).vehicle == want, name
 
 
 def test_the_vehicle_defaults_to_paper_round_trips_and_is_validated() -> None:

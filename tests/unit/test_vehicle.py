@@ -231,7 +231,7 @@ def test_every_number_in_the_vehicle_files_has_a_comment():
 
 
 # -- TOML round trips -------------------------------------------------------------
-@pytest.mark.parametrize("name", ["paper", "crazyflie", "hummingbird"])
+@pytest.mark.parametrize("name", ["paper", "crazyflie", "hummingbird", "x500"])
 def test_shipped_vehicle_round_trips(tmp_path, name):
     v = load_vehicle(name)
     path = tmp_path / f"{name}.toml"
@@ -387,3 +387,16 @@ def test_inertias_just_within_the_rounding_tolerance_are_accepted_and_just_beyon
     # RotorPy's Crazyflie, as published, is 1 % above: within the tolerance
     cf = load_vehicle("crazyflie")
     assert 1.0 < cf.Iz / (cf.Ix + cf.Iy) < 1.0 + INERTIA_TOLERANCE
+
+
+def test_the_x500_is_px4s_gazebo_model_computed_by_hand():
+    # PX4 x500 model.sdf: motorConstant 8.54858e-6, momentConstant 0.016, maxRotVelocity 1000,
+    # mass 2.0; 4001_gz_x500: rotors at (+-0.175, +-0.175) m
+    v = load_vehicle("x500")
+    assert v.frame == "x"
+    assert v.l == pytest.approx(math.hypot(0.175, 0.175), rel=1e-4)
+    assert v.d == pytest.approx(0.016 * 8.54858e-6, rel=1e-6)
+    assert v.hover_rotor_speed == pytest.approx(math.sqrt(2.0 * 9.81 / (4 * 8.54858e-6)))
+    assert v.thrust_to_weight == pytest.approx(4 * 8.54858e-6 * 1000.0**2 / (2.0 * 9.81))
+    assert (v.tau_up, v.tau_down) == (0.0125, 0.025)
+    assert v.c_lin[0] == pytest.approx(4 * 8.06428e-5 * v.hover_rotor_speed, rel=1e-4)

@@ -48,7 +48,7 @@ def add_world_options(p: argparse.ArgumentParser, conditions: str = "ideal",
     """
     p.add_argument("--vehicle", default=VEHICLE, metavar="NAME",
                    help="vehicle name or .toml path, flown outside the ideal world "
-                   "(default paper; packaged: crazyflie, hummingbird, paper)")
+                   "(default paper; packaged: crazyflie, hummingbird, paper, x500)")
     if many:
         p.add_argument("--conditions", action="extend", nargs="+", default=None, metavar="NAME",
                        help="conditions names or .toml paths, each a column (repeatable; "

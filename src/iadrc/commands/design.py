@@ -43,7 +43,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--vehicle", default="paper", metavar="NAME",
                    help="vehicle name or .toml path (default paper; packaged: crazyflie, "
-                   "hummingbird, paper)")
+                   "hummingbird, paper, x500)")
     p.add_argument("--conditions", default="realistic", metavar="NAME",
                    help="conditions name or .toml path: the motor lag ([actuators] model = "
                    "\"motor\"), the sensor delay and noise (default realistic)")
