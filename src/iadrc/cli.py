@@ -86,6 +86,8 @@ def _quiet_broken_pipe() -> None:
 #: Longest an interrupt is deferred (s): then it is raised, or the process ends (below).
 _MAX_DEFER_S = 0.5
 _deferred: list[float] = []
+#: Period of the retries of a deferred interrupt (s).
+_RETRY_S = 0.001
 #: The running command's name, for the message of a hard exit.
 _command = ["iadrc"]
 
@@ -137,8 +139,10 @@ def _exit_now() -> None:
 def _on_interrupt(signum: int, frame: FrameType | None) -> None:
     """Raise KeyboardInterrupt, unless inside llvmlite's callbacks or an import.
 
-    There the interrupt is retried every 20 ms (SIGALRM) until the program is
-    out of them, for at most :data:`_MAX_DEFER_S`.
+    There the interrupt is retried every :data:`_RETRY_S` (SIGALRM) until the
+    program is out of them, for at most :data:`_MAX_DEFER_S`: often enough that
+    the first retry outside lands before the few milliseconds of work that may
+    follow the last import and print the command's output.
     """
     now = time.monotonic()
     if signum == signal.SIGALRM and not _deferred:
@@ -146,7 +150,7 @@ def _on_interrupt(signum: int, frame: FrameType | None) -> None:
     if _in_unsafe_place(frame) and (not _deferred or now - _deferred[0] < _MAX_DEFER_S):
         if not _deferred:
             _deferred.append(now)
-        signal.setitimer(signal.ITIMER_REAL, 0.02)
+        signal.setitimer(signal.ITIMER_REAL, _RETRY_S)
         return
     expired = bool(_deferred)
     _deferred.clear()
@@ -163,7 +167,13 @@ def main(argv: list[str] | None = None) -> int:
         handlers = {sig: signal.signal(sig, _on_interrupt) for sig in (signal.SIGINT,
                                                                        signal.SIGALRM)}
     try:
-        return _main(argv)
+        code = _main(argv)
+        if _deferred:
+            # an interrupt still deferred when the command ended (it finished inside the
+            # retry period): it counts, as if it had been raised at once
+            print(f"{_command[0]}: interrupted", file=sys.stderr)
+            return 130
+        return code
     finally:
         _command[0] = "iadrc"
         if handlers:

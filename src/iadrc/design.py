@@ -54,12 +54,15 @@ import math
 from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from . import defaults, validate
 from .analysis.lagged import (
     LoopCheck,
     check_loop,
     iadrc_feedback,
     lagged_plant,
+    lagged_rate_plant,
     pid_feedback,
     unit_world,
 )
@@ -78,7 +81,7 @@ __all__ = ["Rules", "UnitDesign", "Design", "design", "itd_speed", "tilt_limit",
 #: Control periods a design is made for, s (10 kHz to 1 Hz).
 T_RANGE = (1e-4, 1.0)
 #: Kinds :func:`design` can make.
-DESIGN_KINDS = ("iadrc", "lpid", "nlpid")
+DESIGN_KINDS = ("iadrc", "lpid", "nlpid", "se3")
 #: omega_o / omega_c (Gao 2003: "omega_o = 3 to 5 omega_c"; the middle of that range).
 OBSERVER_RATIO = 4.0
 #: The x-y loop's bandwidth is at most the slowest attitude bandwidth over this factor
@@ -243,7 +246,7 @@ def tilt_limit(v: Vehicle) -> float:
     return min(TILT_CAP_DEG, math.degrees(math.acos(c)))
 
 
-def _scan(make, rules: Rules, sigma: float, headroom: float) -> tuple[float, LoopCheck, str]:
+def _scan(make, rules: Rules, headroom: float) -> tuple[float, LoopCheck, str]:
     """The largest grid bandwidth meeting the rules, scanned upwards; its check; the limit."""
     best: tuple[float, LoopCheck] | None = None
     limit = "grid"
@@ -252,7 +255,7 @@ def _scan(make, rules: Rules, sigma: float, headroom: float) -> tuple[float, Loo
     w = OMEGA_MIN
     while w < top:
         chk = make(w)
-        noise = chk.noise_gain * sigma
+        noise = make.effort_noise(w, chk)
         failed = ("stability" if chk.radius >= 1.0 else
                   "phase margin" if chk.phase_margin_deg < rules.phase_margin_deg else
                   "gain margin" if abs(chk.gain_margin_db) < rules.gain_margin_db else
@@ -271,10 +274,15 @@ def _scan(make, rules: Rules, sigma: float, headroom: float) -> tuple[float, Loo
 class _Loop:
     """The loop of one unit as a function of omega_c (for :func:`_scan`)."""
 
-    def __init__(self, kind: str, unit: str, b: float, T: float, tau: float, delay: int) -> None:
-        self.kind, self.unit, self.b, self.T = kind, unit, b, T
+    def __init__(self, kind: str, unit: str, b: float, T: float, tau: float, delay: int,
+                 sigma: float = 0.0) -> None:
+        self.kind, self.unit, self.b, self.T, self.sigma = kind, unit, b, T, sigma
         self.plant = lagged_plant(b, T, tau, delay)
         self.label = f"{kind}.{unit}"
+
+    def effort_noise(self, w: float, chk: LoopCheck) -> float:
+        """RMS of the unit's output from the white noise on its measurement."""
+        return chk.noise_gain * self.sigma
 
     def gains(self, w: float) -> tuple[float, float, float]:
         if self.kind == "iadrc":
@@ -290,6 +298,34 @@ class _Loop:
         return check_loop(ctrl, self.plant, self.T)
 
 
+class _RateLoop:
+    """One axis of ``se3`` as a function of omega_c (for :func:`_scan`).
+
+    ``u = -I (kp y + kd y')`` on the measured y and y' (angle and gyro rate, or
+    altitude and vertical velocity), kp = omega_c^2, kd = 2 omega_c, on the
+    normalised plant y'' = a with the motor lag and the delay.
+    """
+
+    def __init__(self, unit: str, inertia: float, T: float, tau: float, delay: int,
+                 sigma_y: float, sigma_v: float) -> None:
+        self.kind, self.unit, self.T, self.inertia = "se3", unit, T, inertia
+        self.sigma_y, self.sigma_v = sigma_y, sigma_v
+        self.ny, self.nv, self.den = lagged_rate_plant(1.0, T, tau, delay)
+        self.label = f"se3.{unit}"
+
+    def gains(self, w: float) -> tuple[float, float]:
+        return w * w, 2.0 * w
+
+    def __call__(self, w: float) -> LoopCheck:
+        kp, kd = self.gains(w)
+        num = np.polyadd(kp * self.ny, kd * self.nv)
+        return check_loop((np.ones(1), np.ones(1)), (num, self.den), self.T)
+
+    def effort_noise(self, w: float, chk: LoopCheck) -> float:
+        kp, kd = self.gains(w)
+        return self.inertia * math.hypot(kp * self.sigma_y, kd * self.sigma_v) * chk.noise_gain
+
+
 def _pid_gain(unit: str, v: Vehicle) -> float:
     return {"z": 1.0 / v.m, "phi": 1.0 / v.Ix, "theta": 1.0 / v.Iy, "psi": 1.0 / v.Iz}[unit]
 
@@ -298,6 +334,34 @@ def _authority(unit: str, v: Vehicle) -> float:
     """Acceleration authority about hover (m/s^2 or rad/s^2)."""
     h = _headroom(unit, v, pid=True)
     return h * _pid_gain(unit, v)
+
+
+#: The measured rate of each unit's output for ``se3`` (earth-frame vertical velocity
+#: taken as the body w near hover; the gyro's p, q, r).
+_RATE_CHANNEL = {"z": STATE_NAMES.index("w"), "phi": STATE_NAMES.index("p"),
+                 "theta": STATE_NAMES.index("q"), "psi": STATE_NAMES.index("r")}
+
+
+def _design_se3(vehicle: Vehicle, T: float, tau: float, delay: int, noise: Any, rules: Rules,
+                units: list[UnitDesign]) -> dict[str, Any]:
+    """The ``[se3]`` gains: each axis's bandwidth by the rules, x and y at the attitude's / 5."""
+    inertia = {"z": vehicle.m, "phi": vehicle.Ix, "theta": vehicle.Iy, "psi": vehicle.Iz}
+    wc: dict[str, float] = {}
+    for unit in UNIT_CHANNELS:
+        head = _headroom(unit, vehicle, pid=True)
+        loop = _RateLoop(unit, inertia[unit], T, tau, delay, float(noise[_CHANNEL[unit]]),
+                         float(noise[_RATE_CHANNEL[unit]]))
+        w, chk, limit = _scan(loop, rules, head)
+        wc[unit] = w
+        units.append(UnitDesign(kind="se3", unit=unit, omega_c=w, omega_o=math.nan,
+                                b=1.0 / inertia[unit], check=chk,
+                                noise_rms=loop.effort_noise(w, chk), headroom=head, limit=limit))
+    wxy = min(wc["phi"], wc["theta"]) / CASCADE_SEPARATION
+    w3 = (wxy, wxy, wc["z"])
+    att = (wc["phi"], wc["theta"], wc["psi"])
+    return {"kp_pos": [w * w for w in w3], "kd_pos": [2.0 * w for w in w3],
+            "kp_att": [w * w for w in att], "kd_att": [2.0 * w for w in att],
+            "feedforward": False}
 
 
 def design(
@@ -348,19 +412,21 @@ def design(
     params = vehicle.to_params()
     units: list[UnitDesign] = []
     sections: dict[str, dict[str, dict[str, float]]] = {}
+    noise = conditions.sensors.noise_std
     for kind in kinds:
+        if kind == "se3":
+            continue
         pid = kind != "iadrc"
         sec: dict[str, dict[str, float]] = {}
         for unit in UNIT_CHANNELS:
             b = _pid_gain(unit, vehicle) if pid else plant_gain(unit, params)
             head = _headroom(unit, vehicle, pid)
-            sigma = float(conditions.sensors.noise_std[_CHANNEL[unit]])
-            loop = _Loop(kind, unit, b, T, tau, delay)
-            wc, chk, limit = _scan(loop, rules, sigma, head)
+            loop = _Loop(kind, unit, b, T, tau, delay, float(noise[_CHANNEL[unit]]))
+            wc, chk, limit = _scan(loop, rules, head)
             g = loop.gains(wc)
             units.append(UnitDesign(kind=kind, unit=unit, omega_c=wc,
                                     omega_o=g[0] if not pid else math.nan, b=b, check=chk,
-                                    noise_rms=chk.noise_gain * sigma, headroom=head,
+                                    noise_rms=loop.effort_noise(wc, chk), headroom=head,
                                     limit=limit))
             lo, hi = ((vehicle.min_thrust, vehicle.max_thrust) if unit == "z"
                       else (-head, head))
@@ -377,8 +443,13 @@ def design(
                              "k32": 0.0, "mu1": 0.0, "mu2": 0.0, "mu3": 0.0, "alpha1": 1.0,
                              "alpha2": 1.0, "alpha3": 1.0, "u_min": lo, "u_max": hi}
         sections[kind] = sec
+    if "se3" in kinds:
+        sections["se3"] = _design_se3(vehicle, T, tau, delay, noise, rules, units)
     tilt = tilt_limit(vehicle)
-    att = min(u.omega_c for u in units if u.unit in ("phi", "theta"))
+    att = min((u.omega_c for u in units if u.unit in ("phi", "theta") and u.kind != "se3"),
+              default=math.inf)
+    if not math.isfinite(att):
+        att = min(u.omega_c for u in units if u.unit in ("phi", "theta"))
     wp = att / CASCADE_SEPARATION
     a_max = vehicle.g * math.tan(math.radians(tilt))
     axis = {"omega_o": OBSERVER_RATIO * wp, "b0": 1.0, "kp": wp * wp, "kd": 2.0 * wp,

@@ -38,6 +38,9 @@ __all__ = [
     "KIND_IADRC",
     "KIND_LPID",
     "KIND_NLPID",
+    "CONTROLLER_KINDS",
+    "KIND_SE3",
+    "KIND_COMMANDS",
     "OPTION_CHOICES",
     "option_code",
     "ITD_ERROR",
@@ -116,6 +119,19 @@ KINDS: Final = ("iadrc", "lpid", "nlpid")
 KIND_IADRC: Final = KINDS.index("iadrc")
 KIND_LPID: Final = KINDS.index("lpid")
 KIND_NLPID: Final = KINDS.index("nlpid")
+#: Every controller kind: :data:`KINDS` (the paper's per-channel units, which every
+#: command flies, tunes and exports) and the baselines practitioners fly, each a
+#: whole-vehicle law: ``se3``, the geometric controller on SE(3) of Lee, Leok and
+#: McClamroch 2010 (:mod:`iadrc.control.se3`). The code in a parameter row is the index.
+CONTROLLER_KINDS: Final = KINDS + ("se3",)
+KIND_SE3: Final = CONTROLLER_KINDS.index("se3")
+#: What each kind of :data:`CONTROLLER_KINDS` can do beyond :data:`KINDS`' everything:
+#: the commands that fly it (the others refuse it, naming this list).
+KIND_COMMANDS: Final = MappingProxyType({
+    **{k: ("simulate", "reproduce", "campaign", "tune", "design", "export", "step", "rotorpy")
+       for k in KINDS},
+    "se3": ("simulate", "design", "step"),
+})
 
 # --- structural options ---------------------------------------------------------
 #: The choices of each structural option of a preset (``[options]``); the code

@@ -382,7 +382,8 @@ def test_ctrl_c_while_the_package_is_first_imported_is_clean():
 
 def test_an_interrupt_inside_an_llvmlite_callback_is_retried_not_lost():
     """numba's cache loading runs Python callbacks from C (llvmlite) that swallow a
-    KeyboardInterrupt; the CLI's handler defers it there and raises it 20 ms later."""
+    KeyboardInterrupt; the CLI's handler defers it there and raises it at the first retry
+    (every millisecond) outside."""
     ns: dict = {}
     exec(compile("import sys\nframe = sys._getframe()", "/site/llvmlite/binding/fake.py",
                  "exec"), ns)

@@ -175,7 +175,7 @@ def test_the_itd_speed_rule() -> None:
 def test_bad_requests_name_the_field() -> None:
     real = load_conditions("realistic")
     with pytest.raises(ConfigError, match="controller"):
-        design(load_vehicle("paper"), real, kinds=("se3",))
+        design(load_vehicle("paper"), real, kinds=("cascade",))
     with pytest.raises(ConfigError, match="T = 5"):
         design(load_vehicle("paper"), real, T=5.0)
     with pytest.raises(ConfigError, match="rules"):
@@ -222,7 +222,7 @@ def test_a_hostile_vehicle_name_stays_in_its_comment(tmp_path: Path) -> None:
     assert json.dumps(name) in header[0]
 
 
-@pytest.mark.parametrize(("argv", "field"), [(["--controller", "iadrc,se3"], "--controller"),
+@pytest.mark.parametrize(("argv", "field"), [(["--controller", "iadrc,pd"], "--controller"),
                                         (["--vehicle", "nope"], "vehicle"),
                                         (["--out", "x.txt"], "--out")])
 def test_bad_input_is_exit_2_and_writes_nothing(tmp_path: Path, monkeypatch, capsys, argv,

@@ -68,7 +68,7 @@ if TYPE_CHECKING:
     from ..conditions import Conditions, Vehicle
 
 __all__ = ["LoopCheck", "check_loop", "check_preset_lagged", "iadrc_feedback", "lagged_plant",
-           "pid_feedback", "pid_maps", "unit_world", "NOISE_GRID"]
+           "lagged_rate_plant", "pid_feedback", "pid_maps", "unit_world", "NOISE_GRID"]
 
 #: Points of the unit-circle grid of the noise gain (``w T`` from 0 to pi).
 NOISE_GRID = 8192
@@ -117,6 +117,32 @@ def lagged_plant(b: float, T: float, tau: float = 0.0, delay: int = 0) -> tuple[
     for _ in range(delay):
         den = np.polymul(den, [1.0, 1.0])  # z = w + 1
     return np.asarray(num, dtype=float), np.asarray(den, dtype=float)
+
+
+def lagged_rate_plant(
+    b: float, T: float, tau: float = 0.0, delay: int = 0
+) -> tuple[NDArray, NDArray, NDArray]:
+    """:func:`lagged_plant` with both outputs a rate-feedback law measures: y and y'.
+
+    Returns
+    -------
+    num_y, num_v, den : ndarray
+        ``y = num_y/den U`` and ``y' = num_v/den U`` (both ``delay`` periods late)
+        in powers of ``w = z - 1``, on the same denominator.
+    """
+    T = validate.positive("T", T)
+    delay = validate.integer("delay", delay, 0, 1000)
+    if tau == 0.0:
+        phi, gam = plant_zoh(b, T)
+        cy, cv = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    else:
+        phi, gam = _lag_zoh(float(b), T, float(tau))
+        cy, cv = np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])
+    ny, den = _ss_to_w(np.asarray(phi), np.asarray(gam), cy, 0.0)
+    nv, _ = _ss_to_w(np.asarray(phi), np.asarray(gam), cv, 0.0)
+    for _ in range(delay):
+        den = np.polymul(den, [1.0, 1.0])
+    return np.asarray(ny), np.asarray(nv), np.asarray(den)
 
 
 def iadrc_feedback(

@@ -24,7 +24,7 @@ from typing import Any
 from .. import defaults
 from ..errors import config_error
 from ..outdir import OutputFolder, safe_name
-from ..vocab import KINDS, RESULT_FORMATS
+from ..vocab import CONTROLLER_KINDS, RESULT_FORMATS
 from ._common import (
     add_budget_options,
     add_world_options,
@@ -64,7 +64,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("case", nargs="?", default="hover", metavar="SCENARIO",
                    help="scenario name or .toml path, or a demo: " + ", ".join(DEMOS)
                    + " (default hover)")
-    p.add_argument("--controller", choices=KINDS, default="iadrc",
+    p.add_argument("--controller", choices=CONTROLLER_KINDS, default="iadrc",
                    help="controller kind (default iadrc)")
     p.add_argument("--preset", default="paper", help="preset name or .toml path (default paper)")
     p.add_argument("--plot", action="store_true",

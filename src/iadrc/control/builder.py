@@ -47,13 +47,22 @@ from .. import defaults, validate
 from ..errors import VehicleMismatchWarning, config_error
 from ..params import PARAM_INDEX, QuadrotorParams
 from ..presets import PositionADRCAxis, Preset, as_preset
-from ..presets.schema import OPTION_NUMBERS
+from ..presets.schema import OPTION_NUMBERS, SE3Gains
 from ..sim.controller import CompiledController
-from ..vocab import KINDS, OPTION_CHOICES, POSITION_CONTROLLERS, UNIT_CHANNELS, option_code
+from ..vocab import (
+    CONTROLLER_KINDS,
+    KIND_COMMANDS,
+    KINDS,
+    OPTION_CHOICES,
+    POSITION_CONTROLLERS,
+    UNIT_CHANNELS,
+    option_code,
+)
 from . import layout as L
 from .cascade import quad_reset, quad_step
 from .itd import itd_substeps_float
 from .leso import check_observer
+from .se3 import SE3_FF, SE3_KD, SE3_KP, SE3_KR, SE3_KW, SE3_OFFSET
 
 __all__ = [
     "position_controller",
@@ -76,8 +85,19 @@ if TYPE_CHECKING:
 
 
 def _kind(kind: str) -> str:
+    """A per-channel kind (the parameter names, tuning and unpacking are per channel)."""
     if kind not in KINDS:
+        if kind in CONTROLLER_KINDS:
+            raise config_error("kind", kind, f"one of {list(KINDS)} here (the {kind} kind is "
+                               f"flown by: {', '.join(KIND_COMMANDS[kind])})")
         raise config_error("kind", kind, f"one of {list(KINDS)}")
+    return kind
+
+
+def _any_kind(kind: str) -> str:
+    """Any kind a parameter row can hold (:data:`iadrc.vocab.CONTROLLER_KINDS`)."""
+    if kind not in CONTROLLER_KINDS:
+        raise config_error("kind", kind, f"one of {list(CONTROLLER_KINDS)}")
     return kind
 
 
@@ -180,7 +200,7 @@ def pack_params(
 
     Parameters
     ----------
-    kind : {"iadrc", "lpid", "nlpid"}
+    kind : {"iadrc", "lpid", "nlpid", "se3"}
         Controller kind; the preset must have that section.
     preset : Preset, str or Path
         Preset object, packaged name or file path (default ``"paper"``).
@@ -205,18 +225,19 @@ def pack_params(
         Unknown kind, invalid T, missing preset section, or a forward-Euler
         observer with omega_o T >= 2 (named ``iadrc.<channel>.omega_o``).
     """
-    kind = _kind(kind)
+    kind = _any_kind(kind)
     T = validate.positive("T", T, "a positive finite control period in s")
     pre = as_preset(preset)
     units = pre.require(kind)
-    if position_loop:
+    if position_loop and kind != "se3":
         pre.require("position")
-    if vehicle is not None:
+    if vehicle is not None and kind != "se3":
+        # (se3's gains are normalised by the vehicle's mass and inertia: they follow it)
         warn_other_vehicle(pre, load_vehicle_name(vehicle))
     plant = controller_plant(plant, vehicle)
     opts = pre.options
     row = np.zeros(L.N_PARAMS)
-    row[L.H_KIND] = KINDS.index(kind)
+    row[L.H_KIND] = CONTROLLER_KINDS.index(kind)
     row[L.H_T] = T
     row[L.H_POS] = 1.0 if position_loop else 0.0
     row[L.H_ITD] = option_code("itd_form", opts.itd_form)
@@ -233,6 +254,9 @@ def pack_params(
     row[L.O_MTAU] = opts.observer_motor_tau
     row[L.O_YAWERR] = option_code("yaw_error", opts.yaw_error)
     row[L.O_ITDFF] = option_code("itd_feedforward", opts.itd_feedforward)
+    if kind == "se3":
+        _pack_se3(row, units, vehicle)
+        return row
     for c, ch in enumerate(UNIT_CHANNELS):
         unit = units[ch]
         if kind == "iadrc":
@@ -252,6 +276,22 @@ def pack_params(
         row[L.POS_FF] = 1.0 if pre.position.feedforward else 0.0
         row[L.POS_FLAT] = 1.0 if pre.position.flatness else 0.0
     return row
+
+
+def _pack_se3(row: np.ndarray, gains: SE3Gains, vehicle: Vehicle | str | Path | None) -> None:
+    """The ``[se3]`` gains into their slots (:mod:`iadrc.control.se3`), in place."""
+    row[SE3_KP:SE3_KP + 3] = gains.kp_pos
+    row[SE3_KD:SE3_KD + 3] = gains.kd_pos
+    row[SE3_KR:SE3_KR + 3] = gains.kp_att
+    row[SE3_KW:SE3_KW + 3] = gains.kd_att
+    row[SE3_FF] = 1.0 if gains.feedforward else 0.0
+    offset = 0.0
+    if vehicle is not None:
+        from ..conditions import load_vehicle
+
+        v = vehicle if not isinstance(vehicle, str | Path) else load_vehicle(vehicle)
+        offset = math.radians(v.heading_offset_deg)
+    row[SE3_OFFSET] = offset
 
 
 def _preset_path(kind: str, name: str) -> str:
@@ -403,8 +443,9 @@ def build_controller(
 
     Parameters
     ----------
-    kind : {"iadrc", "lpid", "nlpid"}
-        IADRC (eqs. 3-6), linear PID (Table 4) or nonlinear PID.
+    kind : {"iadrc", "lpid", "nlpid", "se3"}
+        IADRC (eqs. 3-6), linear PID (Table 4), nonlinear PID, or the geometric
+        controller on SE(3) (:mod:`iadrc.control.se3`; the preset's ``[se3]``).
     preset : Preset, str or Path
         Gains (default the ``paper`` preset: Tables 1-4).
     T : float
@@ -428,6 +469,7 @@ def build_controller(
     """
     pre = as_preset(preset)
     row = pack_params(kind, pre, T, plant, position_loop, vehicle)
+    kind = _any_kind(kind)
     meta = {"vehicle": load_vehicle_name(vehicle)} if vehicle is not None else {}
     return CompiledController(
         step=quad_step,

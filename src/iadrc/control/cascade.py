@@ -3,7 +3,8 @@
 :func:`quad_step` follows the controller contract of
 :mod:`iadrc.sim.controller` (``step(t, x, ref, cstate, cparams, cmd, sig)``)
 and dispatches on the kind code in ``cparams[0]`` (0 IADRC, 1 LPID, 2 NLPID;
-:mod:`iadrc.control.layout`). Per period:
+:mod:`iadrc.control.layout`; 3 ``se3``, the geometric controller of
+:mod:`iadrc.control.se3`, whose wrench goes straight to step 4's mixer). Per period:
 
 1. if ``cparams[2]`` (position loop) is set, the x-y NLPIDs (or, with
    ``[position] controller = "adrc"``, an ADRC per axis) turn the position
@@ -78,6 +79,7 @@ from ..vocab import (
     KIND_IADRC,
     KIND_LPID,
     KIND_NLPID,
+    KIND_SE3,
     MIXER_PRIORITY,
     OBSERVER_EULER,
     OBSIN_APPLIED,
@@ -150,6 +152,7 @@ from .position import (
     reference_rates,
     tilt_compensation,
 )
+from .se3 import se3_step
 
 __all__ = ["quad_step", "quad_reset"]
 
@@ -169,6 +172,8 @@ def _row_ok(kind, obs, T, cparams):  # pragma: no cover - compiled
     An unknown kind or x-y controller code, or a forward-Euler LESO (a unit's
     or the ADRC x-y's) with w_o T >= 2.
     """
+    if kind == KIND_SE3:
+        return True
     if kind != KIND_IADRC and kind != KIND_LPID and kind != KIND_NLPID:
         return False
     if kind == KIND_IADRC and obs == OBSERVER_EULER:
@@ -311,6 +316,15 @@ def _advance_iadrc(ref, cstate, cparams, sig, T, obs, pos, applied, uff_z, kt, b
         cstate[A_NUREF] = float(min(nu + 1, 2))
 
 
+@njit(**KERNEL, inline="always")
+def _se3_period(x, ref, cstate, cparams, cmd, T, pos, mixer):  # pragma: no cover - compiled
+    """The se3 kind's period: its wrench (:mod:`iadrc.control.se3`), then the mixer."""
+    se3_step(x, ref, cstate, cparams, cmd, T, pos)
+    if mixer == MIXER_PRIORITY:
+        _actuate(cmd, cstate, cparams, mixer)
+    cstate[A_STARTED] = 1.0
+
+
 @njit(**KERNEL)
 def quad_step(t, x, ref, cstate, cparams, cmd, sig):  # pragma: no cover - compiled
     """Quadrotor controller step (controller contract of :mod:`iadrc.sim.controller`).
@@ -339,16 +353,19 @@ def quad_step(t, x, ref, cstate, cparams, cmd, sig):  # pragma: no cover - compi
     if not _row_ok(kind, obs, T, cparams):
         _fail(cmd, sig)
         return
+    mixer = int(cparams[O_MIXER])
+    pos = cparams[H_POS] != 0.0
+    if kind == KIND_SE3:
+        _se3_period(x, ref, cstate, cparams, cmd, T, pos, mixer)
+        return
     m = cparams[PLANT_OFF + 0]
     g = cparams[PLANT_OFF + 1]
     bl = cparams[PLANT_OFF + 5] * cparams[PLANT_OFF + 7]
     dd = cparams[PLANT_OFF + 6]
-    mixer = int(cparams[O_MIXER])
     applied = int(cparams[O_OBSIN]) == OBSIN_APPLIED
     aw = int(cparams[O_AW]) == AW_CLAMP
     started = cstate[A_STARTED] != 0.0
     itd_init = int(cparams[O_ITDSTART]) == ITD_START_OUTPUT and not started
-    pos = cparams[H_POS] != 0.0
     yaw_sh = int(cparams[O_YAWERR]) == YAW_SHORTEST
     flat = pos and cparams[POS_FLAT] != 0.0 and cparams[POS_FF] != 0.0
     tcomp = pos and cparams[POS_TILTCOMP] != 0.0 and not flat

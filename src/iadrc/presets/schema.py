@@ -143,6 +143,7 @@ __all__ = [
     "POSITION_AXIS",
     "Channels",
     "PositionLoop",
+    "SE3Gains",
     "Preset",
     "load_preset",
     "list_presets",
@@ -671,7 +672,65 @@ class Options:
 
 
 _SECTIONS: dict[str, type[_Numeric]] = {"iadrc": IADRCUnit, "lpid": LPIDUnit, "nlpid": NLPIDUnit}
-_TOP = ("meta", "options", "iadrc", "lpid", "nlpid", "position")
+_TOP = ("meta", "options", "iadrc", "lpid", "nlpid", "se3", "position")
+
+_SE3_VECTORS = {"kp_pos": "1/s^2", "kd_pos": "1/s", "kp_att": "1/s^2", "kd_att": "1/s"}
+
+
+@dataclass(frozen=True)
+class SE3Gains:
+    """Gains of the ``se3`` kind (:mod:`iadrc.control.se3`): normalised by mass and inertia.
+
+    Parameters
+    ----------
+    kp_pos, kd_pos : tuple of 3 float
+        Position and velocity gains for x, y, z (north, east, down), 1/s^2 and
+        1/s (>= 0): the desired force is ``m (-kp_pos e_p - kd_pos e_v + ...)``.
+    kp_att, kd_att : tuple of 3 float
+        Attitude and rate gains for roll, pitch, yaw, 1/s^2 and 1/s (>= 0): the
+        torque is ``J (-kp_att e_R - kd_att e_W) + W x J W``.
+    feedforward : bool
+        Feed the reference's velocity, acceleration and heading rate forward
+        (from its last samples); default False.
+    """
+
+    kp_pos: tuple[float, float, float]
+    kd_pos: tuple[float, float, float]
+    kp_att: tuple[float, float, float]
+    kd_att: tuple[float, float, float]
+    feedforward: bool = False
+
+    @classmethod
+    def from_dict(cls, data: Any, where: str = "se3") -> SE3Gains:
+        """Validate the ``[se3]`` table."""
+        if not isinstance(data, dict):
+            raise config_error(where, data, "a table with keys " + ", ".join(_SE3_VECTORS))
+        allowed = (*_SE3_VECTORS, "feedforward")
+        for key in data:
+            if key not in allowed:
+                raise config_error(f"{where}.{key}", data[key], f"a key among {list(allowed)}")
+        out: dict[str, Any] = {}
+        for key, unit in _SE3_VECTORS.items():
+            if key not in data:
+                raise config_error(f"{where}.{key}", "<missing>",
+                                   f"three gains >= 0 in {unit} (x, y, z or roll, pitch, yaw)")
+            v = data[key]
+            if (not isinstance(v, list | tuple) or len(v) != 3
+                    or not all(_is_plain_number(e) and math.isfinite(e) and e >= 0 for e in v)):
+                raise config_error(f"{where}.{key}", v,
+                                   f"three finite gains >= 0 in {unit} (x, y, z or roll, pitch, "
+                                   "yaw)")
+            out[key] = tuple(float(e) for e in v)
+        ff = data.get("feedforward", False)
+        if not isinstance(ff, bool):
+            raise config_error(f"{where}.feedforward", ff, "true or false")
+        return cls(feedforward=ff, **out)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``[se3]`` table."""
+        return {"kp_pos": list(self.kp_pos), "kd_pos": list(self.kd_pos),
+                "kp_att": list(self.kp_att), "kd_att": list(self.kd_att),
+                "feedforward": self.feedforward}
 
 
 @dataclass(frozen=True)
@@ -687,6 +746,8 @@ class Preset:
     iadrc, lpid, nlpid : Channels or None
         Per-channel units of :class:`IADRCUnit`, :class:`LPIDUnit`,
         :class:`NLPIDUnit`; None when the file has no such section.
+    se3 : SE3Gains or None
+        The ``se3`` kind's gains (``[se3]``), None when absent.
     position : PositionLoop or None
         The x-y outer loop, None when absent.
     source : str
@@ -704,6 +765,7 @@ class Preset:
     lpid: Channels | None = None
     nlpid: Channels | None = None
     position: PositionLoop | None = None
+    se3: SE3Gains | None = None
     source: str = field(default="", compare=False)
     vehicle: str = DEFAULT_VEHICLE
 
@@ -736,9 +798,11 @@ class Preset:
             sec: Channels.from_dict(data[sec], sec, ucls) if sec in data else None
             for sec, ucls in _SECTIONS.items()
         }
-        if all(u is None for u in units.values()):
+        se3 = SE3Gains.from_dict(data["se3"]) if "se3" in data else None
+        if all(u is None for u in units.values()) and se3 is None:
             raise config_error("preset", source or name, "a preset with at least one controller "
-                               f"section among {[f'[{k}]' for k in _SECTIONS]} (none is given)")
+                               f"section among {[f'[{k}]' for k in (*_SECTIONS, 'se3')]} "
+                               "(none is given)")
         pos = PositionLoop.from_dict(data["position"]) if "position" in data else None
         return cls(
             name=pname,
@@ -747,6 +811,7 @@ class Preset:
             position=pos,
             source=source,
             vehicle=made_for,
+            se3=se3,
             **units,
         )
 
@@ -761,6 +826,8 @@ class Preset:
             ch = getattr(self, sec)
             if ch is not None:
                 out[sec] = ch.to_dict()
+        if self.se3 is not None:
+            out["se3"] = self.se3.to_dict()
         if self.position is not None:
             out["position"] = self.position.to_dict()
         return out

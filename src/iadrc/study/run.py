@@ -25,7 +25,7 @@ from ..presets import Preset, as_preset
 from ..scenarios import Scenario, load_scenario
 from ..sim import SimResult, simulate
 from ..sim.rng import derive_seed
-from ..vocab import KINDS
+from ..vocab import CONTROLLER_KINDS, KINDS
 
 __all__ = ["Study", "run_study", "column_label", "IDEAL"]
 
@@ -149,8 +149,9 @@ def run_study(
     veh = load_vehicle(vehicle)
     kinds = tuple(kinds)
     for k in kinds:
-        if k not in KINDS:
-            raise config_error("controller", k, f"a controller kind among {list(KINDS)}")
+        if k not in CONTROLLER_KINDS:
+            raise config_error("controller", k,
+                               f"a controller kind among {list(CONTROLLER_KINDS)}")
     _distinct("scenario", [s.name for s in scs])
     _distinct("preset", [p.name for p in pres])
     _distinct("conditions", [c.name for c in conds])
