@@ -39,6 +39,7 @@ import math
 
 from numba import njit
 
+from ..model import ned_velocity
 from .layout import A_NUREF, A_UREFHIST, KERNEL, PLANT_OFF, UNIT_OFF, UNIT_STRIDE
 from .position import reference_rates
 
@@ -54,6 +55,21 @@ SE3_FF = UNIT_OFF + 2 * UNIT_STRIDE    # 1: feed the reference's rates forward
 SE3_OFFSET = SE3_FF + 1                # nose heading offset of the body x axis, rad
 #: Smallest cos(phi) cos(theta) the attitude mode's thrust divides by (60 deg of tilt).
 SE3_COS_MIN = 0.5
+
+
+@njit(**KERNEL, inline="always")
+def _rotation(phi, theta, psi):  # pragma: no cover - compiled
+    """``Rz(psi) Ry(theta) Rx(phi)`` (earth NED from body FRD), row by row (9 floats).
+
+    The matrix of eq. (2.a)-(2.c) (:func:`iadrc.model.ned_velocity` applies it to
+    the body velocity); se3 needs its entries for the attitude error.
+    """
+    cf, sf = math.cos(phi), math.sin(phi)
+    ct, st = math.cos(theta), math.sin(theta)
+    cp, sp = math.cos(psi), math.sin(psi)
+    return (ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp,
+            ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp,
+            -st, sf * ct, cf * ct)
 
 
 @njit(**KERNEL)
@@ -82,17 +98,9 @@ def se3_law(x, pos, pd, vd, ad, psid, psid_dot, ref_att, kp, kd, kr, kw, m, g, j
     cmd : float64[4]
         Receives ``[f_t, tau_x, tau_y, tau_z]`` (N, N m).
     """
-    cf, sf = math.cos(x[6]), math.sin(x[6])
-    ct, st = math.cos(x[7]), math.sin(x[7])
-    cp, sp = math.cos(x[8]), math.sin(x[8])
-    # R = Rz(psi) Ry(theta) Rx(phi), earth (NED) from body (FRD)
-    r00, r01, r02 = ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp
-    r10, r11, r12 = ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp
-    r20, r21, r22 = -st, sf * ct, cf * ct
-    u, v, w = x[3], x[4], x[5]
-    ve0 = r00 * u + r01 * v + r02 * w
-    ve1 = r10 * u + r11 * v + r12 * w
-    ve2 = r20 * u + r21 * v + r22 * w
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = _rotation(x[6], x[7], x[8])
+    ve0, ve1, ve2 = ned_velocity(x[3], x[4], x[5], math.sin(x[6]), math.cos(x[6]),
+                                 math.sin(x[7]), math.cos(x[7]), math.sin(x[8]), math.cos(x[8]))
     if pos:
         f0 = m * (-kp[0] * (x[0] - pd[0]) - kd[0] * (ve0 - vd[0]) + ad[0])
         f1 = m * (-kp[1] * (x[1] - pd[1]) - kd[1] * (ve1 - vd[1]) + ad[1])
@@ -116,12 +124,8 @@ def se3_law(x, pos, pd, vd, ad, psid, psid_dot, ref_att, kp, kd, kr, kw, m, g, j
         ez = x[2] - pd[2]                        # e_p's vertical component (NED: below > 0)
         up = m * (g + kp[2] * ez + kd[2] * (ve2 - vd[2]) - ad[2])
         thrust = up / max(r22, SE3_COS_MIN)
-        gf, hf = math.cos(ref_att[0]), math.sin(ref_att[0])
-        gt, ht = math.cos(ref_att[1]), math.sin(ref_att[1])
-        gp, hp = math.cos(ref_att[2]), math.sin(ref_att[2])
-        d00, d01, d02 = gt * gp, hf * ht * gp - gf * hp, gf * ht * gp + hf * hp
-        d10, d11, d12 = gt * hp, hf * ht * hp + gf * gp, gf * ht * hp - hf * gp
-        d20, d21, d22 = -ht, hf * gt, gf * gt
+        d00, d01, d02, d10, d11, d12, d20, d21, d22 = _rotation(ref_att[0], ref_att[1],
+                                                                ref_att[2])
         psi_rate = psid_dot
     # M = R_d^T R; e_R = vee(M - M^T)/2
     m01 = d00 * r01 + d10 * r11 + d20 * r21
