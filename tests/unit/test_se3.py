@@ -55,7 +55,7 @@ def test_position_mode_is_rotorpys_se3control(vehicle: str) -> None:
         f_rp, tau_rp = _rotorpy(vehicle, x, pd, vd, ad, yaw, yaw_dot, kp, kd, katt, kw)
         cmd = np.zeros(4)
         psi_d = float(rp.psi_from_yaw(yaw, frame))
-        se3_law(x, True, pd, vd, ad, psi_d, -yaw_dot, np.zeros(3), kp, kd,
+        se3_law(x, True, *pd, *vd, *ad, psi_d, -yaw_dot, 0.0, 0.0, kp, kd,
                 np.full(3, katt), np.full(3, kw), v.m, 9.81, v.Ix, v.Iy, v.Iz,
                 OFFSET[frame], cmd)
         scale = max(1.0, abs(f_rp))
@@ -70,18 +70,18 @@ def test_attitude_mode_holds_altitude_and_turns_to_the_reference_angles() -> Non
     x[2] = -2.0                     # 2 m up, at the reference: thrust m g, no torque
     cmd = np.zeros(4)
     kp, kd, kr, kw = np.full(3, 4.0), np.full(3, 3.0), np.full(3, 100.0), np.full(3, 20.0)
-    se3_law(x, False, np.array([0.0, 0.0, -2.0]), np.zeros(3), np.zeros(3), 0.0, 0.0,
-            np.zeros(3), kp, kd, kr, kw, v.m, v.g, v.Ix, v.Iy, v.Iz, 0.0, cmd)
+    se3_law(x, False, 0.0, 0.0, -2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+            0.0, 0.0, kp, kd, kr, kw, v.m, v.g, v.Ix, v.Iy, v.Iz, 0.0, cmd)
     assert cmd == pytest.approx([v.m * v.g, 0.0, 0.0, 0.0], abs=1e-12)
     # a roll reference of 0.1 rad from level: e_R = -0.1 about x, so tau_x = Ix kr 0.1
-    se3_law(x, False, np.array([0.0, 0.0, -2.0]), np.zeros(3), np.zeros(3), 0.0, 0.0,
-            np.array([0.1, 0.0, 0.0]), kp, kd, kr, kw, v.m, v.g, v.Ix, v.Iy, v.Iz, 0.0, cmd)
+    se3_law(x, False, 0.0, 0.0, -2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+            0.1, 0.0, kp, kd, kr, kw, v.m, v.g, v.Ix, v.Iy, v.Iz, 0.0, cmd)
     assert cmd[1] == pytest.approx(v.Ix * 100.0 * math.sin(0.1), rel=1e-12)
     assert cmd[2:] == pytest.approx([0.0, 0.0], abs=1e-15)
     # tilted by 0.3 rad at the reference altitude: the thrust holds the weight's share
     x[6] = 0.3
-    se3_law(x, False, np.array([0.0, 0.0, -2.0]), np.zeros(3), np.zeros(3), 0.0, 0.0,
-            np.array([0.3, 0.0, 0.0]), kp, kd, kr, kw, v.m, v.g, v.Ix, v.Iy, v.Iz, 0.0, cmd)
+    se3_law(x, False, 0.0, 0.0, -2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+            0.3, 0.0, kp, kd, kr, kw, v.m, v.g, v.Ix, v.Iy, v.Iz, 0.0, cmd)
     assert cmd[0] == pytest.approx(v.m * v.g / math.cos(0.3), rel=1e-12)
 
 

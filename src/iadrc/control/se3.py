@@ -73,8 +73,8 @@ def _rotation(phi, theta, psi):  # pragma: no cover - compiled
 
 
 @njit(**KERNEL)
-def se3_law(x, pos, pd, vd, ad, psid, psid_dot, ref_att, kp, kd, kr, kw, m, g, jx, jy, jz,
-            offset, cmd):  # pragma: no cover - compiled
+def se3_law(x, pos, pd0, pd1, pd2, vd0, vd1, vd2, ad0, ad1, ad2, psid, psid_dot, phir, thetar,
+            kp, kd, kr, kw, m, g, jx, jy, jz, offset, cmd):  # noqa: E501  # pragma: no cover
     """The SE(3) wrench for one state and reference (module docstring), into ``cmd``.
 
     Parameters
@@ -83,12 +83,12 @@ def se3_law(x, pos, pd, vd, ad, psid, psid_dot, ref_att, kp, kd, kr, kw, m, g, j
         State (NED, FRD body velocity and rates).
     pos : bool
         Position mode (else attitude mode with ``ref_att``).
-    pd, vd, ad : float64[3]
+    pd0, pd1, pd2, vd0, vd1, vd2, ad0, ad1, ad2 : float
         Reference position, velocity, acceleration (NED, m, m/s, m/s^2).
     psid, psid_dot : float
         Reference heading (rad) and its rate (rad/s).
-    ref_att : float64[3]
-        Attitude mode's reference angles phi, theta, psi (rad).
+    phir, thetar : float
+        Attitude mode's reference roll and pitch (rad; its yaw is ``psid``).
     kp, kd, kr, kw : float64[3]
         kp_pos, kd_pos (x, y, z), kp_att, kd_att (roll, pitch, yaw): normalised gains.
     m, g, jx, jy, jz : float
@@ -102,9 +102,9 @@ def se3_law(x, pos, pd, vd, ad, psid, psid_dot, ref_att, kp, kd, kr, kw, m, g, j
     ve0, ve1, ve2 = ned_velocity(x[3], x[4], x[5], math.sin(x[6]), math.cos(x[6]),
                                  math.sin(x[7]), math.cos(x[7]), math.sin(x[8]), math.cos(x[8]))
     if pos:
-        f0 = m * (-kp[0] * (x[0] - pd[0]) - kd[0] * (ve0 - vd[0]) + ad[0])
-        f1 = m * (-kp[1] * (x[1] - pd[1]) - kd[1] * (ve1 - vd[1]) + ad[1])
-        f2 = m * (-kp[2] * (x[2] - pd[2]) - kd[2] * (ve2 - vd[2]) + ad[2] - g)
+        f0 = m * (-kp[0] * (x[0] - pd0) - kd[0] * (ve0 - vd0) + ad0)
+        f1 = m * (-kp[1] * (x[1] - pd1) - kd[1] * (ve1 - vd1) + ad1)
+        f2 = m * (-kp[2] * (x[2] - pd2) - kd[2] * (ve2 - vd2) + ad2 - g)
         thrust = -(f0 * r02 + f1 * r12 + f2 * r22)
         nf = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
         t0, t1, t2 = f0 / nf, f1 / nf, f2 / nf
@@ -121,11 +121,10 @@ def se3_law(x, pos, pd, vd, ad, psid, psid_dot, ref_att, kp, kd, kr, kw, m, g, j
         d02, d12, d22 = -t0, -t1, -t2
         psi_rate = psid_dot
     else:
-        ez = x[2] - pd[2]                        # e_p's vertical component (NED: below > 0)
-        up = m * (g + kp[2] * ez + kd[2] * (ve2 - vd[2]) - ad[2])
+        ez = x[2] - pd2                        # e_p's vertical component (NED: below > 0)
+        up = m * (g + kp[2] * ez + kd[2] * (ve2 - vd2) - ad2)
         thrust = up / max(r22, SE3_COS_MIN)
-        d00, d01, d02, d10, d11, d12, d20, d21, d22 = _rotation(ref_att[0], ref_att[1],
-                                                                ref_att[2])
+        d00, d01, d02, d10, d11, d12, d20, d21, d22 = _rotation(phir, thetar, psid)
         psi_rate = psid_dot
     # M = R_d^T R; e_R = vee(M - M^T)/2
     m01 = d00 * r01 + d10 * r11 + d20 * r21
@@ -173,7 +172,7 @@ def se3_step(x, ref, cstate, cparams, cmd, T, pos):  # pragma: no cover - compil
         cstate[h + 3] = ref[5]
         cstate[A_NUREF] = float(min(nu + 1, 2))
     o = PLANT_OFF
-    se3_law(x, pos, (pd0, pd1, pd2), (vd0, vd1, vd2), (ad0, ad1, ad2), ref[5], psi_dot,
-            (ref[3], ref[4], ref[5]), cparams[SE3_KP:SE3_KP + 3], cparams[SE3_KD:SE3_KD + 3],
+    se3_law(x, pos, pd0, pd1, pd2, vd0, vd1, vd2, ad0, ad1, ad2, ref[5], psi_dot,
+            ref[3], ref[4], cparams[SE3_KP:SE3_KP + 3], cparams[SE3_KD:SE3_KD + 3],
             cparams[SE3_KR:SE3_KR + 3], cparams[SE3_KW:SE3_KW + 3], cparams[o], cparams[o + 1],
             cparams[o + 2], cparams[o + 3], cparams[o + 4], cparams[SE3_OFFSET], cmd)
