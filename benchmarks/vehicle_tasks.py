@@ -30,7 +30,7 @@ import numpy as np
 from iadrc.conditions import load_vehicle
 from iadrc.study.run import run_study
 
-KINDS = ["iadrc", "se3", "lpid"]
+KINDS = ["iadrc", "se3", "cascade", "lpid"]
 VEHICLES = ["paper", "hummingbird", "crazyflie", "x500"]
 
 STEPS = """

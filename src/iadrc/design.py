@@ -50,6 +50,7 @@ The loop's limit is reported as the rule that failed first above it.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -81,7 +82,7 @@ __all__ = ["Rules", "UnitDesign", "Design", "design", "itd_speed", "tilt_limit",
 #: Control periods a design is made for, s (10 kHz to 1 Hz).
 T_RANGE = (1e-4, 1.0)
 #: Kinds :func:`design` can make.
-DESIGN_KINDS = ("iadrc", "lpid", "nlpid", "se3")
+DESIGN_KINDS = ("iadrc", "lpid", "nlpid", "se3", "cascade")
 #: omega_o / omega_c (Gao 2003: "omega_o = 3 to 5 omega_c"; the middle of that range).
 OBSERVER_RATIO = 4.0
 #: The x-y loop's bandwidth is at most the slowest attitude bandwidth over this factor
@@ -326,6 +327,23 @@ class _RateLoop:
         return self.inertia * math.hypot(kp * self.sigma_y, kd * self.sigma_v) * chk.noise_gain
 
 
+def _unit_section(kind: str, unit: str, g: tuple[float, ...], wc: float, b: float,
+                  head: float, vehicle: Vehicle) -> dict[str, float]:
+    """One unit's table of a per-channel kind from its designed gains."""
+    lo, hi = (vehicle.min_thrust, vehicle.max_thrust) if unit == "z" else (-head, head)
+    if kind == "iadrc":
+        return {"omega_o": g[0], "b0": b, "R": itd_speed(wc, _authority(unit, vehicle),
+                                                         DESIGN_STEP[unit]),
+                "alpha": ITD_ALPHA, "beta": ITD_BETA, "gamma": ITD_GAMMA, "k11": g[1],
+                "k12": 0.0, "k21": g[2], "k22": 0.0, "mu1": 0.0, "mu2": 0.0, "alpha1": 1.0,
+                "alpha2": 1.0, "u_min": lo, "u_max": hi}
+    if kind == "lpid":
+        return {"kp": g[0], "kd": g[1], "ki": g[2], "u_min": lo, "u_max": hi}
+    return {"k11": g[0], "k12": 0.0, "k21": g[1], "k22": 0.0, "k31": g[2], "k32": 0.0,
+            "mu1": 0.0, "mu2": 0.0, "mu3": 0.0, "alpha1": 1.0, "alpha2": 1.0, "alpha3": 1.0,
+            "u_min": lo, "u_max": hi}
+
+
 def _pid_gain(unit: str, v: Vehicle) -> float:
     return {"z": 1.0 / v.m, "phi": 1.0 / v.Ix, "theta": 1.0 / v.Iy, "psi": 1.0 / v.Iz}[unit]
 
@@ -362,6 +380,39 @@ def _design_se3(vehicle: Vehicle, T: float, tau: float, delay: int, noise: Any, 
     return {"kp_pos": [w * w for w in w3], "kd_pos": [2.0 * w for w in w3],
             "kp_att": [w * w for w in att], "kd_att": [2.0 * w for w in att],
             "feedforward": False}
+
+
+#: The cascade's rate limits, rad/s (PX4's MC_ROLLRATE_MAX, MC_PITCHRATE_MAX 220 deg/s and
+#: MC_YAWRATE_MAX 200 deg/s defaults).
+CASCADE_RATE_MAX = (math.radians(220.0), math.radians(220.0), math.radians(200.0))
+#: The cascade's derivative low-pass, Hz (PX4's IMU_DGYRO_CUTOFF default).
+CASCADE_D_CUTOFF_HZ = 30.0
+#: Each integral's zero sits at this share of its loop's bandwidth (it then costs about
+#: atan(0.1) = 6 deg of phase at the crossover).
+CASCADE_INTEGRAL_SHARE = 0.1
+
+
+def _design_cascade(se3: dict[str, Any]) -> dict[str, Any]:
+    """The ``[cascade]`` gains from the se3 design of the same axes.
+
+    A P attitude loop into a P rate loop is the PD with the measured rate:
+    ``kd = rate_p``, ``kp = rate_p att_p``, so ``rate_p = kd_att``,
+    ``att_p = kp_att / kd_att`` (and the same for position into velocity);
+    each integral's zero at :data:`CASCADE_INTEGRAL_SHARE` of the bandwidth
+    ``omega = kd / 2``; no derivative (PX4's defaults are near zero).
+    """
+    def split(kp: list[float], kd: list[float]) -> tuple[list[float], list[float], list[float]]:
+        outer = [p / d for p, d in zip(kp, kd, strict=True)]
+        inner = list(kd)
+        integral = [d * CASCADE_INTEGRAL_SHARE * d / 2.0 for d in kd]
+        return outer, inner, integral
+
+    pos_p, vel_p, vel_i = split(se3["kp_pos"], se3["kd_pos"])
+    att_p, rate_p, rate_i = split(se3["kp_att"], se3["kd_att"])
+    return {"pos_p": pos_p, "vel_p": vel_p, "vel_i": vel_i, "vel_d": [0.0] * 3,
+            "att_p": att_p, "rate_p": rate_p, "rate_i": rate_i, "rate_d": [0.0] * 3,
+            "rate_max": list(CASCADE_RATE_MAX), "d_cutoff_hz": CASCADE_D_CUTOFF_HZ,
+            "rate_int_limit": 1.0, "vel_int_limit": 1.0, "feedforward": False}
 
 
 def design(
@@ -414,7 +465,7 @@ def design(
     sections: dict[str, dict[str, dict[str, float]]] = {}
     noise = conditions.sensors.noise_std
     for kind in kinds:
-        if kind == "se3":
+        if kind in ("se3", "cascade"):
             continue
         pid = kind != "iadrc"
         sec: dict[str, dict[str, float]] = {}
@@ -428,26 +479,18 @@ def design(
                                     omega_o=g[0] if not pid else math.nan, b=b, check=chk,
                                     noise_rms=loop.effort_noise(wc, chk), headroom=head,
                                     limit=limit))
-            lo, hi = ((vehicle.min_thrust, vehicle.max_thrust) if unit == "z"
-                      else (-head, head))
-            if kind == "iadrc":
-                sec[unit] = {"omega_o": g[0], "b0": b, "R": itd_speed(wc, _authority(
-                    unit, vehicle), DESIGN_STEP[unit]), "alpha": ITD_ALPHA, "beta": ITD_BETA,
-                    "gamma": ITD_GAMMA, "k11": g[1], "k12": 0.0, "k21": g[2], "k22": 0.0,
-                    "mu1": 0.0, "mu2": 0.0, "alpha1": 1.0, "alpha2": 1.0,
-                    "u_min": lo, "u_max": hi}
-            elif kind == "lpid":
-                sec[unit] = {"kp": g[0], "kd": g[1], "ki": g[2], "u_min": lo, "u_max": hi}
-            else:
-                sec[unit] = {"k11": g[0], "k12": 0.0, "k21": g[1], "k22": 0.0, "k31": g[2],
-                             "k32": 0.0, "mu1": 0.0, "mu2": 0.0, "mu3": 0.0, "alpha1": 1.0,
-                             "alpha2": 1.0, "alpha3": 1.0, "u_min": lo, "u_max": hi}
+            sec[unit] = _unit_section(kind, unit, g, wc, b, head, vehicle)
         sections[kind] = sec
-    if "se3" in kinds:
-        sections["se3"] = _design_se3(vehicle, T, tau, delay, noise, rules, units)
+    if "se3" in kinds or "cascade" in kinds:
+        whole: list[UnitDesign] = []
+        se3 = _design_se3(vehicle, T, tau, delay, noise, rules, whole)
+        for k, sec_k in (("se3", se3), ("cascade", _design_cascade(se3))):
+            if k in kinds:
+                sections[k] = sec_k
+                units += [dataclasses.replace(u, kind=k) for u in whole]
     tilt = tilt_limit(vehicle)
-    att = min((u.omega_c for u in units if u.unit in ("phi", "theta") and u.kind != "se3"),
-              default=math.inf)
+    att = min((u.omega_c for u in units if u.unit in ("phi", "theta")
+               and u.kind in ("iadrc", "lpid", "nlpid")), default=math.inf)
     if not math.isfinite(att):
         att = min(u.omega_c for u in units if u.unit in ("phi", "theta"))
     wp = att / CASCADE_SEPARATION

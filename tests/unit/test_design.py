@@ -25,7 +25,16 @@ from iadrc.analysis.loop import _w_of, w_to_z
 from iadrc.cli import main
 from iadrc.conditions import load_conditions, load_vehicle
 from iadrc.control import build_controller
-from iadrc.design import OMEGA_STEP, Rules, _Loop, design, itd_speed
+from iadrc.design import (
+    _CHANNEL,
+    _RATE_CHANNEL,
+    OMEGA_STEP,
+    Rules,
+    _Loop,
+    _RateLoop,
+    design,
+    itd_speed,
+)
 from iadrc.errors import ConfigError, VehicleMismatchWarning
 from iadrc.presets import load_preset
 
@@ -131,24 +140,51 @@ def test_the_margins_agree_with_python_control(kind, unit, tau, delay) -> None:
     assert chk.radius == pytest.approx(max(abs(control.poles(cl))), abs=1e-6)
 
 
+def _loop_of(u, des, vehicle):
+    """The loop the design scanned for a unit (per-channel kinds, or se3/cascade's axis)."""
+    noise = load_conditions("realistic").sensors.noise_std
+    if u.kind in ("se3", "cascade"):
+        return _RateLoop(u.unit, 1.0 / u.b, des.T, des.tau, des.delay,
+                         float(noise[_CHANNEL[u.unit]]), float(noise[_RATE_CHANNEL[u.unit]]))
+    return _Loop(u.kind, u.unit, u.b, des.T, des.tau, des.delay, float(noise[_CHANNEL[u.unit]]))
+
+
 @pytest.mark.parametrize("name", ["paper", "hummingbird", "crazyflie", "x500"])
 def test_each_unit_is_the_largest_bandwidth_that_meets_the_rules(name: str, designs) -> None:
     des = designs[name]
     r = des.rules
     assert (r.phase_margin_deg, r.gain_margin_db, r.noise_fraction) == (30.0, 6.0, 0.1)
+    assert {u.kind for u in des.units} == {"iadrc", "lpid", "nlpid", "se3", "cascade"}
     for u in des.units:
         c = u.check
         assert c.radius < 1, u
         assert c.phase_margin_deg >= 30, u
         assert abs(c.gain_margin_db) >= 6, u
         assert u.noise_rms <= 0.1 * u.headroom, u
+        loop = _loop_of(u, des, load_vehicle(name))
+        again = loop(u.omega_c)
+        assert again.phase_margin_deg == pytest.approx(c.phase_margin_deg, rel=1e-9)
+        assert loop.effort_noise(u.omega_c, again) == pytest.approx(u.noise_rms, rel=1e-9)
         # one grid step up breaks the rule the design names as its limit
-        nxt = _Loop(u.kind, u.unit, u.b, des.T, des.tau, des.delay)(u.omega_c * OMEGA_STEP)
-        sigma = u.noise_rms / c.noise_gain if c.noise_gain else 0.0
+        w = u.omega_c * OMEGA_STEP
+        nxt = loop(w)
         broken = {"stability": nxt.radius >= 1, "phase margin": nxt.phase_margin_deg < 30,
                   "gain margin": abs(nxt.gain_margin_db) < 6,
-                  "sensor noise": nxt.noise_gain * sigma > 0.1 * u.headroom}
+                  "sensor noise": loop.effort_noise(w, nxt) > 0.1 * u.headroom}
         assert broken[u.limit], (u.kind, u.unit, u.limit, nxt)
+
+
+def test_the_cascade_is_the_se3_pd_split_into_p_loops(designs) -> None:
+    # a P attitude loop into a P rate loop is the PD on the measured rate: kd = rate_p,
+    # kp = rate_p att_p; each integral's zero at a tenth of the bandwidth kd / 2
+    pr = designs["hummingbird"].preset
+    se3, cc = pr.se3, pr.cascade
+    for kp, kd, outer, inner, integ in ((se3.kp_att, se3.kd_att, cc.att_p, cc.rate_p, cc.rate_i),
+                                        (se3.kp_pos, se3.kd_pos, cc.pos_p, cc.vel_p, cc.vel_i)):
+        assert inner == pytest.approx(kd, rel=1e-12)
+        assert [i * o for i, o in zip(inner, outer, strict=True)] == pytest.approx(kp, rel=1e-12)
+        assert integ == pytest.approx([d * 0.1 * d / 2 for d in kd], rel=1e-12)
+    assert cc.rate_max == pytest.approx((math.radians(220), math.radians(220), math.radians(200)))
 
 
 def test_the_rules_follow_the_motor_lag_and_the_delay() -> None:
@@ -175,7 +211,7 @@ def test_the_itd_speed_rule() -> None:
 def test_bad_requests_name_the_field() -> None:
     real = load_conditions("realistic")
     with pytest.raises(ConfigError, match="controller"):
-        design(load_vehicle("paper"), real, kinds=("cascade",))
+        design(load_vehicle("paper"), real, kinds=("pd",))
     with pytest.raises(ConfigError, match="T = 5"):
         design(load_vehicle("paper"), real, T=5.0)
     with pytest.raises(ConfigError, match="rules"):

@@ -23,7 +23,7 @@ if TYPE_CHECKING:  # the analysis stack is imported when the command runs, not f
 __all__ = ["register", "run", "design_text", "report_lines"]
 
 #: Kinds ``--controller`` takes (the design forms of :mod:`iadrc.design`).
-_KINDS = ("iadrc", "lpid", "nlpid", "se3")
+_KINDS = ("iadrc", "lpid", "nlpid", "se3", "cascade")
 
 
 def register(sub: argparse._SubParsersAction) -> None:

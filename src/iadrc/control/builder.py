@@ -47,7 +47,7 @@ from .. import defaults, validate
 from ..errors import VehicleMismatchWarning, config_error
 from ..params import PARAM_INDEX, QuadrotorParams
 from ..presets import PositionADRCAxis, Preset, as_preset
-from ..presets.schema import OPTION_NUMBERS, SE3Gains
+from ..presets.schema import OPTION_NUMBERS, CascadeGains, SE3Gains
 from ..sim.controller import CompiledController
 from ..vocab import (
     CONTROLLER_KINDS,
@@ -59,6 +59,7 @@ from ..vocab import (
     option_code,
 )
 from . import layout as L
+from . import px4 as PX
 from .cascade import quad_reset, quad_step
 from .itd import itd_substeps_float
 from .leso import check_observer
@@ -79,6 +80,8 @@ __all__ = [
 ]
 
 PresetLike = Preset | str | Path
+#: The cascade's tilt limit in position mode, degrees (PX4's ``MPC_TILTMAX_AIR`` default 45).
+CASCADE_TILT_DEG = 45.0
 
 if TYPE_CHECKING:
     from ..conditions import Vehicle
@@ -200,7 +203,7 @@ def pack_params(
 
     Parameters
     ----------
-    kind : {"iadrc", "lpid", "nlpid", "se3"}
+    kind : {"iadrc", "lpid", "nlpid", "se3", "cascade"}
         Controller kind; the preset must have that section.
     preset : Preset, str or Path
         Preset object, packaged name or file path (default ``"paper"``).
@@ -229,10 +232,10 @@ def pack_params(
     T = validate.positive("T", T, "a positive finite control period in s")
     pre = as_preset(preset)
     units = pre.require(kind)
-    if position_loop and kind != "se3":
+    if position_loop and kind in KINDS:
         pre.require("position")
-    if vehicle is not None and kind != "se3":
-        # (se3's gains are normalised by the vehicle's mass and inertia: they follow it)
+    if vehicle is not None and kind in KINDS:
+        # (se3's and cascade's gains are normalised by the mass and inertia: they follow it)
         warn_other_vehicle(pre, load_vehicle_name(vehicle))
     plant = controller_plant(plant, vehicle)
     opts = pre.options
@@ -256,6 +259,9 @@ def pack_params(
     row[L.O_ITDFF] = option_code("itd_feedforward", opts.itd_feedforward)
     if kind == "se3":
         _pack_se3(row, units, vehicle)
+        return row
+    if kind == "cascade":
+        _pack_cascade(row, units, vehicle)
         return row
     for c, ch in enumerate(UNIT_CHANNELS):
         unit = units[ch]
@@ -285,13 +291,33 @@ def _pack_se3(row: np.ndarray, gains: SE3Gains, vehicle: Vehicle | str | Path | 
     row[SE3_KR:SE3_KR + 3] = gains.kp_att
     row[SE3_KW:SE3_KW + 3] = gains.kd_att
     row[SE3_FF] = 1.0 if gains.feedforward else 0.0
-    offset = 0.0
-    if vehicle is not None:
-        from ..conditions import load_vehicle
+    row[SE3_OFFSET] = _heading_offset(vehicle)
 
-        v = vehicle if not isinstance(vehicle, str | Path) else load_vehicle(vehicle)
-        offset = math.radians(v.heading_offset_deg)
-    row[SE3_OFFSET] = offset
+
+def _heading_offset(vehicle: Vehicle | str | Path | None) -> float:
+    """The nose heading offset of the body x axis, rad (0 without a vehicle: a plus frame)."""
+    if vehicle is None:
+        return 0.0
+    from ..conditions import load_vehicle
+
+    v = vehicle if not isinstance(vehicle, str | Path) else load_vehicle(vehicle)
+    return math.radians(v.heading_offset_deg)
+
+
+def _pack_cascade(row: np.ndarray, gains: CascadeGains,
+                  vehicle: Vehicle | str | Path | None) -> None:
+    """The ``[cascade]`` gains into their slots (:mod:`iadrc.control.px4`), in place."""
+    for slot, key in ((PX.CC_POS_P, "pos_p"), (PX.CC_VEL_P, "vel_p"), (PX.CC_VEL_I, "vel_i"),
+                      (PX.CC_VEL_D, "vel_d"), (PX.CC_ATT_P, "att_p"), (PX.CC_RATE_P, "rate_p"),
+                      (PX.CC_RATE_I, "rate_i"), (PX.CC_RATE_D, "rate_d"),
+                      (PX.CC_RATE_MAX, "rate_max")):
+        row[slot:slot + 3] = getattr(gains, key)
+    row[PX.CC_DCUT] = gains.d_cutoff_hz
+    row[PX.CC_RILIM] = gains.rate_int_limit
+    row[PX.CC_VILIM] = gains.vel_int_limit
+    row[PX.CC_FF] = 1.0 if gains.feedforward else 0.0
+    row[PX.CC_OFFSET] = _heading_offset(vehicle)
+    row[PX.CC_TILT] = math.radians(CASCADE_TILT_DEG)
 
 
 def _preset_path(kind: str, name: str) -> str:
@@ -443,9 +469,10 @@ def build_controller(
 
     Parameters
     ----------
-    kind : {"iadrc", "lpid", "nlpid", "se3"}
-        IADRC (eqs. 3-6), linear PID (Table 4), nonlinear PID, or the geometric
-        controller on SE(3) (:mod:`iadrc.control.se3`; the preset's ``[se3]``).
+    kind : {"iadrc", "lpid", "nlpid", "se3", "cascade"}
+        IADRC (eqs. 3-6), linear PID (Table 4), nonlinear PID, the geometric
+        controller on SE(3) (:mod:`iadrc.control.se3`; the preset's ``[se3]``) or
+        the PX4-style cascade (:mod:`iadrc.control.px4`; ``[cascade]``).
     preset : Preset, str or Path
         Gains (default the ``paper`` preset: Tables 1-4).
     T : float

@@ -4,7 +4,8 @@
 :mod:`iadrc.sim.controller` (``step(t, x, ref, cstate, cparams, cmd, sig)``)
 and dispatches on the kind code in ``cparams[0]`` (0 IADRC, 1 LPID, 2 NLPID;
 :mod:`iadrc.control.layout`; 3 ``se3``, the geometric controller of
-:mod:`iadrc.control.se3`, whose wrench goes straight to step 4's mixer). Per period:
+:mod:`iadrc.control.se3`, and 4 ``cascade``, the PX4-style cascade of
+:mod:`iadrc.control.px4`, whose wrenches go straight to step 4's mixer). Per period:
 
 1. if ``cparams[2]`` (position loop) is set, the x-y NLPIDs (or, with
    ``[position] controller = "adrc"``, an ADRC per axis) turn the position
@@ -76,6 +77,7 @@ from ..vocab import (
     ITDFF_ALL,
     ITDFF_NONE,
     ITDFF_REFERENCE,
+    KIND_CASCADE,
     KIND_IADRC,
     KIND_LPID,
     KIND_NLPID,
@@ -152,6 +154,7 @@ from .position import (
     reference_rates,
     tilt_compensation,
 )
+from .px4 import cascade_step
 from .se3 import se3_step
 
 __all__ = ["quad_step", "quad_reset"]
@@ -172,7 +175,7 @@ def _row_ok(kind, obs, T, cparams):  # pragma: no cover - compiled
     An unknown kind or x-y controller code, or a forward-Euler LESO (a unit's
     or the ADRC x-y's) with w_o T >= 2.
     """
-    if kind == KIND_SE3:
+    if kind == KIND_SE3 or kind == KIND_CASCADE:
         return True
     if kind != KIND_IADRC and kind != KIND_LPID and kind != KIND_NLPID:
         return False
@@ -317,11 +320,17 @@ def _advance_iadrc(ref, cstate, cparams, sig, T, obs, pos, applied, uff_z, kt, b
 
 
 @njit(**KERNEL, inline="always")
-def _se3_period(x, ref, cstate, cparams, cmd, T, pos, mixer):  # pragma: no cover - compiled
-    """The se3 kind's period: its wrench (:mod:`iadrc.control.se3`), then the mixer."""
-    se3_step(x, ref, cstate, cparams, cmd, T, pos)
-    if mixer == MIXER_PRIORITY:
-        _actuate(cmd, cstate, cparams, mixer)
+def _whole_vehicle(kind, x, ref, cstate, cparams, cmd, T, pos, mixer):  # noqa: E501  # pragma: no cover
+    """A whole-vehicle kind's period (se3, cascade): its wrench, then the mixer.
+
+    The mixer's saturation directions are kept for the cascade's anti-windup
+    (the wrench itself changes only with the priority mixer).
+    """
+    if kind == KIND_SE3:
+        se3_step(x, ref, cstate, cparams, cmd, T, pos)
+    else:
+        cascade_step(x, ref, cstate, cparams, cmd, T, pos)
+    _actuate(cmd, cstate, cparams, mixer)
     cstate[A_STARTED] = 1.0
 
 
@@ -355,8 +364,8 @@ def quad_step(t, x, ref, cstate, cparams, cmd, sig):  # pragma: no cover - compi
         return
     mixer = int(cparams[O_MIXER])
     pos = cparams[H_POS] != 0.0
-    if kind == KIND_SE3:
-        _se3_period(x, ref, cstate, cparams, cmd, T, pos, mixer)
+    if kind == KIND_SE3 or kind == KIND_CASCADE:
+        _whole_vehicle(kind, x, ref, cstate, cparams, cmd, T, pos, mixer)
         return
     m = cparams[PLANT_OFF + 0]
     g = cparams[PLANT_OFF + 1]

@@ -43,7 +43,8 @@ from ..model import ned_velocity
 from .layout import A_NUREF, A_UREFHIST, KERNEL, PLANT_OFF, UNIT_OFF, UNIT_STRIDE
 from .position import reference_rates
 
-__all__ = ["se3_law", "se3_step", "SE3_KP", "SE3_KD", "SE3_KR", "SE3_KW", "SE3_FF",
+__all__ = ["se3_law", "se3_step", "rotation", "force_attitude", "attitude_error",
+           "reference_motion", "SE3_KP", "SE3_KD", "SE3_KR", "SE3_KW", "SE3_FF",
            "SE3_OFFSET", "SE3_COS_MIN"]
 
 #: Slots of an se3 row (the unit region of :mod:`iadrc.control.layout`): 3 each.
@@ -58,7 +59,7 @@ SE3_COS_MIN = 0.5
 
 
 @njit(**KERNEL, inline="always")
-def _rotation(phi, theta, psi):  # pragma: no cover - compiled
+def rotation(phi, theta, psi):  # pragma: no cover - compiled
     """``Rz(psi) Ry(theta) Rx(phi)`` (earth NED from body FRD), row by row (9 floats).
 
     The matrix of eq. (2.a)-(2.c) (:func:`iadrc.model.ned_velocity` applies it to
@@ -70,6 +71,77 @@ def _rotation(phi, theta, psi):  # pragma: no cover - compiled
     return (ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp,
             ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp,
             -st, sf * ct, cf * ct)
+
+
+@njit(**KERNEL, inline="always")
+def force_attitude(f0, f1, f2, psid, offset):  # pragma: no cover - compiled
+    """The desired attitude of a desired force (NED) and heading: ``R_d`` row by row.
+
+    The thrust axis along the force, the nose towards the heading projected onto
+    the plane normal to it (Lee et al. 2010; module docstring), the body x axis
+    ``offset`` from the nose.
+    """
+    nf = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+    t0, t1, t2 = f0 / nf, f1 / nf, f2 / nf
+    h = psid - offset
+    c0, c1 = math.cos(h), math.sin(h)
+    # n = (t x c)/|t x c|, c = [c0, c1, 0]
+    n0, n1, n2 = -t2 * c1, t2 * c0, t0 * c1 - t1 * c0
+    nn = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+    n0, n1, n2 = n0 / nn, n1 / nn, n2 / nn
+    a0, a1, a2 = n1 * t2 - n2 * t1, n2 * t0 - n0 * t2, n0 * t1 - n1 * t0
+    co, so = math.cos(offset), math.sin(offset)
+    return (co * a0 - so * n0, -(so * a0 + co * n0), -t0,
+            co * a1 - so * n1, -(so * a1 + co * n1), -t1,
+            co * a2 - so * n2, -(so * a2 + co * n2), -t2)
+
+
+@njit(**KERNEL, inline="always")
+def attitude_error(r00, r01, r02, r10, r11, r12, r20, r21, r22,
+                   d00, d01, d02, d10, d11, d12, d20, d21, d22):  # pragma: no cover - compiled
+    """``e_R = vee(R_d^T R - R^T R_d)/2`` (rad for small errors), of R and R_d row by row."""
+    m01 = d00 * r01 + d10 * r11 + d20 * r21
+    m02 = d00 * r02 + d10 * r12 + d20 * r22
+    m10 = d01 * r00 + d11 * r10 + d21 * r20
+    m12 = d01 * r02 + d11 * r12 + d21 * r22
+    m20 = d02 * r00 + d12 * r10 + d22 * r20
+    m21 = d02 * r01 + d12 * r11 + d22 * r21
+    return 0.5 * (m21 - m12), 0.5 * (m02 - m20), 0.5 * (m10 - m01)
+
+
+@njit(**KERNEL, inline="always")
+def reference_motion(ref, cstate, T, ff):  # pragma: no cover - compiled
+    """The reference position (NED), its velocity and acceleration, and the heading rate.
+
+    With ``ff`` the rates come from the reference's last samples
+    (:func:`iadrc.control.position.reference_rates`), kept in the
+    reference-history slots of the controller state (:mod:`iadrc.control.layout`
+    ``A_UREFHIST``, ``A_NUREF``, zero at t = 0: x, y, z (NED) and psi at k-1,
+    then at k-2, and the number of earlier samples, at most 2); without it they are 0.
+
+    Returns
+    -------
+    tuple of 10 float
+        ``pd0, pd1, pd2, vd0, vd1, vd2, ad0, ad1, ad2, psi_dot``.
+    """
+    h = A_UREFHIST
+    nu = int(cstate[A_NUREF])
+    pd0, pd1, pd2 = ref[0], ref[1], -ref[2]
+    vd0 = vd1 = vd2 = ad0 = ad1 = ad2 = 0.0
+    psi_dot = 0.0
+    if ff:
+        vd0, ad0 = reference_rates(pd0, cstate[h], cstate[h + 4], nu, T)
+        vd1, ad1 = reference_rates(pd1, cstate[h + 1], cstate[h + 5], nu, T)
+        vd2, ad2 = reference_rates(pd2, cstate[h + 2], cstate[h + 6], nu, T)
+        psi_dot, _ = reference_rates(ref[5], cstate[h + 3], cstate[h + 7], nu, T)
+        for i in range(4):
+            cstate[h + 4 + i] = cstate[h + i]
+        cstate[h] = pd0
+        cstate[h + 1] = pd1
+        cstate[h + 2] = pd2
+        cstate[h + 3] = ref[5]
+        cstate[A_NUREF] = float(min(nu + 1, 2))
+    return pd0, pd1, pd2, vd0, vd1, vd2, ad0, ad1, ad2, psi_dot
 
 
 @njit(**KERNEL)
@@ -98,7 +170,7 @@ def se3_law(x, pos, pd0, pd1, pd2, vd0, vd1, vd2, ad0, ad1, ad2, psid, psid_dot,
     cmd : float64[4]
         Receives ``[f_t, tau_x, tau_y, tau_z]`` (N, N m).
     """
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = _rotation(x[6], x[7], x[8])
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation(x[6], x[7], x[8])
     ve0, ve1, ve2 = ned_velocity(x[3], x[4], x[5], math.sin(x[6]), math.cos(x[6]),
                                  math.sin(x[7]), math.cos(x[7]), math.sin(x[8]), math.cos(x[8]))
     if pos:
@@ -106,38 +178,16 @@ def se3_law(x, pos, pd0, pd1, pd2, vd0, vd1, vd2, ad0, ad1, ad2, psid, psid_dot,
         f1 = m * (-kp[1] * (x[1] - pd1) - kd[1] * (ve1 - vd1) + ad1)
         f2 = m * (-kp[2] * (x[2] - pd2) - kd[2] * (ve2 - vd2) + ad2 - g)
         thrust = -(f0 * r02 + f1 * r12 + f2 * r22)
-        nf = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
-        t0, t1, t2 = f0 / nf, f1 / nf, f2 / nf
-        h = psid - offset
-        c0, c1 = math.cos(h), math.sin(h)
-        # n = (t x c)/|t x c|, c = [c0, c1, 0]
-        n0, n1, n2 = -t2 * c1, t2 * c0, t0 * c1 - t1 * c0
-        nn = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-        n0, n1, n2 = n0 / nn, n1 / nn, n2 / nn
-        a0, a1, a2 = n1 * t2 - n2 * t1, n2 * t0 - n0 * t2, n0 * t1 - n1 * t0
-        co, so = math.cos(offset), math.sin(offset)
-        d00, d10, d20 = co * a0 - so * n0, co * a1 - so * n1, co * a2 - so * n2
-        d01, d11, d21 = -(so * a0 + co * n0), -(so * a1 + co * n1), -(so * a2 + co * n2)
-        d02, d12, d22 = -t0, -t1, -t2
-        psi_rate = psid_dot
+        d00, d01, d02, d10, d11, d12, d20, d21, d22 = force_attitude(f0, f1, f2, psid, offset)
     else:
         ez = x[2] - pd2                        # e_p's vertical component (NED: below > 0)
         up = m * (g + kp[2] * ez + kd[2] * (ve2 - vd2) - ad2)
         thrust = up / max(r22, SE3_COS_MIN)
-        d00, d01, d02, d10, d11, d12, d20, d21, d22 = _rotation(phir, thetar, psid)
-        psi_rate = psid_dot
-    # M = R_d^T R; e_R = vee(M - M^T)/2
-    m01 = d00 * r01 + d10 * r11 + d20 * r21
-    m02 = d00 * r02 + d10 * r12 + d20 * r22
-    m10 = d01 * r00 + d11 * r10 + d21 * r20
-    m12 = d01 * r02 + d11 * r12 + d21 * r22
-    m20 = d02 * r00 + d12 * r10 + d22 * r20
-    m21 = d02 * r01 + d12 * r11 + d22 * r21
-    e0 = 0.5 * (m21 - m12)
-    e1 = 0.5 * (m02 - m20)
-    e2 = 0.5 * (m10 - m01)
+        d00, d01, d02, d10, d11, d12, d20, d21, d22 = rotation(phir, thetar, psid)
+    e0, e1, e2 = attitude_error(r00, r01, r02, r10, r11, r12, r20, r21, r22,
+                                d00, d01, d02, d10, d11, d12, d20, d21, d22)
     p, q, r = x[9], x[10], x[11]
-    w2 = r - psi_rate
+    w2 = r - psid_dot
     cmd[0] = thrust
     cmd[1] = jx * (-kr[0] * e0 - kw[0] * p) + (q * jz * r - r * jy * q)
     cmd[2] = jy * (-kr[1] * e1 - kw[1] * q) + (r * jx * p - p * jz * r)
@@ -146,31 +196,9 @@ def se3_law(x, pos, pd0, pd1, pd2, vd0, vd1, vd2, ad0, ad1, ad2, psid, psid_dot,
 
 @njit(**KERNEL, inline="always")
 def se3_step(x, ref, cstate, cparams, cmd, T, pos):  # pragma: no cover - compiled
-    """One period of the se3 kind: reference rates from its history, then :func:`se3_law`.
-
-    The history is kept in the reference-history slots of the controller state
-    (:mod:`iadrc.control.layout` ``A_UREFHIST``, ``A_NUREF``, zero at t = 0):
-    the references x, y, z (NED) and psi at k-1, then at k-2, and the number of
-    earlier samples (at most 2).
-    """
-    ff = cparams[SE3_FF] != 0.0
-    h = A_UREFHIST
-    nu = int(cstate[A_NUREF])
-    pd0, pd1, pd2 = ref[0], ref[1], -ref[2]
-    vd0 = vd1 = vd2 = ad0 = ad1 = ad2 = 0.0
-    psi_dot = 0.0
-    if ff:
-        vd0, ad0 = reference_rates(pd0, cstate[h], cstate[h + 4], nu, T)
-        vd1, ad1 = reference_rates(pd1, cstate[h + 1], cstate[h + 5], nu, T)
-        vd2, ad2 = reference_rates(pd2, cstate[h + 2], cstate[h + 6], nu, T)
-        psi_dot, _ = reference_rates(ref[5], cstate[h + 3], cstate[h + 7], nu, T)
-        for i in range(4):
-            cstate[h + 4 + i] = cstate[h + i]
-        cstate[h] = pd0
-        cstate[h + 1] = pd1
-        cstate[h + 2] = pd2
-        cstate[h + 3] = ref[5]
-        cstate[A_NUREF] = float(min(nu + 1, 2))
+    """One period of the se3 kind: :func:`reference_motion`, then :func:`se3_law`."""
+    pd0, pd1, pd2, vd0, vd1, vd2, ad0, ad1, ad2, psi_dot = reference_motion(
+        ref, cstate, T, cparams[SE3_FF] != 0.0)
     o = PLANT_OFF
     se3_law(x, pos, pd0, pd1, pd2, vd0, vd1, vd2, ad0, ad1, ad2, ref[5], psi_dot,
             ref[3], ref[4], cparams[SE3_KP:SE3_KP + 3], cparams[SE3_KD:SE3_KD + 3],

@@ -144,6 +144,7 @@ __all__ = [
     "Channels",
     "PositionLoop",
     "SE3Gains",
+    "CascadeGains",
     "Preset",
     "load_preset",
     "list_presets",
@@ -672,9 +673,46 @@ class Options:
 
 
 _SECTIONS: dict[str, type[_Numeric]] = {"iadrc": IADRCUnit, "lpid": LPIDUnit, "nlpid": NLPIDUnit}
-_TOP = ("meta", "options", "iadrc", "lpid", "nlpid", "se3", "position")
+_TOP = ("meta", "options", "iadrc", "lpid", "nlpid", "se3", "cascade", "position")
 
 _SE3_VECTORS = {"kp_pos": "1/s^2", "kd_pos": "1/s", "kp_att": "1/s^2", "kd_att": "1/s"}
+
+
+def _gain_vectors(cls: type, data: Any, where: str, vectors: dict[str, str],
+                  scalars: dict[str, tuple[str, bool]]) -> Any:
+    """Validate a whole-vehicle kind's table into ``cls``.
+
+    Named 3-vectors of gains >= 0, named scalars (``(unit, positive)``) and ``feedforward``.
+    """
+    if not isinstance(data, dict):
+        raise config_error(where, data, "a table with keys " + ", ".join(vectors))
+    allowed = (*vectors, *scalars, "feedforward")
+    for key in data:
+        if key not in allowed:
+            raise config_error(f"{where}.{key}", data[key], f"a key among {list(allowed)}")
+    out: dict[str, Any] = {}
+    for key, unit in vectors.items():
+        if key not in data:
+            raise config_error(f"{where}.{key}", "<missing>",
+                               f"three gains >= 0 in {unit} (x, y, z or roll, pitch, yaw)")
+        v = data[key]
+        if (not isinstance(v, list | tuple) or len(v) != 3
+                or not all(_is_plain_number(e) and math.isfinite(e) and e >= 0 for e in v)):
+            raise config_error(f"{where}.{key}", v, f"three finite gains >= 0 in {unit} "
+                               "(x, y, z or roll, pitch, yaw)")
+        out[key] = tuple(float(e) for e in v)
+    for key, (unit, positive) in scalars.items():
+        if key not in data:
+            raise config_error(f"{where}.{key}", "<missing>", f"a number in {unit}")
+        v = data[key]
+        if not (_is_plain_number(v) and math.isfinite(v) and (v > 0 if positive else v >= 0)):
+            raise config_error(f"{where}.{key}", v, f"a finite number {'>' if positive else '>='}"
+                               f" 0 in {unit}")
+        out[key] = float(v)
+    ff = data.get("feedforward", False)
+    if not isinstance(ff, bool):
+        raise config_error(f"{where}.feedforward", ff, "true or false")
+    return cls(feedforward=ff, **out)
 
 
 @dataclass(frozen=True)
@@ -703,34 +741,70 @@ class SE3Gains:
     @classmethod
     def from_dict(cls, data: Any, where: str = "se3") -> SE3Gains:
         """Validate the ``[se3]`` table."""
-        if not isinstance(data, dict):
-            raise config_error(where, data, "a table with keys " + ", ".join(_SE3_VECTORS))
-        allowed = (*_SE3_VECTORS, "feedforward")
-        for key in data:
-            if key not in allowed:
-                raise config_error(f"{where}.{key}", data[key], f"a key among {list(allowed)}")
-        out: dict[str, Any] = {}
-        for key, unit in _SE3_VECTORS.items():
-            if key not in data:
-                raise config_error(f"{where}.{key}", "<missing>",
-                                   f"three gains >= 0 in {unit} (x, y, z or roll, pitch, yaw)")
-            v = data[key]
-            if (not isinstance(v, list | tuple) or len(v) != 3
-                    or not all(_is_plain_number(e) and math.isfinite(e) and e >= 0 for e in v)):
-                raise config_error(f"{where}.{key}", v,
-                                   f"three finite gains >= 0 in {unit} (x, y, z or roll, pitch, "
-                                   "yaw)")
-            out[key] = tuple(float(e) for e in v)
-        ff = data.get("feedforward", False)
-        if not isinstance(ff, bool):
-            raise config_error(f"{where}.feedforward", ff, "true or false")
-        return cls(feedforward=ff, **out)
+        return _gain_vectors(cls, data, where, _SE3_VECTORS, {})
 
     def to_dict(self) -> dict[str, Any]:
         """The ``[se3]`` table."""
         return {"kp_pos": list(self.kp_pos), "kd_pos": list(self.kd_pos),
                 "kp_att": list(self.kp_att), "kd_att": list(self.kd_att),
                 "feedforward": self.feedforward}
+
+
+_CASCADE_VECTORS = {"pos_p": "1/s", "vel_p": "1/s", "vel_i": "1/s^2", "vel_d": "",
+                    "att_p": "1/s", "rate_p": "1/s", "rate_i": "1/s^2", "rate_d": "",
+                    "rate_max": "rad/s"}
+_CASCADE_SCALARS = {"d_cutoff_hz": ("Hz", True), "rate_int_limit": ("rad", True),
+                    "vel_int_limit": ("m", True)}
+
+
+@dataclass(frozen=True)
+class CascadeGains:
+    """Gains of the ``cascade`` kind (:mod:`iadrc.control.px4`): normalised by mass and inertia.
+
+    Parameters
+    ----------
+    pos_p, vel_p, vel_i, vel_d : tuple of 3 float
+        Position P (1/s), velocity PID (1/s, 1/s^2, -) for x, y, z (north,
+        east, down): the acceleration setpoint ``vel_p e_v + vel_i int(e_v) - vel_d v'``.
+    att_p : tuple of 3 float
+        Attitude P, 1/s (roll, pitch, yaw): the rate setpoint ``-att_p e_R``.
+    rate_p, rate_i, rate_d : tuple of 3 float
+        Body-rate PID (1/s, 1/s^2, -): the torque ``J (rate_p e_w + rate_i int(e_w) - rate_d w')``.
+    rate_max : tuple of 3 float
+        Rate setpoint limits, rad/s.
+    d_cutoff_hz : float
+        Low-pass of the derivative terms, Hz (> 0).
+    rate_int_limit, vel_int_limit : float
+        Clamps of the rate (rad) and velocity (m) integrals (> 0).
+    feedforward : bool
+        Feed the reference's velocity, acceleration and heading rate forward; default False.
+    """
+
+    pos_p: tuple[float, float, float]
+    vel_p: tuple[float, float, float]
+    vel_i: tuple[float, float, float]
+    vel_d: tuple[float, float, float]
+    att_p: tuple[float, float, float]
+    rate_p: tuple[float, float, float]
+    rate_i: tuple[float, float, float]
+    rate_d: tuple[float, float, float]
+    rate_max: tuple[float, float, float]
+    d_cutoff_hz: float
+    rate_int_limit: float
+    vel_int_limit: float
+    feedforward: bool = False
+
+    @classmethod
+    def from_dict(cls, data: Any, where: str = "cascade") -> CascadeGains:
+        """Validate the ``[cascade]`` table."""
+        return _gain_vectors(cls, data, where, _CASCADE_VECTORS, _CASCADE_SCALARS)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``[cascade]`` table."""
+        out: dict[str, Any] = {k: list(getattr(self, k)) for k in _CASCADE_VECTORS}
+        out |= {k: getattr(self, k) for k in _CASCADE_SCALARS}
+        out["feedforward"] = self.feedforward
+        return out
 
 
 @dataclass(frozen=True)
@@ -746,8 +820,9 @@ class Preset:
     iadrc, lpid, nlpid : Channels or None
         Per-channel units of :class:`IADRCUnit`, :class:`LPIDUnit`,
         :class:`NLPIDUnit`; None when the file has no such section.
-    se3 : SE3Gains or None
-        The ``se3`` kind's gains (``[se3]``), None when absent.
+    se3, cascade : SE3Gains, CascadeGains or None
+        The ``se3`` and ``cascade`` kinds' gains (``[se3]``, ``[cascade]``), None
+        when absent.
     position : PositionLoop or None
         The x-y outer loop, None when absent.
     source : str
@@ -766,6 +841,7 @@ class Preset:
     nlpid: Channels | None = None
     position: PositionLoop | None = None
     se3: SE3Gains | None = None
+    cascade: CascadeGains | None = None
     source: str = field(default="", compare=False)
     vehicle: str = DEFAULT_VEHICLE
 
@@ -799,10 +875,11 @@ class Preset:
             for sec, ucls in _SECTIONS.items()
         }
         se3 = SE3Gains.from_dict(data["se3"]) if "se3" in data else None
-        if all(u is None for u in units.values()) and se3 is None:
+        casc = CascadeGains.from_dict(data["cascade"]) if "cascade" in data else None
+        if all(u is None for u in units.values()) and se3 is None and casc is None:
             raise config_error("preset", source or name, "a preset with at least one controller "
-                               f"section among {[f'[{k}]' for k in (*_SECTIONS, 'se3')]} "
-                               "(none is given)")
+                               f"section among {[f'[{k}]' for k in (*_SECTIONS, 'se3', 'cascade')]}"
+                               " (none is given)")
         pos = PositionLoop.from_dict(data["position"]) if "position" in data else None
         return cls(
             name=pname,
@@ -812,6 +889,7 @@ class Preset:
             source=source,
             vehicle=made_for,
             se3=se3,
+            cascade=casc,
             **units,
         )
 
@@ -828,6 +906,8 @@ class Preset:
                 out[sec] = ch.to_dict()
         if self.se3 is not None:
             out["se3"] = self.se3.to_dict()
+        if self.cascade is not None:
+            out["cascade"] = self.cascade.to_dict()
         if self.position is not None:
             out["position"] = self.position.to_dict()
         return out
