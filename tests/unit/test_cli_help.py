@@ -51,11 +51,13 @@ def test_every_command_is_found() -> None:
     assert {"simulate", "reproduce", "campaign", "tune", "export", "stability"} <= set(_commands())
 
 
+#: Every sub-command (checked against the parser below).
+COMMANDS = sorted(["campaign", "compare", "conditions", "design", "export", "presets",
+                   "reproduce", "scenarios", "simulate", "stability", "tune", "vehicles"])
+
+
 @pytest.mark.parametrize("argv", [["--help"], ["--version"]]
-                         + [[c, "--help"] for c in sorted(["campaign", "conditions", "design",
-                                                           "export", "presets", "reproduce",
-                                                           "scenarios", "simulate", "stability",
-                                                           "tune", "vehicles"])])
+                         + [[c, "--help"] for c in COMMANDS])
 def test_help_imports_no_heavy_module(argv: list[str]) -> None:
     res = _probe(argv)
     assert res["code"] == 0
@@ -64,9 +66,7 @@ def test_help_imports_no_heavy_module(argv: list[str]) -> None:
 
 
 def test_the_list_above_is_every_command() -> None:
-    assert _commands() == sorted(["campaign", "conditions", "design", "export", "presets",
-                                  "reproduce", "scenarios", "simulate", "stability", "tune",
-                                  "vehicles"])
+    assert _commands() == COMMANDS
 
 
 def test_a_command_that_runs_does_import_the_simulator() -> None:
