@@ -319,3 +319,15 @@ def test_the_packaged_designed_preset_is_what_the_design_gives_today(name: str, 
             assert shipped[key] == pytest.approx(v, rel=1e-9, abs=1e-12), key
         else:
             assert shipped[key] == v, key
+
+
+def test_tuning_for_another_vehicle_with_the_packaged_boxes_warns(tmp_path: Path,
+                                                                   capsys) -> None:
+    # tune/bounds.toml holds absolute boxes around the paper vehicle's gains; said, not silent
+    code = main(["tune", "--controller", "iadrc", "--preset", "designed-hummingbird",
+                 "--vehicle", "hummingbird", "--population", "0", "--out",
+                 str(tmp_path / "t.toml")])
+    err = capsys.readouterr().err
+    assert code == 2          # (--population 0 stops it before any work)
+    assert "warning: the packaged search boxes" in err
+    assert "'hummingbird'" in err
