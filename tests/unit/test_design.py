@@ -321,13 +321,65 @@ def test_the_packaged_designed_preset_is_what_the_design_gives_today(name: str, 
             assert shipped[key] == v, key
 
 
-def test_tuning_for_another_vehicle_with_the_packaged_boxes_warns(tmp_path: Path,
-                                                                   capsys) -> None:
-    # tune/bounds.toml holds absolute boxes around the paper vehicle's gains; said, not silent
-    code = main(["tune", "--controller", "iadrc", "--preset", "designed-hummingbird",
-                 "--vehicle", "hummingbird", "--population", "0", "--out",
-                 str(tmp_path / "t.toml")])
-    err = capsys.readouterr().err
-    assert code == 2          # (--population 0 stops it before any work)
-    assert "warning: the packaged search boxes" in err
-    assert "'hummingbird'" in err
+def test_the_packaged_tuning_boxes_follow_the_vehicle() -> None:
+    # b0 by the true gain, the PID gains by the inertia, the rest kept (by hand, Table A:
+    # m 0.964, Ix 0.0075, b 2.98e-6 ... docs/readings.md; Hummingbird from HAND above)
+    from iadrc.tune.space import default_bounds
+
+    base = default_bounds()
+    moved = base.for_vehicle(load_vehicle("hummingbird"))
+    m, ix, iy, iz, b, d, l = HAND["hummingbird"]
+    paper = load_vehicle("paper")
+    def box(bounds, kind, name):
+        return next((x.lower, x.upper) for x in bounds.params[kind] if x.name == name)
+    f_phi = (b * l / ix) / (paper.b * paper.l / paper.Ix)
+    assert box(moved, "iadrc", "phi.b0") == pytest.approx(
+        tuple(v * f_phi for v in box(base, "iadrc", "phi.b0")), rel=1e-12)
+    f_z = (1 / m) / (1 / paper.m)
+    assert box(moved, "iadrc", "z.b0") == pytest.approx(
+        tuple(v * f_z for v in box(base, "iadrc", "z.b0")), rel=1e-12)
+    assert box(moved, "lpid", "psi.kp") == pytest.approx(
+        tuple(v * iz / paper.Iz for v in box(base, "lpid", "psi.kp")), rel=1e-12)
+    assert box(moved, "iadrc", "phi.omega_o") == box(base, "iadrc", "phi.omega_o")
+    assert box(moved, "iadrc", "phi.k11") == box(base, "iadrc", "phi.k11")
+    assert "scaled for hummingbird" in moved.source
+    # the designed preset's b0 now lies inside its box (it did not, 15x, with the paper's)
+    lo, hi = box(moved, "iadrc", "phi.b0")
+    assert lo < load_preset("designed-hummingbird").iadrc.phi.b0 < hi
+    lo, hi = box(base, "iadrc", "phi.b0")
+    assert not lo < load_preset("designed-hummingbird").iadrc.phi.b0 < hi
+
+
+def test_tuning_on_another_vehicle_searches_its_boxes_and_checks_its_loops(tmp_path) -> None:
+    from iadrc.tune import TuneConfig, prepare
+
+    scen = tmp_path / "short.toml"
+    scen.write_text("""
+name = "short"
+description = "a roll step"
+duration = 0.2
+T = 0.01
+h = 0.001
+[initial]
+z = 1.0
+[reference]
+z = 1.0
+[[case]]
+name = "phi"
+reference = { phi = { type = "steps", initial = 0.0, steps = [[0.05, 5.0]] } }
+""")
+    cfg = dict(controller="iadrc", scenario=scen, units=("phi",), population=4, generations=1,
+               seed=3, preset="designed-hummingbird")
+    setup = prepare(TuneConfig(**cfg, conditions="realistic", vehicle="hummingbird"))
+    m, ix, iy, iz, b, d, l = HAND["hummingbird"]
+    # the per-candidate stability check uses the Hummingbird's true gain, not Table A's
+    assert setup.objective._gain["phi"] == pytest.approx(b * l / ix, rel=1e-12)
+    assert "scaled for hummingbird" in setup.bounds.source
+    # the start (designed for it) is stable there and keeps its b0 inside the box
+    ev = setup.objective.evaluate_rows(setup.objective.base_row[None, :])
+    assert np.isfinite(ev.opi[0])
+    # the ideal world flies the scenario's plant (Table A): its boxes and gains
+    ideal = prepare(TuneConfig(**{**cfg, "preset": "robust"}))
+    assert ideal.objective._gain["phi"] == pytest.approx(
+        load_vehicle("paper").b * load_vehicle("paper").l / load_vehicle("paper").Ix, rel=1e-9)
+    assert "scaled" not in ideal.bounds.source

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import warnings
 from collections import Counter
 from pathlib import Path
 
@@ -88,20 +87,6 @@ def _num(v: float | None) -> str:
     return "inf" if v is None else f"{v:.6g}"
 
 
-def _warn_paper_boxes(args: argparse.Namespace) -> None:
-    """Say so when the packaged boxes, made around the paper vehicle, meet another vehicle.
-
-    tune/bounds.toml holds absolute boxes around the paper vehicle's true gains: on
-    another airframe b0 and the PID gains fall outside them.
-    """
-    if args.bounds is None and args.vehicle != "paper":
-        warnings.warn(f"the packaged search boxes (tune/bounds.toml) are made for the paper "
-                      f"vehicle, not {args.vehicle!r}: the true input gains of another "
-                      "airframe lie outside them; give --bounds with boxes around its own "
-                      "(iadrc presets PRESET --vehicle shows them), or start from "
-                      "iadrc design's preset and keep it", UserWarning, stacklevel=1)
-
-
 def run(args: argparse.Namespace) -> int:
     """Run the tuner; 0 on success, 1 if no feasible candidate was found, 130 if interrupted."""
     from ..tune import TuneConfig, default_checkpoint, tune
@@ -113,7 +98,6 @@ def run(args: argparse.Namespace) -> int:
                            "a campaign's draws)")
     if args.risk != "cvar" and args.alpha != 0.9:
         raise config_error("--alpha", args.alpha, "only with --risk cvar (the CVaR level)")
-    _warn_paper_boxes(args)
     if args.campaign is not None:
         for opt, given, default in (("--scenario", args.scenario, None),
                                     ("--conditions", args.conditions, "ideal"),

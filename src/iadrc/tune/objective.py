@@ -334,7 +334,10 @@ class Objective:
         self._scheds = [scs[i].schedules()[c] for i, c in self.cases]
         self._hover = self.plant.hover_thrust
         inner = [u for u in self.units if u in UNIT_CHANNELS]
-        self._gain = {u: plant_gain(u, self.plant) for u in inner}
+        # the stability check's true gains: the plant flown (the vehicle's outside the ideal
+        # world, where the scenario's own plant flies)
+        flown = self.plant if self.conditions.is_ideal else self.vehicle.to_params()
+        self._gain = {u: plant_gain(u, flown) for u in inner}
         lay = param_layout(kind, space.position)
         self._stab_slots = {
             u: [lay[f"{u}.{f}"] for f in ("omega_o", "b0", "k11", "k12", "k21", "k22")]

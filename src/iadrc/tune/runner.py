@@ -347,6 +347,9 @@ def prepare(config: TuneConfig) -> _Setup:
     pos_ctrl = start.position.controller if start.position is not None else "nlpid"
     weights = _weights(config.weights)
     bounds = config.bounds if isinstance(config.bounds, Bounds) else load_bounds(config.bounds)
+    if config.bounds is None and not conditions.is_ideal and vehicle.name != defaults.VEHICLE:
+        # the packaged boxes are the paper vehicle's: moved onto the vehicle flown
+        bounds = bounds.for_vehicle(vehicle)
     space = SearchSpace(config.controller, bounds.for_kind(config.controller, units, pos_ctrl),
                         pos_ctrl)
     reference = None
@@ -683,7 +686,8 @@ def _front(algo, setup: _Setup) -> list[dict[str, Any]]:
 
 def _stability(preset: Preset, setup: _Setup) -> list[dict[str, Any]]:
     obj = setup.objective
-    checks = check_preset(preset, T=obj.T, plant=obj.plant, sector=True)
+    flown = obj.plant if obj.conditions.is_ideal else obj.vehicle.to_params()
+    checks = check_preset(preset, T=obj.T, plant=flown, sector=True)
     keys = ("unit", "stable", "closed_loop_radius", "observer_radius", "wn", "zeta",
             "routh_hurwitz_ok", "controller_hurwitz_ok")
     return [{k: s.to_dict()[k] for k in keys} for s in checks]

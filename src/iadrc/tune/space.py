@@ -41,10 +41,10 @@ and ``int_limit``; ``>= 0`` for gains and ``mu_i``); ``"log"`` needs
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -52,10 +52,14 @@ from .. import validate
 from ..control import param_layout
 from ..errors import ConfigError, config_error
 from ..io import read_toml
+from ..params import QuadrotorParams
 from ..presets import IADRCUnit, LPIDUnit, NLPIDUnit
 from ..presets.schema import POSITION_AXIS
 from ..sim import SimBounds
 from ..vocab import POSITION_CHANNELS, SCORED_CHANNELS, UNIT_CHANNELS
+
+if TYPE_CHECKING:
+    from ..conditions import Vehicle
 
 __all__ = ["KIND_UNITS", "ParamBound", "Bounds", "SearchSpace", "load_bounds", "default_bounds"]
 
@@ -164,6 +168,51 @@ class Bounds:
                     f"{position} x-y controller in {self.source or 'the bounds file'}",
                 )
         return out
+
+    def for_vehicle(self, vehicle: Vehicle) -> Bounds:
+        """The boxes moved from the paper vehicle onto ``vehicle``.
+
+        The packaged boxes are absolute numbers around the paper vehicle's
+        (Table A's) gains. Each gain that carries the airframe is scaled by the
+        ratio of the vehicle's to Table A's: the IADRC's ``b0`` by the true
+        input gain (:func:`iadrc.analysis.stability.plant_gain`;
+        docs/readings.md#control-signal-units), the LPID's and NLPID's gains
+        (``kp kd ki``, ``k11`` .. ``k32``, in N or N m per unit of error) by the
+        mass or the axis inertia. The rest (bandwidths, the eq. (5) gains in
+        units of y'', the x-y loops' accelerations) does not depend on the
+        airframe and is kept.
+
+        Parameters
+        ----------
+        vehicle : Vehicle
+            The airframe flown.
+
+        Returns
+        -------
+        Bounds
+            ``source`` names the file and the vehicle.
+        """
+        from ..analysis.stability import plant_gain
+
+        paper = QuadrotorParams()
+        mine = vehicle.to_params()
+        inertia = {"z": ("m",), "phi": ("Ix",), "theta": ("Iy",), "psi": ("Iz",)}
+        pid_fields = {"kp", "kd", "ki", "k11", "k12", "k21", "k22", "k31", "k32"}
+        params: dict[str, tuple[ParamBound, ...]] = {}
+        for kind, boxes in self.params.items():
+            out = []
+            for b in boxes:
+                f = 1.0
+                if b.unit in inertia:
+                    if kind == "iadrc" and b.field == "b0":
+                        f = plant_gain(b.unit, mine) / plant_gain(b.unit, paper)
+                    elif kind in ("lpid", "nlpid") and b.field in pid_fields:
+                        key = inertia[b.unit][0]
+                        f = getattr(mine, key) / getattr(paper, key)
+                out.append(replace(b, lower=b.lower * f, upper=b.upper * f))
+            params[kind] = tuple(out)
+        return Bounds(params=params, limits=dict(self.limits),
+                      source=f"{self.source or 'bounds.toml'} (scaled for {vehicle.name})")
 
     def sim_bounds(self, scenario_bounds: SimBounds) -> SimBounds:
         """The tighter of the scenario's bounds and ``[limits]``."""
