@@ -210,8 +210,13 @@ sys.exit(code)
 """
 
 
-def _start_up(fire_at: int) -> tuple[int, str, str, dict]:
-    """``iadrc stability --preset tuned``, interrupted at its ``fire_at``-th moment."""
+def _start_up(fire_at: int) -> tuple[int, str, str, dict | None]:
+    """``iadrc stability --preset tuned``, interrupted at its ``fire_at``-th moment.
+
+    The report is None when the child wrote none: the CLI's hard exit (an interrupt
+    still inside numba's llvmlite callbacks after the longest deferral ends the process
+    at once, exit 130, without unwinding, so the child's ``finally`` does not run).
+    """
     report_r, report_w = os.pipe()
     proc = subprocess.Popen(
         [sys.executable, "-c", _STARTUP_CHILD, str(fire_at), str(report_w),
@@ -219,7 +224,9 @@ def _start_up(fire_at: int) -> tuple[int, str, str, dict]:
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, pass_fds=(report_w,))
     os.close(report_w)
     stdout, stderr = _communicate(proc)
-    return proc.returncode, stdout, stderr, _report(report_r)
+    with os.fdopen(report_r, "rb") as fh:
+        raw = fh.read()
+    return proc.returncode, stdout, stderr, (json.loads(raw) if raw else None)
 
 
 @pytest.fixture(scope="module")
@@ -227,6 +234,7 @@ def start_up_moments() -> int:
     """The imports and file reads of an uninterrupted ``stability`` run before its output."""
     code, stdout, stderr, report = _start_up(0)
     assert code == 0, stderr
+    assert report is not None
     assert "all units stable" in stdout
     assert report["before_output"], report
     assert report["before_output"][0] > 500, report    # numpy, scipy, numba, the package
@@ -244,7 +252,8 @@ def test_ctrl_c_at_any_moment_of_start_up_is_clean(start_up_moments, share):
     """
     fire_at = max(1, round(share * start_up_moments))
     code, stdout, stderr, report = _start_up(fire_at)
-    assert report["fired_before_output"] == [True], report   # sent, before any output
+    if report is not None:   # (None: the hard exit, which only an interrupt can cause)
+        assert report["fired_before_output"] == [True], report   # sent, before any output
     assert "Traceback" not in stderr
     assert "Exception ignored" not in stderr
     assert code == 130, stderr
