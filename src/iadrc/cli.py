@@ -90,18 +90,27 @@ _deferred: list[float] = []
 _RETRY_S = 0.001
 #: The running command's name, for the message of a hard exit.
 _command = ["iadrc"]
+#: Whether a SIGINT arrived during the running command (a one-element flag).
+_sigint_seen: list[bool] = []
 
 
 def _in_unsafe_place(frame: FrameType | None) -> bool:
-    """Whether the interrupted frame is inside llvmlite's callbacks or an import.
+    """Whether the interrupted frame is inside numba's or llvmlite's code or an import.
 
-    Both run Python code called from C (numba loading or compiling a kernel, an
-    extension module's initialisation) that turns a KeyboardInterrupt into a
-    printed traceback and a broken kernel or module.
+    All three run Python code called from C that does not survive a
+    KeyboardInterrupt: llvmlite's callbacks (numba loading or compiling a
+    kernel) print it as a traceback and break the kernel; an extension
+    module's initialisation breaks the module; and a compiled kernel's
+    argument unboxing calls numba's Python code (the step function's address,
+    its pickled signature), where the interrupt cuts the argument list short
+    and surfaces as a ``TypeError`` (seen in CI: a Ctrl-C between two windows
+    of a long simulation).
     """
     while frame is not None:
         name = frame.f_code.co_filename
-        if "llvmlite" in name or name.startswith("<frozen importlib"):
+        module = frame.f_globals.get("__name__") or ""
+        if "llvmlite" in name or name.startswith("<frozen importlib") or \
+                module.startswith(("numba.", "llvmlite.")):
             return True
         frame = frame.f_back
     return False
@@ -145,6 +154,8 @@ def _on_interrupt(signum: int, frame: FrameType | None) -> None:
     follow the last import and print the command's output.
     """
     now = time.monotonic()
+    if signum == signal.SIGINT:
+        _sigint_seen[:] = [True]
     if signum == signal.SIGALRM and not _deferred:
         return  # a stale retry timer
     if _in_unsafe_place(frame) and (not _deferred or now - _deferred[0] < _MAX_DEFER_S):
@@ -176,6 +187,7 @@ def main(argv: list[str] | None = None) -> int:
         return code
     finally:
         _command[0] = "iadrc"
+        _sigint_seen.clear()
         if handlers:
             signal.setitimer(signal.ITIMER_REAL, 0)  # no retry may outlive main()
             _deferred.clear()
@@ -239,6 +251,11 @@ def _run(args: argparse.Namespace, name: str) -> int:
     except Exception as exc:
         if os.environ.get("IADRC_DEBUG") == "1":
             raise
+        if _sigint_seen:
+            # an interrupt that C code turned into another error on its way up (the
+            # deferral above covers the places known): the user's Ctrl-C, not a defect
+            print(f"{name}: interrupted", file=sys.stderr)
+            return 130
         print(f"{name}: internal error: {type(exc).__name__}: {exc} (please report it; "
               "IADRC_DEBUG=1 shows the traceback)", file=sys.stderr)
         return 1

@@ -420,6 +420,91 @@ def test_an_interrupt_inside_an_llvmlite_callback_is_retried_not_lost():
     assert cli._deferred == []
 
 
+def test_an_interrupt_inside_a_kernels_argument_unboxing_is_deferred_not_turned_into_an_error(
+        monkeypatch):
+    """A compiled kernel taking a step function (a first-class function argument, as the
+    engine's windows do) unboxes it by calling numba's Python code from C; a
+    KeyboardInterrupt raised there cuts that call's arguments short and surfaces as a
+    ``TypeError`` (seen in CI: "_get_wrapper_address() missing 1 required positional
+    argument"). The CLI's handler defers it there; the call completes and the retry
+    outside raises the interrupt."""
+    import numba
+    from numba import types
+    from numba.core import serialize
+
+    @numba.njit(types.float64(types.float64))
+    def inc(x):
+        return x + 1.0
+
+    @numba.njit(types.float64(types.FunctionType(types.float64(types.float64)),
+                              types.float64))
+    def apply(fn, x):
+        return fn(x)
+
+    assert apply(inc, 1.0) == 2.0
+    memo = serialize._unpickled_memo
+
+    class RaisingMemo(dict):
+        """The signature's memo lookup inside numba's unpickling, where a signal lands."""
+
+        def __getitem__(self, key):
+            raise KeyboardInterrupt
+
+    # the mechanism, without the handler: the interrupt becomes a TypeError
+    monkeypatch.setattr(serialize, "_unpickled_memo", RaisingMemo(memo))
+    with pytest.raises(TypeError, match="missing 1 required positional argument"):
+        apply(inc, 1.0)
+
+    class InterruptedMemo(dict):
+        """The same lookup, interrupted through the CLI's handler."""
+
+        def __getitem__(self, key):
+            assert cli._on_interrupt(signal.SIGINT, sys._getframe()) is None  # deferred
+            return dict.__getitem__(self, key)
+
+    monkeypatch.setattr(serialize, "_unpickled_memo", InterruptedMemo(memo))
+    old = signal.signal(signal.SIGALRM, signal.SIG_IGN)
+    try:
+        assert apply(inc, 1.0) == 2.0          # the window completes ...
+        assert cli._deferred, "the interrupt was not kept"
+        with pytest.raises(KeyboardInterrupt):  # ... and the retry outside raises it
+            cli._on_interrupt(signal.SIGALRM, sys._getframe())
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+        cli._deferred.clear()
+
+
+def test_an_error_that_follows_a_ctrl_c_is_reported_as_the_interrupt(capsys):
+    """Wherever else C code turns a deferred interrupt into another exception, the user
+    pressed Ctrl-C: exit 130 and "interrupted", not an internal error; without a SIGINT
+    the same exception is an internal error (exit 1)."""
+    import argparse
+
+    ns: dict = {}
+    exec(compile("import sys\nframe = sys._getframe()", "/site/llvmlite/binding/fake.py",
+                 "exec"), ns)
+
+    def interrupted_then_broken(args):
+        assert cli._on_interrupt(signal.SIGINT, ns["frame"]) is None   # deferred
+        raise TypeError("f() missing 1 required positional argument: 'sig'")
+
+    def broken(args):
+        raise TypeError("f() missing 1 required positional argument: 'sig'")
+
+    old = signal.signal(signal.SIGALRM, signal.SIG_IGN)
+    try:
+        assert cli._run(argparse.Namespace(func=interrupted_then_broken), "iadrc x") == 130
+        assert capsys.readouterr().err == "iadrc x: interrupted\n"
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+        cli._deferred.clear()
+        cli._sigint_seen.clear()
+    assert cli._run(argparse.Namespace(func=broken), "iadrc x") == 1
+    assert "internal error: TypeError" in capsys.readouterr().err
+
+
 class _Exited(Exception):
     pass
 
