@@ -35,6 +35,7 @@ from ..errors import ConfigError, config_error
 from ..metrics import itae, peak_error_after
 from ..presets import Preset
 from ..progress import ProgressBar
+from ..requirements import Requirement, evaluate, merge, requirement_column, series_needed
 from ..scenarios import Scenario
 from ..sim import simulate
 from ..sim.rng import derive_seed
@@ -136,6 +137,16 @@ class Plan:
                     for i in range(sc.n_cases):
                         yield off, sc, p, k, i
                         off += 1
+
+    @property
+    def requirements(self) -> tuple[Requirement, ...]:
+        """Every requirement of the campaign (its own, then its scenarios'), in order."""
+        return merge(self.spec.requirements, *(sc.requirements for sc in self.scenarios))
+
+    @property
+    def metric_names(self) -> list[str]:
+        """The metric and robustness columns of its run table (:func:`metric_names`)."""
+        return metric_names(self.scenarios, self.spec.requirement_names(self.scenarios))
 
     def run_id(self, g: int, scenario: str, case: str) -> int:
         """The run's identity in the random streams: its draw within the cell, and its case.
@@ -272,16 +283,27 @@ _INVALID = re.compile(r"(?P<field>[\w.\[\]]+) = (?P<value>.*?) is invalid: (?P<a
                       re.DOTALL)
 
 
-def metric_names(scenarios: tuple[Scenario, ...] | list[Scenario]) -> list[str]:
-    """The metric columns of a campaign's run table (see the module docstring)."""
+def metric_names(scenarios: tuple[Scenario, ...] | list[Scenario],
+                 requirements: Sequence[str] = ()) -> list[str]:
+    """The metric columns of a campaign's run table (see the module docstring).
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+    requirements : sequence of str
+        The campaign's requirement names (:meth:`CampaignSpec.requirement_names`):
+        one robustness column each (:func:`iadrc.requirements.requirement_column`).
+    """
     chans: list[str] = []
     for sc in scenarios:
         chans += [c for c in sc.channels if c not in chans]
     names = [f"peak_error_{c}" for c in chans] + [f"itae_{c}" for c in chans]
-    return names + ["max_tilt_deg", "saturated_share"]
+    return names + ["max_tilt_deg", "saturated_share"] + [requirement_column(r)
+                                                          for r in requirements]
 
 
-def run_columns(names: Sequence[str], scenarios: Sequence[Scenario]) -> list[str]:
+def run_columns(names: Sequence[str], scenarios: Sequence[Scenario],
+                requirements: Sequence[str] = ()) -> list[str]:
     """The columns of a campaign's run table, in order (:func:`run_chunk`'s).
 
     Parameters
@@ -289,13 +311,20 @@ def run_columns(names: Sequence[str], scenarios: Sequence[Scenario]) -> list[str
     names : sequence of str
         The varied parameters (:attr:`Plan.names`).
     scenarios : sequence of Scenario
+    requirements : sequence of str
+        The requirement names (:func:`metric_names`).
     """
-    return [*ID_COLUMNS, *names, "status", "stop_time", *metric_names(list(scenarios))]
+    return [*ID_COLUMNS, *names, "status", "stop_time",
+            *metric_names(list(scenarios), requirements)]
 
 
 def _metrics(res: Any, sc: Scenario, rows: np.ndarray, cases: np.ndarray,
-             out: dict[str, np.ndarray]) -> None:
-    """Fill the metric columns of the runs ``rows`` (one simulate batch of scenario ``sc``)."""
+             out: dict[str, np.ndarray], reqs: Sequence[Requirement] = ()) -> None:
+    """Fill the metric and robustness columns of the runs ``rows``.
+
+    ``rows`` are one simulate batch of scenario ``sc``; ``reqs`` the requirements its
+    runs are judged by.
+    """
     t = res.t
     ok = res.status == 0
     first = np.array([(c.event_times() or [0.0])[0] for c in sc.cases])[cases]
@@ -315,6 +344,8 @@ def _metrics(res: Any, sc: Scenario, rows: np.ndarray, cases: np.ndarray,
     out["max_tilt_deg"][rows] = np.nanmax(np.where(np.isnan(tilt), -np.inf, tilt), axis=1)
     steps = np.maximum(np.round(res.stop_time / res.meta["T"]), 1.0)
     out["saturated_share"][rows] = res.n_saturated / steps
+    for name, rho in evaluate(list(reqs), res).items():
+        out[requirement_column(name)][rows] = rho
 
 
 def run_chunk(plan: Plan, chunk: int) -> dict[str, np.ndarray]:
@@ -354,17 +385,19 @@ def run_chunk(plan: Plan, chunk: int) -> dict[str, np.ndarray]:
         out[name] = np.repeat([plan.values(g)[name][0] for g in draws], rpd)
     status = np.zeros(n, dtype=np.int64)
     stop = np.zeros(n)
-    mets = {m: np.full(n, np.nan) for m in metric_names(plan.scenarios)}
+    mets = {m: np.full(n, np.nan) for m in plan.metric_names}
     for sc in plan.scenarios:
         sel = [j for j, (_, s, *_) in enumerate(jobs) if s is sc]
         rows = np.array([d * rpd + j for d in range(len(draws)) for j in sel], dtype=np.int64)
-        res = _fly(plan, sc, [jobs[j] for j in sel], draws, worlds)
+        reqs = plan.spec.requirements_of(sc)
+        res = _fly(plan, sc, [jobs[j] for j in sel], draws, worlds,
+                   record=("states", "refs", *sorted(series_needed(reqs))))
         cases = np.array([jobs[j][4] for _ in draws for j in sel], dtype=np.int64)
         ids = [plan.run_id(g, sc.name, sc.cases[jobs[j][4]].name) for g in draws for j in sel]
         out["run_id"][rows] = ids
         status[rows] = res.status
         stop[rows] = res.stop_time
-        _metrics(res, sc, rows, cases, mets)
+        _metrics(res, sc, rows, cases, mets, reqs)
     out["status"] = np.array([STATUS_NAMES[s] for s in status], dtype=object)
     out["stop_time"] = stop
     out.update(mets)

@@ -24,7 +24,7 @@ from ..io import read_toml
 from ..outdir import MANIFEST
 from ..sim import SimResult
 from ..vocab import STATUS_NAMES
-from .plan import Plan, _fly, _metrics, make_plan, metric_names, run_columns
+from .plan import Plan, _fly, _metrics, make_plan, run_columns
 from .run import SPEC_FILE, read_table, stored_provenance
 from .spec import CampaignSpec
 
@@ -125,13 +125,12 @@ def _check_table(path: Path, plan: Plan, table: Any) -> None:
         Naming the file: a missing column, a number column of text (or with
         empty cells), a row dropped or added, runs out of order.
     """
-    cols = run_columns(plan.names, plan.scenarios)
+    cols = run_columns(plan.names, plan.scenarios, plan.spec.requirement_names(plan.scenarios))
     missing = [c for c in cols if c not in table.column_names]
     if missing:
         raise _bad_table(path, f"has no column {', '.join(map(repr, missing))} (a campaign "
                          f"writes {', '.join(cols)})")
-    for c in ("run", "cell", "draw", "run_id", *plan.names, "stop_time",
-              *metric_names(plan.scenarios)):
+    for c in ("run", "cell", "draw", "run_id", *plan.names, "stop_time", *plan.metric_names):
         col = table.column(c)
         integer = c in ("run", "cell", "draw", "run_id")
         ok = pa.types.is_integer(col.type) or (not integer and pa.types.is_floating(col.type))
@@ -186,8 +185,9 @@ def replay(folder: str | Path, run: int) -> Replay:
     _, sc, preset, kind, ci = job
     res = _fly(plan, sc, [job], range(g, g + 1), [plan.world(g)], record=True)
     stored = {c: table.column(c)[run].as_py() for c in table.column_names}   # row r is run r
-    mets = {m: np.full(1, np.nan) for m in metric_names(plan.scenarios)}
-    _metrics(res, sc, np.zeros(1, dtype=np.int64), np.array([ci]), mets)
+    mets = {m: np.full(1, np.nan) for m in plan.metric_names}
+    _metrics(res, sc, np.zeros(1, dtype=np.int64), np.array([ci]), mets,
+             plan.spec.requirements_of(sc))
     now: dict[str, Any] = {"status": STATUS_NAMES[int(res.status[0])],
                            "stop_time": float(res.stop_time[0]),
                            "run_id": plan.run_id(g, sc.name, sc.cases[ci].name)}

@@ -699,6 +699,51 @@ def _worst_table(summary: dict[str, Any], series: Sequence[Series], folder: str)
                    "parameters", "replay"], body)
 
 
+def _rho(v: float | None, unit: str) -> str:
+    """A robustness cell: the margin (green: met, red: missed), or "stopped" (-inf)."""
+    if v is None:
+        return "<td class='num bad'>stopped</td>"
+    shown = f"{v:+.3g}" + (f" {_e(unit)}" if unit else "")
+    return f"<td class='num{'' if v >= 0 else ' bad'}'>{shown}</td>"
+
+
+def _requirements_tables(plan: Plan, summary: dict[str, Any], series: Sequence[Series],
+                         folder: str) -> str:
+    """Per requirement: each controller's share of runs meeting it, and its least robust runs."""
+    if not plan.requirements:
+        return ""
+    out = ["<h2 id='requirements'>Requirements</h2><p>Each run's robustness degree for each "
+           "requirement (signal temporal logic): positive when the run meets it, by that "
+           "margin; negative when it misses it, by that much. A run that stopped before the "
+           "requirement's horizon misses it (<span class='bad'>stopped</span>). The share "
+           "meeting it comes with its Wilson 95 % interval; the least robust runs follow, each "
+           "with the command that flies it again.</p>"]
+    for req in plan.requirements:
+        rows, least = [], []
+        for s in series:
+            r = summary["controllers"][s.label]["requirements"][req.name]
+            if not r["runs"]:
+                continue
+            lo, hi = r["wilson95"]
+            rows.append([f"<td>{_e(s.name)}</td>", f"<td class='num'>{r['runs']}</td>",
+                         f"<td class='num'>{r['met']}</td>",
+                         f"<td class='num'>{_pct(r['share'])} [{_pct(lo)}, {_pct(hi)}]</td>",
+                         _rho(r["quantiles"]["p10"], req.unit),
+                         _rho(r["quantiles"]["p50"], req.unit)])
+            for w in r["least"][:3]:
+                params = ", ".join(f"{k} = {v:.4g}" for k, v in w["parameters"].items())
+                least.append([f"<td>{_e(s.name)}</td>", f"<td class='num'>{w['run']}</td>",
+                              _rho(w["robustness"], req.unit), f"<td>{_e(w['status'])}</td>",
+                              f"<td>{_e(params) or '–'}</td>",
+                              f"<td><code class='cmd'>{_e(_replay(folder, w['run']))}</code></td>"])
+        out.append(f"<h3><code>{_e(req.name)}</code>: <code>{_e(req.text)}</code></h3>")
+        out.append(_table(["controller", "runs judged", "met", "met % [Wilson 95 %]",
+                           "robustness p10", "median"], rows))
+        out.append(_table(["controller", "run", "robustness", "status", "parameters",
+                           "replay"], least))
+    return "\n".join(out)
+
+
 def _dist_text(d: Any) -> str:
     """A distribution's campaign-file entry (``Distribution.to_dict()``) as one line."""
     if not isinstance(d, dict):
@@ -799,7 +844,9 @@ def render_html(plan: Plan, table: pa.Table, summary: dict[str, Any],
                f"{_count(spec.samples, 'draw')} × {_count(plan.runs_per_draw, 'run')} per draw), "
                f"seed {spec.seed}, digest "
                f"<code>{_e(plan.digest[:12])}</code>.</p>")
-    out.append("<nav><a href='#summary'>summary</a> <a href='#statuses'>statuses</a> "
+    out.append("<nav><a href='#summary'>summary</a> "
+               + ("<a href='#requirements'>requirements</a> " if plan.requirements else "")
+               + "<a href='#statuses'>statuses</a> "
                "<a href='#figures'>figures</a> <a href='#worst'>worst runs</a> "
                "<a href='#campaign'>campaign</a></nav>")
     out.append(_how_to_read(plan))
@@ -812,6 +859,7 @@ def render_html(plan: Plan, table: pa.Table, summary: dict[str, Any],
     out.append("<p>The same quantiles over the runs that flew to the end (status ok) only: "
                "how well each controller flies when it does fly.</p>")
     out.append(_summary_table(summary, series, "quantiles_ok"))
+    out.append(_requirements_tables(plan, summary, series, folder))
     out.append("<h2 id='statuses'>Run statuses</h2>" + _status_table(summary, series))
     out.append("<h2 id='figures'>Figures</h2>")
     for f in figures:

@@ -364,7 +364,7 @@ def check_budget(spec: CampaignSpec) -> None:
     n = spec.n_draws * spec.runs_per_draw(scs)
     sc0 = scs[0]
     names = [*spec.vary, *(a.name for a in spec.grid)]
-    columns = run_columns(names, scs)
+    columns = run_columns(names, scs, spec.requirement_names(scs))
     row = sum(_TEXT_CELL_BYTES if c in _TEXT_COLUMNS else 8 for c in columns)
     memory = 2.0 * n * row + 16.0 * spec.n_draws * max(len(names), 1)
     budget.check(f"the campaign {spec.name!r} ({n:,} runs of {sc0.duration:g} s)",

@@ -34,6 +34,11 @@ load by name: ``payload-and-motors``, ``gusty-day`` and ``payload-tuning``;
     [cluster]                       # optional: run the chunks on a Dask cluster
     scheduler = "tcp://10.0.0.1:8786"
 
+    [requirements]                  # optional: flight requirements of every run, besides
+                                    # each scenario's own (iadrc.requirements): the run
+                                    # table gets each one's robustness, robustness_<name>
+    floor = "always (altitude > 0.3)"
+
 A run is one (grid cell, draw, scenario case, controller, preset); the
 ``samples`` draws are the same in every grid cell (common random numbers, so
 a map's cells differ by the grid parameters only), and every controller of a
@@ -56,6 +61,7 @@ from ..errors import ConfigError, config_error, in_file
 from ..executor import scheduler_address
 from ..io import load_named_file, packaged_files
 from ..presets import Preset, as_preset
+from ..requirements import Requirement, merge, parse_requirements
 from ..scenarios import Scenario, load_scenario
 from ..vocab import KINDS
 from .params import PARAMETERS, check_parameter
@@ -74,7 +80,8 @@ MAX_RUNS = 10_000_000
 MAX_GRID_VALUES = 200
 
 _TOP = ("name", "description", "seed", "scenarios", "controllers", "presets", "vehicle",
-        "conditions", "samples", "sampler", "chunk_runs", "h", "vary", "grid", "cluster")
+        "conditions", "samples", "sampler", "chunk_runs", "h", "vary", "grid", "cluster",
+        "requirements")
 
 
 @dataclass(frozen=True)
@@ -183,6 +190,8 @@ class CampaignSpec:
     grid : tuple of GridAxis
     scheduler : str or None
         Address of a Dask scheduler (the ``[cluster]`` table).
+    requirements : tuple of iadrc.requirements.Requirement
+        Requirements of every run (each scenario's own are added to them).
     path : str
         The file it was read from ("" when built in memory; not compared).
     """
@@ -203,6 +212,7 @@ class CampaignSpec:
     grid: tuple[GridAxis, ...] = ()
     scheduler: str | None = None
     path: str = field(default="", compare=False)
+    requirements: tuple[Requirement, ...] = ()
 
     # -- what the references name ------------------------------------------------
     def load_vehicle(self) -> Vehicle:
@@ -221,6 +231,23 @@ class CampaignSpec:
     def load_presets(self) -> list[Preset]:
         """The presets, in file order."""
         return [as_preset(_resolve(p, self.path)) for p in self.presets]
+
+    def requirements_of(self, sc: Scenario) -> tuple[Requirement, ...]:
+        """The requirements a scenario's runs are judged by: the campaign's, then its own."""
+        return merge(self.requirements, sc.requirements,
+                     where=f"scenario {sc.name!r}: requirements")
+
+    def requirement_names(self, scenarios: list[Scenario] | tuple[Scenario, ...]
+                          ) -> list[str]:
+        """Every requirement name of the campaign, in order (its run table's columns).
+
+        Raises
+        ------
+        ConfigError
+            When two files give one name two different formulas.
+        """
+        return [r.name for r in merge(self.requirements,
+                                      *(s.requirements for s in scenarios))]
 
     # -- sizes -------------------------------------------------------------------
     @property
@@ -255,6 +282,8 @@ class CampaignSpec:
             d["grid"] = {a.name: a.to_dict() for a in self.grid}
         if self.scheduler:
             d["cluster"] = {"scheduler": self.scheduler}
+        if self.requirements:
+            d["requirements"] = {r.name: r.text for r in self.requirements}
         return d
 
     def digest(self) -> str:
@@ -325,6 +354,7 @@ class CampaignSpec:
             grid=_grid(d.get("grid", {})),
             scheduler=_cluster(d.get("cluster")),
             path=path,
+            requirements=parse_requirements("requirements", d.get("requirements", [])),
         )
         spec._check_references()
         return spec
@@ -373,6 +403,7 @@ class CampaignSpec:
             raise config_error("scenarios", list(self.scenarios), "scenarios with the same "
                                "duration, T, h and position loop (run the others as another "
                                "campaign)")
+        self.requirement_names(scs)          # one formula per name across the files
         n = self.n_draws * self.runs_per_draw(scs)
         if n > MAX_RUNS:
             raise config_error("samples", self.samples, f"a campaign of at most {MAX_RUNS:,} runs "

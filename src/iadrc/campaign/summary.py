@@ -18,6 +18,12 @@
   larger peak error of roll and pitch, what keeps a vehicle in the air) and
   ``peak_heading_error_deg`` (the yaw's, which a heading step or a yaw torque
   can make hundreds of degrees without any danger to the flight).
+* Requirements (:mod:`iadrc.requirements`): per controller and requirement,
+  the runs judged by it (those of the scenarios it belongs to), the share
+  that meet it (robustness >= 0) with its Wilson interval, the robustness
+  quantiles (1st, 10th and 50th percentile, each a run's own value:
+  ``inverted_cdf``; in the requirement's unit; a stopped run counts as ``-inf``)
+  and the least robust runs, each with its replay command.
 * A map (campaigns with a grid): per controller and cell, the success rate
   and the 90th percentiles of the roll/pitch and of the heading peak error,
   shaped as the grid.
@@ -31,6 +37,7 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
+from ..requirements import requirement_column, to_unit
 from .plan import Plan
 from .sampling import wilson_interval
 
@@ -228,7 +235,41 @@ def summarise(plan: Plan, table: pa.Table, json_safe: bool = True) -> dict[str, 
                 "wilson95": [lo, hi],
                 "statuses": {str(a): int(b) for a, b in zip(names, counts, strict=True)},
                 "quantiles": q, "quantiles_ok": q_ok, "worst": worst,
+                "requirements": _requirements(plan, table, m, json_safe),
             }
+    return out
+
+
+def _finite_or_none(x: float, json_safe: bool) -> float | None:
+    return x if math.isfinite(x) or not json_safe else None
+
+
+def _requirements(plan: Plan, table: pa.Table, m: np.ndarray, json_safe: bool
+                  ) -> dict[str, Any]:
+    """Per requirement, over one controller's runs ``m`` judged by it (see the docstring)."""
+    out: dict[str, Any] = {}
+    runs, ids, status = column(table, "run"), column(table, "run_id"), column(table, "status")
+    for req in plan.requirements:
+        rho = np.asarray(to_unit(req, column(table, requirement_column(req.name))),
+                         dtype=np.float64)
+        judged = m & ~np.isnan(rho)
+        n = int(judged.sum())
+        met = rho[judged] >= 0
+        lo, hi = wilson_interval(int(met.sum()), n)
+        order = np.argsort(rho[judged], kind="stable")[:N_WORST]
+        least = []
+        for i in order:
+            r = np.flatnonzero(judged)[i]
+            least.append({"run": int(runs[r]), "run_id": int(ids[r]), "status": str(status[r]),
+                          "robustness": _finite_or_none(float(rho[r]), json_safe),
+                          "parameters": {nm: float(column(table, nm)[r]) for nm in plan.names}})
+        q: dict[str, float | None] = {}
+        for p in (0.01, 0.1, 0.5):
+            v = float(np.quantile(rho[judged], p, method="inverted_cdf")) if n else math.nan
+            q[f"p{round(p * 100)}"] = _finite_or_none(v, json_safe) if n else None
+        out[req.name] = {"formula": req.text, "unit": req.unit, "runs": n,
+                         "met": int(met.sum()), "share": float(met.mean()) if n else None,
+                         "wilson95": [lo, hi], "quantiles": q, "least": least}
     return out
 
 

@@ -162,6 +162,10 @@ def _print_summary(res, out: str) -> None:
                 p90ok = c["quantiles_ok"][key]["p90"]
                 p90oks = "-" if p90ok is None else f"{p90ok:.3g}"
                 line += f"; p90 peak {what} error {p90s} (flown runs: {p90oks})"
+        reqs = c.get("requirements", {})
+        if reqs:
+            line += "; requirements met: " + ", ".join(
+                f"{name} {r['met']}/{r['runs']}" for name, r in reqs.items())
         print(line)
     tables = [f.name for f in res.files if f.stem == "runs"]
     print("wrote " + ", ".join(f"{out}/{n}" for n in [*tables, "summary.json", "report.html"]))

@@ -18,6 +18,9 @@ Top level (units: m for ``x, y, z``, **degrees** for ``phi, theta, psi``;
     position_loop = false        # true: x-y outer loop derives the phi, theta references
     channels = ["z", "phi"]      # optional: channels scored in the metrics; default
                                  # z, phi, theta, psi (+ x, y with the position loop)
+    requirements = ["always (altitude > 0.3)"]   # optional: flight requirements in signal
+                                 # temporal logic, a list or a table of named formulas
+                                 # (iadrc.requirements); each run gets each one's robustness
 
     [initial]                    # initial state of every case, default 0 (hover at rest)
     z = 1.0                      # keys among x, y, z, phi, theta, psi
@@ -108,6 +111,7 @@ from ..events import Schedule
 from ..io import packaged_files, read_toml, resolve_named_file
 from ..metrics import Step
 from ..params import QuadrotorParams
+from ..requirements import Requirement, parse_requirements
 from ..sim import REF_NAMES, SimBounds, time_grid
 from ..trajectory import MAX_ORDER, Trajectory
 from ..vocab import ANGLE_CHANNELS, POSITION_CHANNELS, TRAJECTORY_CHANNELS, UNIT_CHANNELS
@@ -132,6 +136,7 @@ __all__ = [
 _TOP_KEYS = (
     "name", "description", "paper", "duration", "T", "h", "position_loop", "channels",
     "initial", "reference", "trajectory", "schedule", "plant", "bounds", "case",
+    "requirements",
 )
 _CASE_KEYS = ("name", "description", "reference", "initial", "schedule", "trajectory")
 
@@ -577,6 +582,8 @@ class Scenario:
         Limits that stop a run with an explicit status.
     source : str
         The file it was read from.
+    requirements : tuple of iadrc.requirements.Requirement
+        Its flight requirements (empty: none).
     """
 
     name: str
@@ -591,6 +598,7 @@ class Scenario:
     plant: QuadrotorParams = field(default_factory=QuadrotorParams)
     bounds: SimBounds = field(default_factory=SimBounds)
     source: str = field(default="", compare=False)
+    requirements: tuple[Requirement, ...] = ()
 
     @property
     def n_cases(self) -> int:
@@ -755,6 +763,7 @@ class Scenario:
             plant=plant,
             bounds=bounds,
             source=source,
+            requirements=parse_requirements("requirements", data.get("requirements", [])),
         )
 
 

@@ -1,0 +1,111 @@
+"""Requirements in a campaign: a robustness column per requirement, the summary's shares and
+least robust runs recounted from the table, exact replay, CSV tables with -inf."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import tomli_w
+
+from iadrc.campaign import CampaignSpec
+from iadrc.campaign.replay import replay
+from iadrc.campaign.run import read_table, run_campaign
+from iadrc.campaign.summary import summarise
+from iadrc.errors import ConfigError
+from iadrc.outdir import OutputFolder
+
+#: A 4 s roll step of 8 deg at 1 s; heavy draws make the PIDs overshoot or crash.
+SCENARIO = {
+    "description": "a roll step, judged by requirements",
+    "duration": 4.0, "T": 0.01, "h": 0.002, "channels": ["phi"],
+    "reference": {"phi": {"type": "steps", "steps": [[1.0, 8.0]]}},
+    "requirements": {"settle": "eventually[0, 2.5] always (abs(phi - phi_ref) < 1 deg)",
+                     "floor": "always (altitude > -0.2)"},
+    "case": [{"name": "step"}],
+}
+
+
+def _files(tmp: Path, **campaign) -> Path:
+    (tmp / "step.toml").write_bytes(tomli_w.dumps(SCENARIO).encode())
+    spec = {"name": "req", "seed": 5, "scenarios": ["step.toml"], "controllers": ["iadrc", "lpid"],
+            "presets": ["robust"], "samples": 4, "chunk_runs": 4,
+            "vary": {"vehicle.m": {"dist": "uniform", "low": 0.8, "high": 2.2, "relative": True}},
+            "requirements": {"tilt": "always (tilt < 20 deg)"}, **campaign}
+    p = tmp / "campaign.toml"
+    p.write_bytes(tomli_w.dumps(spec).encode())
+    return p
+
+
+@pytest.fixture(scope="module")
+def flown(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("req")
+    spec = _files(tmp)
+    res = run_campaign(spec, OutputFolder(tmp / "out").check(), progress=False)
+    return tmp, res
+
+
+def test_each_requirement_has_a_robustness_column_recounted_in_the_summary(flown):
+    _, res = flown
+    t = res.table
+    cols = [c for c in t.column_names if c.startswith("robustness_")]
+    assert cols == ["robustness_tilt", "robustness_settle", "robustness_floor"]
+    s = summarise(res.plan, t)
+    kinds = np.array(t.column("controller").to_pylist())
+    for name in ("tilt", "settle", "floor"):
+        rho = t.column(f"robustness_{name}").to_numpy()
+        unit = 180 / math.pi if name in ("tilt", "settle") else 1.0     # shown in deg
+        for k in ("iadrc", "lpid"):
+            r = s["controllers"][f"{k}:robust"]["requirements"][name]
+            mine = rho[kinds == k]
+            assert r["runs"] == mine.size == 4
+            assert r["met"] == int((mine >= 0).sum())
+            least = r["least"][0]
+            worst = mine.min()
+            if math.isinf(worst):
+                assert least["robustness"] is None
+            else:
+                assert least["robustness"] == pytest.approx(worst * unit, rel=1e-12)
+    # the study is not trivial: some run misses the settling requirement
+    assert (t.column("robustness_settle").to_numpy() < 0).any()
+    assert (t.column("robustness_settle").to_numpy() >= 0).any()
+
+
+def test_a_replayed_run_gives_its_robustness_and_the_formula_holds_on_its_arrays(flown):
+    """The replay of every run recomputes its robustness columns bit for bit; on the full
+    recording, the tilt margin is 20 deg minus the largest tilt, written here."""
+    tmp, res = flown
+    for run in range(res.plan.n_runs):
+        rep = replay(tmp / "out", run)
+        assert rep.mismatched == [], (run, rep.mismatched)
+        r = rep.result
+        n = r.valid(0).stop
+        phi, theta = r.states[0, :n, 6], r.states[0, :n, 7]
+        tilt = np.arccos(np.cos(phi) * np.cos(theta))
+        if r.status[0] == 0:
+            assert rep.replayed["robustness_tilt"] == pytest.approx(
+                math.radians(20) - tilt.max(), abs=1e-12)
+        else:
+            assert rep.replayed["robustness_tilt"] == -math.inf
+
+
+def test_a_csv_table_keeps_minus_infinity(flown, tmp_path):
+    tmp, res = flown
+    spec = tmp / "campaign.toml"
+    other = run_campaign(spec, OutputFolder(tmp_path / "csv").check(), progress=False, fmt="csv")
+    t = read_table(tmp_path / "csv" / "runs.csv")
+    for c in ("robustness_tilt", "robustness_settle", "robustness_floor"):
+        a, b = t.column(c).to_numpy(), res.table.column(c).to_numpy()
+        assert np.array_equal(a, b), c
+    assert other.table.num_rows == res.table.num_rows
+
+
+def test_one_name_two_formulas_is_refused(tmp_path):
+    import tomllib
+
+    spec = _files(tmp_path, requirements={"floor": "always (altitude > 0.5)"})
+    with pytest.raises(ConfigError, match="requirements.floor = 'always \\(altitude > -0.2\\)' "
+                                          "is invalid: one formula per name"):
+        CampaignSpec.from_dict(tomllib.loads(spec.read_text()), "req", str(spec))
