@@ -1,4 +1,4 @@
-"""The path presets against the issue's targets (issue 11, item 5; README "Flying a path").
+"""The path presets against their targets (docs/guide/scenarios.md, "Flying a path").
 
 ``tuned-path`` (ideal world): on the helix in the steady wind the tuned
 IADRC's x-y RMS error is at most 5 cm and its OPI is not above the LPID's;
