@@ -8,7 +8,8 @@ limit cycle is left (RMS of the roll and pitch error over the last 5 s of the
 attitude cases above 1.5 degrees, five times the sensor noise). Also the 1 m
 altitude step's overshoot. The last line is JSON. The definitions are
 :mod:`iadrc.study.acceptance`'s; ``tests/integration/test_acceptance.py``
-asserts the figures the README states.
+asserts the figures
+docs/guide/presets-vehicles-conditions.md states.
 
 Run: ``python benchmarks/acceptance.py [PRESET]`` (default ``robust``).
 """

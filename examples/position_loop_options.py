@@ -1,4 +1,6 @@
-"""The x-y loop's options on the helix and the figure-eight (README, "Flying a path").
+"""The x-y loop's options on the helix and the figure-eight.
+
+Its figures are in docs/guide/scenarios.md, "Flying a path".
 
 Runs the packaged ``trajectory`` (climbing helix in a steady wind) and
 ``figure-eight`` scenarios with IADRC, LPID and NLPID on a preset as shipped

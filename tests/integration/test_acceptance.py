@@ -1,7 +1,9 @@
-"""The realistic world's headline figures, as the README states them, pinned.
+"""The realistic world's headline figures, as the docs state them, pinned.
+
+The sweeps' tables are in docs/guide/presets-vehicles-conditions.md.
 
 ``benchmarks/acceptance.py`` prints the whole sweeps (three kinds, seven motor
-lags, seven thrust-to-weight ratios); these tests fly the points the README's
+lags, seven thrust-to-weight ratios); these tests fly the points that page's
 sentences rest on, with the same definitions (:mod:`iadrc.study.acceptance`):
 the ``robust`` preset on the paper's vehicle under ``realistic``, the paper's
 four study cases (9 runs per kind), the full run lengths (the late-RMS window
@@ -51,7 +53,7 @@ def lag_sweep():
 
 
 def test_the_iadrc_flies_up_to_60_ms_of_motor_lag_without_a_limit_cycle(lag_sweep):
-    """README: "The IADRC stays out of limit cycles up to 60 ms, the end of the sweep":
+    """Docs: "The IADRC stays out of limit cycles up to 60 ms, the end of the sweep":
     9/9 up to 30 ms, 8/9 from 40 ms (the disturbance case fails), 0.46 deg at 60 ms.
 
     The lag costs phase, so the late RMS grows with it (0.14 deg at 5 ms to 0.455 deg
@@ -59,7 +61,7 @@ def test_the_iadrc_flies_up_to_60_ms_of_motor_lag_without_a_limit_cycle(lag_swee
     times the attitude sensor noise) at the sweep's end. A crash of an attitude step
     would leave nothing to measure: those runs must have flown. The pinned 0.455 deg
     has 0.1 deg of room (a platform's libm moves it by far less): a change that
-    brings the IADRC a third of the way to a limit cycle fails here, and the README's
+    brings the IADRC a third of the way to a limit cycle fails here, and the docs'
     table is to be measured again.
     """
     per, _ = lag_sweep
@@ -81,7 +83,7 @@ def test_the_iadrc_flies_up_to_60_ms_of_motor_lag_without_a_limit_cycle(lag_swee
 
 def test_the_limit_cycle_measure_sees_the_lpid_s_at_60_ms(lag_sweep):
     """The negative control: the same measure, same runs, finds the LPID in a limit
-    cycle at 60 ms (3.36 deg, measured; README: "LC 3.4°")."""
+    cycle at 60 ms (3.36 deg, measured; docs: "LC 3.4°")."""
     _, lpid = lag_sweep
     assert _tracking_attitude_flew(lpid), lpid["failed"]
     assert lpid["limit_cycle"]
@@ -89,7 +91,7 @@ def test_the_limit_cycle_measure_sees_the_lpid_s_at_60_ms(lag_sweep):
 
 
 def test_the_iadrc_flies_all_nine_runs_down_to_thrust_to_weight_2_2():
-    """README: 9/9 from 4.0 down to 2.2; below (2.0-1.6), 7/9: the disturbance case
+    """Docs: 9/9 from 4.0 down to 2.2; below (2.0-1.6), 7/9: the disturbance case
     and the mass case fail, the latter as it must.
 
     The mass case doubles the mass: at a thrust-to-weight of 2.0 or less that leaves
@@ -100,22 +102,22 @@ def test_the_iadrc_flies_all_nine_runs_down_to_thrust_to_weight_2_2():
         s = _point(thrust_to_weight=r)[0]["iadrc"]
         if r >= 2.2:
             assert s["ok"] == s["cases"] == 9, (r, s["failed"])
-        else:                           # README: 7/9, the disturbance and the mass case
+        else:                           # docs: 7/9, the disturbance and the mass case
             assert [f.split(":")[0] for f in s["failed"]] == [
                 "disturbance/torques", "mass/mass_x2"], (r, s["failed"])
 
 
 def test_the_1_m_altitude_step_overshoots_1_69_percent():
-    """README: the IADRC's 1 m step overshoots 1.7 % at the nominal point (1.69 %
+    """Docs: the IADRC's 1 m step overshoots 1.7 % at the nominal point (1.69 %
     measured), all 9 runs ok; the claims' limit is 5 %.
 
     The run is deterministic (the conditions' seed, 1): 0.05 points (0.5 mm of the
-    1 m step, the README's rounding) is room for a platform's libm, not for a change
+    1 m step, the docs' rounding) is room for a platform's libm, not for a change
     of the controller. The peak is set by the sensor noise and the turbulence: 0.08 %
     in the ideal world, 1.1-1.8 % over the seeds 0-9 of the realistic one (measured),
     every one of them
     under the 5 % limit, which is what the claim rests on. (A change of the noise
-    streams changes the figure within that spread: measure it again, and the README.)
+    streams changes the figure within that spread: measure it again, and the docs.)
     """
     per, (st, label) = _point()
     assert per["iadrc"]["ok"] == 9, per["iadrc"]["failed"]

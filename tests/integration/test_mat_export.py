@@ -104,7 +104,7 @@ def test_simulate_mat_holds_each_run_and_its_metrics(tmp_path, short, capsys, mo
         "iadrc", iadrc.__version__, "short-one", "paper")
     assert prov.args.format == "mat"
     assert prov.args.controller == "iadrc"
-    # the reading from Python the README documents: simplify_cells gives dicts and lists
+    # the reading from Python docs/guide/export.md documents: simplify_cells gives dicts and lists
     doc = loadmat(out / "result.mat", simplify_cells=True)
     assert isinstance(doc["runs"], list)
     assert len(doc["runs"]) == 2

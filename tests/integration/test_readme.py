@@ -1,4 +1,8 @@
-"""The README's Python example runs and does what its comments say."""
+"""The README's and the documentation's Python examples run and do what their comments say.
+
+The README keeps one short example (a copy of one in docs/guide/python.md, which is run
+here); the others live in docs/guide/python.md and docs/guide/interop.md.
+"""
 
 import re
 from pathlib import Path
@@ -8,15 +12,24 @@ import numpy as np
 from iadrc.presets import load_preset
 from iadrc.report.markdown import CLAIMS_TABLE_END, CLAIMS_TABLE_START, claims_markdown
 
-README = Path(__file__).resolve().parents[2] / "README.md"
+ROOT = Path(__file__).resolve().parents[2]
+README = ROOT / "README.md"
+PYTHON_GUIDE = ROOT / "docs" / "guide" / "python.md"
+INTEROP_GUIDE = ROOT / "docs" / "guide" / "interop.md"
+HOME = ROOT / "docs" / "index.md"
+
+
+def _python_blocks(text: str) -> list[str]:
+    return re.findall(r"```python\n(.*?)```", text, flags=re.S)
 
 
 def test_readme_python_example_runs():
-    text = README.read_text()
-    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
-    assert blocks, "the README has a Python example"
+    """docs/guide/python.md's first example (the paper's vehicle)."""
+    text = PYTHON_GUIDE.read_text()
+    blocks = _python_blocks(text)
+    assert blocks, "docs/guide/python.md has a Python example"
     ns: dict = {}
-    exec(compile(blocks[0], "README.md", "exec"), ns)  # noqa: S102 - our own README
+    exec(compile(blocks[0], "docs/guide/python.md", "exec"), ns)  # noqa: S102 - our own docs
     res, p = ns["res"], ns["p"]
     assert res.status_name(0) == "ok"
     assert abs(np.degrees(res.states[0, -1, 6])) < 0.1  # roll back near 0 after the torque
@@ -28,16 +41,37 @@ def test_readme_python_example_runs():
 
 
 def test_readme_realistic_example_runs():
-    text = README.read_text()
-    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
-    assert len(blocks) >= 2, "the README has a realistic-world example"
+    """docs/guide/python.md's second example (the realistic world)."""
+    text = PYTHON_GUIDE.read_text()
+    blocks = _python_blocks(text)
+    assert len(blocks) >= 2, "docs/guide/python.md has a realistic-world example"
     ns: dict = {}
-    exec(compile(blocks[1], "README.md", "exec"), ns)  # noqa: S102 - our own README
+    exec(compile(blocks[1], "docs/guide/python.md", "exec"), ns)  # noqa: S102 - our own docs
     res = ns["res"]
     assert res.status_name(0) == "ok"
     assert abs(np.degrees(res.states[0, -1, 6]) - 10.0) < 2.0      # "about 10 deg"
     assert res.rotor_speeds[0].max() <= 277.7785102978447 + 1e-9   # the paper vehicle's limit
     assert 0.002 < np.std(ns["noise"]) < 0.009                      # onboard: 0.3 deg = 0.0052 rad
+
+
+def test_the_readmes_python_example_is_one_the_guide_runs():
+    """The README's one example is a verbatim copy of a docs/guide/python.md example (run
+    above), so it cannot drift from a tested one."""
+    readme = _python_blocks(README.read_text())
+    assert len(readme) == 1, "the README keeps one short Python example"
+    assert readme[0] in _python_blocks(PYTHON_GUIDE.read_text())
+
+
+def test_the_docs_home_mirrors_the_readmes_entrance():
+    """docs/index.md (the site's first page) has the README's set-up and quick start."""
+    readme, home = README.read_text(), HOME.read_text()
+    for heading in ("## Set-up: two commands", "## Quick start"):
+        def code(text: str, heading: str = heading) -> list[str]:
+            section = text.split(heading, 1)[1].split("\n## ", 1)[0]
+            return re.findall(r"```(?:bash|python)\n(.*?)```", section, flags=re.S)
+        assert heading in home, heading
+        assert code(home) == code(readme), heading
+        assert code(readme), heading
 
 
 def test_readme_states_exactly_two_setup_commands():
@@ -68,17 +102,17 @@ def test_readme_claims_table_is_what_the_shipped_presets_measure(shipped):
 
 
 def _run_interop_example(module: str, package: str, what: str) -> tuple[str, dict]:
-    """Run the README's one example importing ``iadrc.interop.<module>`` (skip without it)."""
+    """Run docs/guide/interop.md's one example importing ``iadrc.interop.<module>``
+    (skip without it)."""
     import pytest
 
     pytest.importorskip(package, reason=f"{what} is not installed (the '{module}' extra: "
                         f"pip install 'iadrc[{module}]')")
-    text = README.read_text()
-    blocks = [b for b in re.findall(r"```python\n(.*?)```", text, flags=re.S)
-              if f"from iadrc.interop import {module}" in b]
-    assert len(blocks) == 1, f"the README has one {what} example"
+    text = INTEROP_GUIDE.read_text()
+    blocks = [b for b in _python_blocks(text) if f"from iadrc.interop import {module}" in b]
+    assert len(blocks) == 1, f"docs/guide/interop.md has one {what} example"
     ns: dict = {}
-    exec(compile(blocks[0], "README.md", "exec"), ns)  # noqa: S102 - our own README
+    exec(compile(blocks[0], "docs/guide/interop.md", "exec"), ns)  # noqa: S102 - our own docs
     return text, ns
 
 
@@ -94,7 +128,7 @@ def test_readme_python_control_example_runs():
     assert round(ns["wp"], 1) == 98.9
     from iadrc.analysis import check_preset
 
-    table = text.split("### python-control", 1)[1].split("\n## ", 1)[0]
+    table = text.split("\n## python-control", 1)[1].split("\n## ", 1)[0]
     for preset in ("paper", "tuned"):
         for r in check_preset(preset):
             assert f"{r.gain_margin_db:.3g} dB at {r.gain_margin_omega:.4g} rad/s".replace(

@@ -175,10 +175,10 @@ def test_campaign_seed_and_presets_overrides(spec_path, tmp_path, capsys, monkey
 
 
 def test_robust_campaign_beats_robust_on_held_out_small_motors():
-    """The README's held-out finding, on its hardest columns: payload-and-motors with seed 2
-    (draws and noise the tuner never met), thrust-to-weight 1.8 and 2.2, three motor lags,
-    16 payloads. Full campaign: IADRC 71 -> 79, LPID 25 -> 72, NLPID 35 -> 55 of 96 here,
-    the IADRC ahead in both presets."""
+    """The held-out finding of docs/guide/tuning.md, on its hardest columns: payload-and-motors
+    with seed 2 (draws and noise the tuner never met), thrust-to-weight 1.8 and 2.2, three
+    motor lags, 16 payloads. Full campaign: IADRC 71 -> 79, LPID 25 -> 72, NLPID 35 -> 55 of 96
+    here, the IADRC ahead in both presets."""
     d = load_campaign("payload-and-motors").to_dict()
     d.update(seed=2, presets=["robust", "robust-campaign"],
              grid={"vehicle.thrust_to_weight": {"values": [1.8, 2.2]},

@@ -248,7 +248,7 @@ def test_margins_match_pythoncontrols_margin_on_its_frequency_response(preset, u
 
 
 def test_margin_figures_of_the_shipped_presets(reports):
-    """The figures the README quotes (rounded); tuned: every unit > 2 dB and > 20 deg."""
+    """The figures docs/guide/interop.md quotes (rounded); tuned: every unit > 2 dB and > 20 deg."""
     tuned = reports["tuned"]
     assert all(r.gain_margin_db > 2.0 and r.phase_margin_deg > 20.0 for r in tuned.values())
     paper = reports["paper"]

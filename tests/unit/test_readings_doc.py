@@ -27,7 +27,8 @@ def test_every_reference_to_the_readings_names_an_anchor_of_the_document():
     assert len(anchors) == 11
     refs = set()
     for path in [*(ROOT / "src").rglob("*.py"), *(ROOT / "src").rglob("*.toml"),
-                 *(ROOT / "tests").rglob("*.py"), ROOT / "README.md"]:
+                 *(ROOT / "tests").rglob("*.py"), ROOT / "README.md",
+                 *(ROOT / "docs").rglob("*.md")]:
         refs |= set(re.findall(r"readings\.md#([\w-]+)", path.read_text(encoding="utf-8")))
     refs |= set(re.findall(r"to #([\w-]+)", " ".join(
         p.read_text(encoding="utf-8") for p in (ROOT / "src").rglob("*.toml"))))
