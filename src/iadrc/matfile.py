@@ -1,7 +1,7 @@
 """MATLAB files (``--format mat``): runs, tables and summaries, by :func:`scipy.io.savemat`.
 
 One set of conventions for every ``.mat`` file the commands write (the
-variables of each file are listed in the README, section "MATLAB"):
+variables of each file are listed in docs/guide/export.md, section "MATLAB"):
 
 * Every name that becomes a MATLAB variable or struct field goes through
   :func:`matlab_name` (letters, digits and ``_``, starting with a letter, at

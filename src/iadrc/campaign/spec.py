@@ -185,7 +185,7 @@ class CampaignSpec:
         The plant's integration (RK4) step for every scenario, s; None keeps
         each scenario's own. Every scenario's T must be a multiple of it. A
         coarser step is faster; its accuracy is the campaign author's choice
-        (the README's performance section measures h = T against 1 ms).
+        (docs/performance.md measures h = T against 1 ms).
     vary : dict of str to Distribution
     grid : tuple of GridAxis
     scheduler : str or None

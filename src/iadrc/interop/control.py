@@ -240,7 +240,7 @@ def loop_tf(
     kernels' controller, ``tests/unit/test_interop_control.py``), ``P`` the
     ZOH plant ``b T^2 (z + 1) / (2 (z - 1)^2)`` of :func:`iadrc.analysis.plant_zoh`.
     ``control.margin(loop_tf(...))`` gives the gain margins ``iadrc stability``
-    reports; see the README for its phase margins on the paper's attitude units.
+    reports; see docs/guide/interop.md for its phase margins on the paper's attitude units.
 
     Parameters
     ----------

@@ -11,7 +11,7 @@ last)::
     data/*.csv        <preset>__<scenario>__<controller>.csv: every run's time series
     study.mat         instead of data/*.csv with ``fmt="mat"``: every run as a struct
                       (the struct array ``runs``), the metric rows and the claims as
-                      tables, and the provenance (iadrc.matfile; MATLAB, see the README)
+                      tables, and the provenance (iadrc.matfile; MATLAB, see docs/guide/export.md)
 """
 
 from __future__ import annotations
