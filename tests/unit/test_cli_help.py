@@ -52,7 +52,7 @@ def test_every_command_is_found() -> None:
 
 
 #: Every sub-command (checked against the parser below).
-COMMANDS = sorted(["campaign", "compare", "conditions", "design", "export", "presets",
+COMMANDS = sorted(["campaign", "compare", "conditions", "design", "export", "falsify", "presets",
                    "reproduce", "scenarios", "simulate", "stability", "tune", "vehicles"])
 
 

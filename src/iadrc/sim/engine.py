@@ -68,8 +68,9 @@ __all__ = [
 
 # The loops take the controller step as a first-class function (one cached compilation
 # serves every controller); numba warns that the feature is experimental whenever it
-# compiles them. It is what the project relies on, tested: not news to a user.
-warnings.filterwarnings("ignore", message="First-class function type feature is experimental",
+# compiles them. It is what the project relies on, tested: not news to a user. (numba may
+# wrap the message in terminal colour codes, hence the leading ".*".)
+warnings.filterwarnings("ignore", message=".*First-class function type feature is experimental",
                         category=NumbaExperimentalFeatureWarning)
 
 _V = types.float64[::1]

@@ -1,0 +1,304 @@
+"""``iadrc falsify``: search a campaign's conditions for the ones that break a requirement.
+
+``iadrc falsify SPEC [--requirement NAME] [--controller K[,K...]] [--budget RUNS]
+[--method cmaes|random|both] [--population N] [--worst] [--seed S] [--out DIR]``
+searches the box of the campaign SPEC (its ``[vary]`` distributions' supports
+and its grid) for the conditions that minimise the requirement's robustness
+(:mod:`iadrc.falsify`), for each controller kind and preset of the campaign
+(or those named), one generation a batch of runs. It writes into ``--out``:
+
+``falsify.json``
+    per search: whether and after how many runs the requirement was first
+    missed, the least robustness found and its conditions, the replay command;
+``falsified-<kind>-<preset>-<method>.toml``
+    the one-draw campaign of the least robust conditions: ``iadrc campaign``
+    on it flies that run again, bit for bit;
+``history/<kind>-<preset>-<method>.json``
+    every generation's candidates and robustness (the same command resumes
+    an interrupted search from it);
+``search.png``
+    the least robustness found against the runs flown, per search.
+
+Exit 0 when no search found a violation, 1 when one did, 2 for bad input,
+130 interrupted (the generations flown are kept: the same command continues).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..errors import config_error
+from ._common import add_budget_options, budget_limits, output_folder, provenance
+
+__all__ = ["register", "run"]
+
+_METHOD_CHOICES = ("cmaes", "random", "both")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: a whole number >= 1")
+    return v
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``falsify`` sub-command."""
+    p = sub.add_parser(
+        "falsify",
+        help="search a campaign's conditions for those that break a requirement",
+        description="Search the box of the campaign SPEC (its [vary] distributions' supports "
+        "and its grid) for the conditions that minimise a requirement's robustness, per "
+        "controller and preset, with CMA-ES or plain Monte Carlo, one generation a batch of "
+        "runs. Writes falsify.json, the falsifying conditions as a one-draw campaign file "
+        "(iadrc campaign flies it again), the search's history and search.png into --out. "
+        "Exit 0 when no violation was found, 1 when one was, 2 for bad input, 130 "
+        "interrupted (the same command continues).",
+    )
+    p.add_argument("spec", metavar="SPEC", help="a campaign name or .toml file with requirements")
+    p.add_argument("--requirement", default=None, metavar="NAME",
+                   help="the requirement to falsify (default: the campaign's first)")
+    p.add_argument("--controller", default=None, metavar="K[,K...]",
+                   help="controller kinds to search (default: the campaign's)")
+    p.add_argument("--budget", type=_positive_int, default=400, metavar="RUNS",
+                   help="most runs per search (default 400)")
+    p.add_argument("--method", choices=_METHOD_CHOICES, default="cmaes",
+                   help="cmaes (default), random (plain Monte Carlo) or both (the comparison)")
+    p.add_argument("--population", type=_positive_int, default=None, metavar="N",
+                   help="candidates per generation (default CMA-ES's for the dimension, "
+                   "at least 8)")
+    p.add_argument("--worst", action="store_true",
+                   help="search the whole budget for the least robust conditions (default: "
+                   "stop after the generation holding the first violation)")
+    p.add_argument("--seed", type=int, default=None,
+                   help="seed of the search (default the campaign's)")
+    p.add_argument("--out", default=None, help="output folder (default results/falsify/<name>)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    add_budget_options(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the searches; see the module docstring for the files and exit codes."""
+    from ..campaign import load_campaign
+    from ..outdir import safe_name
+
+    with budget_limits(args):
+        spec = load_campaign(args.spec)
+    scenarios = spec.load_scenarios()
+    reqs = {r.name: r for r in _all_requirements(spec, scenarios)}
+    if not reqs:
+        raise config_error("SPEC", args.spec, "a campaign with requirements (a requirements "
+                           "entry in the campaign or one of its scenarios)")
+    name = args.requirement if args.requirement is not None else next(iter(reqs))
+    if name not in reqs:
+        raise config_error("--requirement", name, f"one of {list(reqs)}")
+    kinds = spec.controllers
+    if args.controller is not None:
+        kinds = tuple(k.strip() for k in args.controller.split(",") if k.strip())
+        for k in kinds:
+            if k not in spec.controllers:
+                raise config_error("--controller", k, f"a controller of the campaign, among "
+                                   f"{list(spec.controllers)}")
+    if args.seed is not None and args.seed < 0:
+        raise config_error("--seed", args.seed, "a whole number >= 0")
+    seed = spec.seed if args.seed is None else args.seed
+    methods = ("cmaes", "random") if args.method == "both" else (args.method,)
+    out = args.out if args.out is not None else str(Path("results/falsify") / safe_name(spec.name))
+    with budget_limits(args):
+        from ..campaign.run import check_budget
+        from ..falsify import prepare
+
+        check_budget(spec)
+        for p in spec.presets:               # every search is checked before --out is touched
+            for k in kinds:
+                prepare(spec, reqs[name], k, p, args.budget, args.population)
+        folder = output_folder(out, expect=("falsify.json", "search.png"))
+        return _searches(args, spec, reqs[name], kinds, methods, seed, folder, out)
+
+
+def _all_requirements(spec, scenarios):
+    from ..requirements import merge
+
+    return merge(spec.requirements, *(sc.requirements for sc in scenarios))
+
+
+def _searches(args, spec, req, kinds, methods, seed, folder, out: str) -> int:
+    import numpy as np
+    import tomli_w
+
+    from ..falsify import Generation, falsified_campaign, falsify, population_size, search_axes
+    from ..falsify import search_key as key_of
+    from ..io import atomic_write
+    from ..progress import ProgressBar
+    from ..report.data import write_json
+    from ..requirements import to_unit
+
+    d = len(search_axes(spec)[0])
+    pop = population_size(d, args.population)
+    jobs = [(k, p, m) for p in spec.presets for k in kinds for m in methods]
+    bar = ProgressBar(len(jobs) * args.budget, label=f"falsify {req.name}", unit="run",
+                      enabled=not args.quiet)
+    results: dict[str, Any] = {}
+    searches = []
+    done_before = 0
+    interrupted = False
+    try:
+        for kind, preset, method in jobs:
+            stem = _stem(kind, preset, method)
+            hist_path = folder.path("history", f"{stem}.json")
+            key = key_of(spec, req, kind, preset, method, pop, seed)
+            recorded = _read_history(hist_path, key)
+
+            def save(s, hist_path=hist_path, key=key, base=done_before,
+                     method=method) -> None:
+                doc = {"key": key, "generations": [
+                    {"u": g.u.tolist(), "robustness": [_json_num(x) for x in g.robustness],
+                     "runs": g.runs} for g in s.generations]}
+                with atomic_write(hist_path, encoding="utf-8") as fh:
+                    json.dump(doc, fh)
+                least = min(s.history(), default=math.inf)
+                bar.advance(base + s.runs, f"{s.label} {method}: least robustness "
+                            f"{_shown(float(to_unit(req, least)), req.unit)}")
+
+            s = falsify(spec, req, kind, preset, budget=args.budget, method=method,
+                        population=args.population, seed=seed, worst=args.worst,
+                        recorded=[Generation(np.array(g["u"], dtype=np.float64),
+                                             np.array([_num(x) for x in g["robustness"]]),
+                                             int(g["runs"])) for g in recorded],
+                        on_generation=save)
+            if recorded and s.generations:
+                save(s)
+            searches.append(s)
+            done_before += args.budget
+            if s.interrupted:
+                interrupted = True
+                break
+            results[f"{s.label} {method}"] = _write_search(spec, req, s, folder, out,
+                                                           falsified_campaign, tomli_w)
+    finally:
+        bar.close()
+    if interrupted:
+        print(f"iadrc falsify: interrupted; the generations flown are kept in {out}; run the "
+              "same command again to continue", file=sys.stderr)
+        return 130
+    doc = {"campaign": spec.name, "requirement": {"name": req.name, "formula": req.text,
+                                                  "unit": req.unit},
+           "budget_runs": args.budget, "population": pop, "seed": seed, "worst": args.worst,
+           "searches": results, "provenance": provenance("falsify")}
+    write_json(folder.path("falsify.json"), doc)
+    _plot(searches, req, folder)
+    folder.commit(provenance("falsify"))
+    _print(req, results, out)
+    return 1 if any(r["violated"] for r in results.values()) else 0
+
+
+def _stem(kind: str, preset: str, method: str) -> str:
+    from ..outdir import safe_name
+
+    return safe_name(f"{kind}-{Path(preset).stem}-{method}")
+
+
+def _num(x: Any) -> float:
+    return -math.inf if x is None else float(x)
+
+
+def _json_num(x: float) -> float | None:
+    return None if math.isinf(x) else float(x)
+
+
+def _read_history(path: Path, key: str) -> list[dict[str, Any]]:
+    """The recorded generations of the same search (none: a new search or other settings)."""
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return []
+    if not isinstance(doc, dict) or doc.get("key") != key:
+        return []
+    gens = doc.get("generations")
+    return gens if isinstance(gens, list) else []
+
+
+def _shown(v: float, unit: str) -> str:
+    if math.isinf(v):
+        return "stopped" if v < 0 else "-"
+    return f"{v:+.4g}" + (f" {unit}" if unit else "")
+
+
+def _write_search(spec, req, s, folder, out: str, falsified_campaign, tomli_w) -> dict[str, Any]:
+    """The falsified campaign file of a search, and its entry of falsify.json."""
+    from ..campaign.spec import _resolve
+    from ..requirements import to_unit
+
+    u, rho = s.best()
+    file = folder.path(f"falsified-{_stem(s.kind, s.preset, s.method)}.toml")
+    base = Path(out).resolve()
+
+    def refs(r: str) -> str:
+        if not r.endswith(".toml"):
+            return r                              # a packaged name
+        return os.path.relpath(Path(_resolve(r, spec.path)).resolve(), base)
+
+    doc = falsified_campaign(spec, s, u, refs)
+    from ..io import atomic_write
+
+    with atomic_write(file, "wb") as fh:
+        fh.write(tomli_w.dumps(doc).encode())
+    first = s.runs_to_first_violation
+    return {
+        "controller": s.kind, "preset": s.preset, "method": s.method,
+        "violated": first is not None, "runs_to_first_violation": first, "runs": s.runs,
+        "generations": len(s.generations),
+        "least_robustness": _json_num(float(to_unit(req, rho))),
+        "conditions": s.values(u), "file": file.name,
+        "replay": f"iadrc campaign {Path(out) / file.name} --out "
+                  f"{Path(out) / ('replay-' + _stem(s.kind, s.preset, s.method))}",
+        "history": [_json_num(float(to_unit(req, x))) for x in s.history()],
+    }
+
+
+def _plot(searches, req, folder) -> None:
+    import numpy as np
+    from matplotlib.figure import Figure
+
+    from ..report.figures import figure_png, save_png
+    from ..requirements import to_unit
+
+    fig = Figure(figsize=(7.0, 3.6), layout="constrained")
+    ax = fig.add_subplot()
+    for s in searches:
+        h = np.asarray(to_unit(req, np.array(s.history())), dtype=np.float64)
+        if not h.size:
+            continue
+        runs = np.arange(1, h.size + 1) * s.runs_per_candidate
+        ax.step(runs, np.where(np.isfinite(h), h, np.nan), where="post",
+                label=f"{s.label} {s.method}")
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set_xlabel("runs flown")
+    ax.set_ylabel(f"least robustness ({req.unit or 'SI'})")
+    ax.set_title(f"{req.name}: {req.text}", fontsize=9)
+    ax.legend(fontsize=8)
+    save_png(figure_png(fig), folder.path("search.png"))
+
+
+def _print(req, results: dict[str, Any], out: str) -> None:
+    print(f"falsify {req.name}: {req.text}")
+    for label, r in results.items():
+        conds = ", ".join(f"{k} = {v:.4g}" for k, v in r["conditions"].items())
+        least = _shown(_num(r["least_robustness"]), req.unit)
+        if r["violated"]:
+            print(f"  {label}: violated after {r['runs_to_first_violation']} runs; least "
+                  f"robustness {least} at {conds}")
+        else:
+            print(f"  {label}: held in {r['runs']} runs; least robustness {least} at {conds}")
+    print(f"wrote {out}/falsify.json, {out}/search.png and the falsified campaigns "
+          "(iadrc campaign FILE flies one again)")
