@@ -35,6 +35,7 @@ nav:
       - Designing for a vehicle: design.md
       - Tuning: guide/tuning.md
       - Robustness campaigns: guide/campaigns.md
+      - Requirements and falsification: guide/requirements.md
       - From Python: guide/python.md
       - Generated C and MATLAB: guide/export.md
       - python-control and RotorPy: guide/interop.md

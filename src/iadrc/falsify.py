@@ -16,7 +16,8 @@ theirs. Every candidate meets the same noise, the campaign's first draw's
 (common random numbers: the search compares conditions, not noise
 realisations), so a candidate is exactly the one-draw campaign that
 :func:`falsified_campaign` writes, and ``iadrc campaign`` on that file flies
-it again bit for bit.
+it again bit for bit. The share of the box that violates a requirement
+depends on that realisation (docs/guide/requirements.md measures it).
 
 Methods, one generation a batch of runs:
 

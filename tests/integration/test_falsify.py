@@ -142,6 +142,7 @@ def test_the_command_writes_its_files_and_exits_1_on_a_violation(spec_file, tmp_
     assert sorted(doc["searches"]) == ["lpid:robust cmaes", "lpid:robust random"]
     for r in doc["searches"].values():
         assert (out / r["file"]).is_file()
+        assert (out / r["figure"]).read_bytes()[:4] == b"\x89PNG"    # the run's figure
         assert str(tmp_path) not in (out / r["file"]).read_text()     # no machine path
         assert r["least_robustness"] is None or math.isfinite(r["least_robustness"])
     assert (out / "search.png").read_bytes()[:4] == b"\x89PNG"

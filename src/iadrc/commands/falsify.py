@@ -16,6 +16,8 @@ and its grid) for the conditions that minimise the requirement's robustness
 ``history/<kind>-<preset>-<method>.json``
     every generation's candidates and robustness (the same command resumes
     an interrupted search from it);
+``falsified-<kind>-<preset>-<method>.png``
+    that run's figure (its least robust scenario case);
 ``search.png``
     the least robustness found against the runs flown, per search.
 
@@ -253,17 +255,51 @@ def _write_search(spec, req, s, folder, out: str, falsified_campaign, tomli_w) -
 
     with atomic_write(file, "wb") as fh:
         fh.write(tomli_w.dumps(doc).encode())
+    figure = _run_figure(doc, file, req, s, folder)
     first = s.runs_to_first_violation
     return {
         "controller": s.kind, "preset": s.preset, "method": s.method,
         "violated": first is not None, "runs_to_first_violation": first, "runs": s.runs,
         "generations": len(s.generations),
         "least_robustness": _json_num(float(to_unit(req, rho))),
-        "conditions": s.values(u), "file": file.name,
+        "conditions": s.values(u), "file": file.name, "figure": figure,
         "replay": f"iadrc campaign {Path(out) / file.name} --out "
                   f"{Path(out) / ('replay-' + _stem(s.kind, s.preset, s.method))}",
         "history": [_json_num(float(to_unit(req, x))) for x in s.history()],
     }
+
+
+def _run_figure(doc: dict[str, Any], file: Path, req, s, folder) -> str:
+    """The least robust run of the falsified campaign, flown again with every series."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from ..campaign import CampaignSpec, make_plan
+    from ..campaign.plan import _fly
+    from ..report.figures import case_figure, figure_png, save_png
+    from ..requirements import evaluate, to_unit
+
+    spec = CampaignSpec.from_dict(doc, doc["name"], path=str(file))
+    plan = make_plan(spec, check=False)
+    best: tuple[float, Any, Any, int] | None = None
+    for job in plan.jobs():
+        _, sc, _, _, ci = job
+        if req.name not in {r.name for r in spec.requirements_of(sc)}:
+            continue
+        res = _fly(plan, sc, [job], range(0, 1), [plan.world(0)], record=True)
+        rho = float(evaluate([req], res)[req.name][0])
+        if best is None or rho < best[0]:
+            best = (rho, res, sc, ci)
+    assert best is not None        # the search flew some run the requirement judges
+    rho, res, sc, ci = best
+    shown = _shown(float(np.asarray(to_unit(req, rho))), req.unit)
+    title = (f"{s.label} — {sc.name}/{sc.cases[ci].name}: {req.name} robustness {shown}, "
+             f"status {res.status_name(0)}")
+    name = f"falsified-{_stem(s.kind, s.preset, s.method)}.png"
+    single = replace(sc, cases=(sc.cases[ci],))
+    save_png(figure_png(case_figure(single, 0, {s.kind: res}, title)), folder.path(name))
+    return name
 
 
 def _plot(searches, req, folder) -> None:
