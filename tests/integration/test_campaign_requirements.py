@@ -109,3 +109,44 @@ def test_one_name_two_formulas_is_refused(tmp_path):
     with pytest.raises(ConfigError, match="requirements.floor = 'always \\(altitude > -0.2\\)' "
                                           "is invalid: one formula per name"):
         CampaignSpec.from_dict(tomllib.loads(spec.read_text()), "req", str(spec))
+
+
+def test_simulate_reports_a_scenarios_requirements(tmp_path):
+    """``iadrc simulate`` on a scenario with requirements prints and records each one's
+    robustness per case; the tilt margin is 20 deg minus the largest tilt of result.npz."""
+    import json
+    import subprocess
+    import sys
+
+    from iadrc.sim import SimResult
+
+    doc = {**SCENARIO, "requirements": {"tilt": "always (tilt < 20 deg)"}}
+    (tmp_path / "step.toml").write_bytes(tomli_w.dumps(doc).encode())
+    p = subprocess.run([sys.executable, "-m", "iadrc.cli", "simulate", str(tmp_path / "step.toml"),
+                        "--preset", "robust", "--out", str(tmp_path / "out")],
+                       capture_output=True, text=True, timeout=900)
+    assert p.returncode == 0, p.stderr
+    assert "requirement tilt (always (tilt < 20 deg)): met in 1 of 1 cases" in p.stdout
+    got = json.loads((tmp_path / "out" / "metrics.json").read_text())["requirements"]
+    res = SimResult.load_npz(tmp_path / "out" / "result.npz")
+    phi, theta = res.states[0, :, 6], res.states[0, :, 7]
+    tilt = np.degrees(np.arccos(np.cos(phi) * np.cos(theta)))
+    assert got[0]["unit"] == "deg"
+    assert got[0]["robustness"]["step"] == pytest.approx(20.0 - tilt.max(), abs=1e-9)
+
+
+def test_a_grid_campaign_maps_each_requirement(tmp_path):
+    """With a grid, the report draws per requirement the share of each cell's runs meeting it,
+    and its summary counts every requirement's runs."""
+    from iadrc.campaign.report import write_report
+
+    spec = _files(tmp_path, samples=2, grid={"vehicle.tau": {"values": [0.01, 0.05]}})
+    res = run_campaign(spec, OutputFolder(tmp_path / "out").check(), progress=False,
+                       report=write_report)
+    figs = sorted(p.name for p in (tmp_path / "out" / "figures").glob("map-requirement-*"))
+    assert figs == ["map-requirement-floor.png", "map-requirement-settle.png",
+                    "map-requirement-tilt.png"]
+    html = (tmp_path / "out" / "report.html").read_text()
+    assert "Robustness map: requirement settle" in html
+    assert "id='requirements'" in html
+    assert res.table.num_rows == 2 * 2 * 2

@@ -40,11 +40,12 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Rectangle
 
-from ..outdir import OutputFolder
+from ..outdir import OutputFolder, safe_name
 from ..report.data import write_json
 from ..report.figures import COLORS, LABELS, STYLES, figure_png, save_png
 from ..report.html import _CSS, _e, _img, _table
 from ..report.html import write_report as write_html
+from ..requirements import requirement_column
 from ..scenarios import channel_unit
 from ..vocab import STATUS_NAMES
 from .params import PARAMETERS
@@ -407,8 +408,12 @@ def _heatmap(ax: Any, z: np.ndarray, cmap: Colormap, norm: Normalize,
 
 
 def _grid_maps(plan: Plan, series: Sequence[Series], arrays: dict[str, np.ndarray],
-               kind: str) -> Figure:
-    """Heatmaps of a 2-parameter grid, one panel per controller (x = first grid axis)."""
+               kind: str, label: str = "") -> Figure:
+    """Heatmaps of a 2-parameter grid, one panel per controller (x = first grid axis).
+
+    ``kind``: ``"success"`` (a share, drawn in %) or ``"p90"``; ``label`` the colour
+    bar's (default the kind's).
+    """
     a0, a1 = plan.spec.grid
     success = kind == "success"
     cmap = matplotlib.colormaps["RdYlBu" if success else "RdYlBu_r"]
@@ -438,7 +443,8 @@ def _grid_maps(plan: Plan, series: Sequence[Series], arrays: dict[str, np.ndarra
     fig.tight_layout(rect=(0.0, 0.0, 1.0 - 0.9 / fig.get_figwidth(), 1.0))
     cax = fig.add_axes((1.0 - 0.75 / fig.get_figwidth(), 0.15, 0.18 / fig.get_figwidth(), 0.7))
     cb = fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), cax=cax)
-    cb.set_label("success rate (%)" if success else "p90 peak roll/pitch error (deg)", fontsize=9)
+    cb.set_label(label or ("success rate (%)" if success else "p90 peak roll/pitch error (deg)"),
+                 fontsize=9)
     if isinstance(norm, LogNorm):
         ticks = _log_ticks(lo, hi)
         cb.set_ticks(ticks, labels=[f"{t:g}" for t in ticks])
@@ -594,6 +600,50 @@ def campaign_figures(plan: Plan, table: pa.Table,
     out += [CampaignFigure(name, title, caption, figure_png(fig))
             for name, title, caption, fig in _map_figures(plan, table, series, ok, maps,
                                                           bool(on.any()))]
+    out += _requirement_maps(plan, table, series)
+    return out
+
+
+def _requirement_maps(plan: Plan, table: pa.Table, series: Sequence[Series]
+                      ) -> list[CampaignFigure]:
+    """Per requirement of a grid campaign: the share of each cell's runs that meet it."""
+    if not plan.spec.grid:
+        return []
+    cell = column(table, "cell").astype(np.int64)
+    n_cells = plan.cells.shape[0]
+    shape = tuple(len(a.values) for a in plan.spec.grid)
+    out = []
+    for req in plan.requirements:
+        rho = np.asarray(column(table, requirement_column(req.name)), dtype=np.float64)
+        judged = ~np.isnan(rho)
+        met = judged & (rho >= 0)
+        some = [replace(s, mask=s.mask & judged) for s in series if (s.mask & judged).any()]
+        what = f"runs meeting {req.name} (%)"
+        if len(plan.spec.grid) == 2:
+            arrays = {}
+            for s in some:
+                share = np.full(n_cells, np.nan)
+                for c in range(n_cells):
+                    m = s.mask & (cell == c)
+                    if m.any():
+                        share[c] = met[m].mean()
+                arrays[s.label] = share.reshape(shape)
+            fig = _grid_maps(plan, some, arrays, "success", what)
+        else:
+            (a0,) = plan.spec.grid
+            fig = Figure(figsize=(10.0, 4.0))
+            ax = fig.subplots()
+            _rate_lines(ax, np.asarray(a0.values, dtype=np.float64), some, met, cell)
+            ax.set_ylabel(what)
+            ax.set_xlabel(_axis_label(a0.name, a0.relative))
+            _legend(fig, some)
+            fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.35 / fig.get_figheight()))
+        out.append(CampaignFigure(
+            f"map-requirement-{safe_name(req.name)}.png",
+            f"Robustness map: requirement {req.name}",
+            f"Per controller and grid cell, the share of the runs judged by {req.name} "
+            f"({req.text}) that meet it (robustness >= 0; a run that stopped before its "
+            "horizon misses it).", figure_png(fig)))
     return out
 
 

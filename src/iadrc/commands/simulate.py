@@ -173,6 +173,24 @@ def _series_file(args: argparse.Namespace, folder: OutputFolder, res: Any,
         "provenance": mat_provenance("iadrc simulate", args, **facts)})
 
 
+def _requirements(sc: Any, res: Any) -> list[dict[str, Any]]:
+    """Each scenario requirement's robustness per case (its unit; None: a run that stopped)."""
+    import math
+
+    import numpy as np
+
+    from ..requirements import evaluate, to_unit
+
+    rho = evaluate(sc.requirements, res)
+    out = []
+    for r in sc.requirements:
+        vals = np.asarray(to_unit(r, rho[r.name]), dtype=np.float64)
+        out.append({"name": r.name, "formula": r.text, "unit": r.unit,
+                    "robustness": {c.name: (None if math.isinf(v) else float(v))
+                                   for c, v in zip(sc.cases, vals, strict=True)}})
+    return out
+
+
 def _scenario(args: argparse.Namespace, folder: OutputFolder) -> int:
     for opt in ("duration", "T", "h"):
         if getattr(args, opt) is not None:
@@ -194,11 +212,12 @@ def _scenario(args: argparse.Namespace, folder: OutputFolder) -> int:
     facts = {"scenario": sc.name, "scenario_source": sc.source, "preset": pre.name,
              "preset_source": pre.source, "controller": args.controller,
              "conditions": cond.name, "vehicle": str(res.meta.get("vehicle", ""))}
+    judged = _requirements(sc, res)
     written = [_series_file(args, folder, res, lambda: study_runs(study, rows), facts),
                res.save_npz(folder.path("result.npz")),
                write_json(folder.path("metrics.json"), {"meta": {k: v for k, v in res.meta.items()
                                                           if isinstance(v, str | int | float)},
-                                                 "rows": rows})]
+                                                 "rows": rows, "requirements": judged})]
     if args.plot:
         from ..report.figures import (
             case_figure,
@@ -228,5 +247,12 @@ def _scenario(args: argparse.Namespace, folder: OutputFolder) -> int:
     print(format_table(rows))
     print("units: ITAE m s^2 / rad s^2; USQR, UABS of f_t - m g (N) and torques (N m); "
           "peak, coupling in m or deg")
+    for r in judged:
+        shown = ", ".join(f"{c} {'stopped' if v is None else f'{v:+.4g}'}"
+                          for c, v in r["robustness"].items())
+        met = sum(v is not None and v >= 0 for v in r["robustness"].values())
+        unit = f" ({r['unit']})" if r["unit"] else ""
+        print(f"requirement {r['name']} ({r['formula']}): met in {met} of "
+              f"{len(r['robustness'])} cases; robustness{unit}: {shown}")
     print("wrote " + ", ".join(str(p) for p in written))
     return 0 if res.ok.all() else 1
