@@ -149,6 +149,7 @@ class Search:
     Attributes
     ----------
     kind, preset : str
+        The controller kind and the preset's reference (a name or a path).
     method : str
     axes : list of Axis
     generations : list of Generation
@@ -167,11 +168,12 @@ class Search:
     generations: list[Generation] = field(default_factory=list)
     first_violation: tuple[int, int] | None = None
     interrupted: bool = False
+    preset_name: str = ""
 
     @property
     def label(self) -> str:
-        """``kind:preset``."""
-        return f"{self.kind}:{self.preset}"
+        """``kind:preset name`` (the preset's own name, never its path)."""
+        return f"{self.kind}:{self.preset_name or self.preset}"
 
     @property
     def runs(self) -> int:
@@ -375,7 +377,8 @@ def falsify(spec: CampaignSpec, req: Requirement, kind: str, preset: str, *,
     hi = np.array([a.unit_range[1] for a in axes])
     asker = _Asker(method, len(axes), pop, derive_seed(seed, "falsify", method, kind, preset),
                    lo, hi)
-    s = Search(kind, preset, method, axes, fixed, flyer.runs_per_candidate)
+    s = Search(kind, preset, method, axes, fixed, flyer.runs_per_candidate,
+               preset_name=flyer.plan0.presets[0].name)
     for g in recorded:
         u = asker.ask()
         if u.shape != g.u.shape or not np.array_equal(u, g.u):

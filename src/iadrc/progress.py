@@ -102,7 +102,7 @@ class ProgressBar:
                              bar_format=_FORMAT, ncols=_columns(self.stream) - 1, nrows=20,
                              mininterval=0.1, miniters=1, smoothing=0.0, leave=True, unit=unit)
 
-    def update(self, generation: int, best: float, evals: int) -> str:
+    def update(self, generation: int, best: float, evals: int, name: str = "OPI") -> str:
         """Record that ``generation`` is done after ``evals`` more candidate evaluations.
 
         Parameters
@@ -110,9 +110,11 @@ class ProgressBar:
         generation : int
             Generations completed (counting those of a resumed checkpoint).
         best : float
-            Best OPI so far (``inf`` or NaN: none feasible yet).
+            Best score so far (``inf`` or NaN: none feasible yet).
         evals : int
             Candidates evaluated in this generation.
+        name : str
+            What the score is (default ``"OPI"``).
 
         Returns
         -------
@@ -123,7 +125,7 @@ class ProgressBar:
         elapsed = self._clock() - self._t0
         rate = f"{self._evals / elapsed:.0f}" if elapsed > 0 else "?"
         best_s = f"{best:.4g}" if best == best else "-"
-        return self._emit(generation, f"best OPI {best_s} | {rate} eval/s", elapsed)
+        return self._emit(generation, f"best {name} {best_s} | {rate} eval/s", elapsed)
 
     def advance(self, done: int, stats: str) -> str:
         """Record that ``done`` units are complete, with the figures ``stats`` beside the bar.

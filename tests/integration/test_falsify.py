@@ -176,3 +176,53 @@ def test_a_campaign_without_requirements_is_refused(tmp_path):
     assert p.returncode == 2
     assert "a campaign with requirements" in p.stderr
     assert not (tmp_path / "o").exists()
+
+
+def test_tuning_on_a_requirement_scores_its_worst_draw(spec_file, tmp_path):
+    """``tune --campaign --requirement --risk worst``: the start's score is minus the least
+    robustness over the campaign's draws, as ``iadrc campaign`` measures it on the same
+    runs; the GA's result is no worse (elitist, the start is seeded)."""
+    from dataclasses import replace
+
+    from iadrc.tune import TuneConfig, tune
+
+    cfg = TuneConfig(controller="iadrc", campaign=str(spec_file), requirement="settle",
+                     risk="worst", units=("phi",), population=4, generations=2,
+                     preset="robust")
+    res = tune(cfg, out=None, checkpoint=None, progress=False)
+    spec = load_campaign(spec_file)
+    camp = run_campaign(replace(spec, controllers=("iadrc",)),
+                        OutputFolder(tmp_path / "c").check(), progress=False)
+    rho = camp.table.column("robustness_settle").to_numpy()
+    assert res.start_opi == pytest.approx(-math.degrees(rho.min()), rel=1e-12)
+    assert res.best_opi <= res.start_opi
+
+
+def test_a_requirement_needs_a_campaign_and_a_known_name(spec_file, tmp_path):
+    p = _cli("tune", "--controller", "iadrc", "--requirement", "settle", "--out",
+             str(tmp_path / "t.toml"), cwd=tmp_path)
+    assert p.returncode == 2
+    assert "--requirement = 'settle' is invalid: unset unless --campaign" in p.stderr
+    p = _cli("tune", "--controller", "iadrc", "--campaign", str(spec_file), "--requirement",
+             "nope", "--out", str(tmp_path / "t.toml"), cwd=tmp_path)
+    assert p.returncode == 2
+    assert "requirement = 'nope' is invalid: a requirement of the campaign" in p.stderr
+
+
+def test_a_held_out_check_of_another_preset_names_it_not_its_path(spec_file, tmp_path):
+    from dataclasses import replace
+
+    from iadrc.presets import load_preset
+
+    mine = tmp_path / "mine.toml"
+    replace(load_preset("robust"), name="mine").to_toml(mine)
+    out = tmp_path / "held"
+    p = _cli("falsify", str(spec_file), "--presets", str(mine), "--controller", "lpid",
+             "--requirement", "settle", "--budget", "16", "--quiet", "--out", str(out),
+             cwd=tmp_path)
+    assert p.returncode in (0, 1), p.stderr
+    text = (out / "falsify.json").read_text()
+    assert str(tmp_path) not in text
+    doc = json.loads(text)
+    assert [r["preset"] for r in doc["searches"].values()] == ["mine"]
+    assert list(doc["searches"]) == ["lpid:mine cmaes"]

@@ -69,6 +69,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("spec", metavar="SPEC", help="a campaign name or .toml file with requirements")
     p.add_argument("--requirement", default=None, metavar="NAME",
                    help="the requirement to falsify (default: the campaign's first)")
+    p.add_argument("--presets", default=None, metavar="P[,P...]",
+                   help="replace the campaign's presets (names or .toml paths, comma-separated): "
+                   "e.g. a held-out check of a preset tuned on the campaign")
     p.add_argument("--controller", default=None, metavar="K[,K...]",
                    help="controller kinds to search (default: the campaign's)")
     p.add_argument("--budget", type=_positive_int, default=400, metavar="RUNS",
@@ -96,6 +99,14 @@ def run(args: argparse.Namespace) -> int:
 
     with budget_limits(args):
         spec = load_campaign(args.spec)
+        if args.presets is not None:
+            from ..campaign import CampaignSpec
+
+            d = spec.to_dict()
+            # paths on the command line are relative to the working folder, not to the file
+            d["presets"] = [str(Path(p).resolve()) if p.endswith(".toml") else p
+                            for p in (x.strip() for x in args.presets.split(",")) if p]
+            spec = CampaignSpec.from_dict(d, spec.name, path=spec.path)
     scenarios = spec.load_scenarios()
     reqs = {r.name: r for r in _all_requirements(spec, scenarios)}
     if not reqs:
@@ -258,13 +269,13 @@ def _write_search(spec, req, s, folder, out: str, falsified_campaign, tomli_w) -
     figure = _run_figure(doc, file, req, s, folder)
     first = s.runs_to_first_violation
     return {
-        "controller": s.kind, "preset": s.preset, "method": s.method,
+        "controller": s.kind, "preset": s.preset_name, "method": s.method,
         "violated": first is not None, "runs_to_first_violation": first, "runs": s.runs,
         "generations": len(s.generations),
         "least_robustness": _json_num(float(to_unit(req, rho))),
         "conditions": s.values(u), "file": file.name, "figure": figure,
-        "replay": f"iadrc campaign {Path(out) / file.name} --out "
-                  f"{Path(out) / ('replay-' + _stem(s.kind, s.preset, s.method))}",
+        # run in the folder of falsify.json (no machine's path in a file)
+        "replay": f"iadrc campaign {file.name} --out replay-{_stem(s.kind, s.preset, s.method)}",
         "history": [_json_num(float(to_unit(req, x))) for x in s.history()],
     }
 
@@ -336,5 +347,5 @@ def _print(req, results: dict[str, Any], out: str) -> None:
                   f"robustness {least} at {conds}")
         else:
             print(f"  {label}: held in {r['runs']} runs; least robustness {least} at {conds}")
-    print(f"wrote {out}/falsify.json, {out}/search.png and the falsified campaigns "
-          "(iadrc campaign FILE flies one again)")
+    print(f"wrote {out}/falsify.json, {out}/search.png and the falsified campaigns; in "
+          f"{out}, the 'replay' command of falsify.json flies one again")

@@ -41,6 +41,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "--risk of the per-draw OPIs; a failed draw scores 1e5 to 2e5")
     p.add_argument("--risk", choices=("mean", "cvar", "worst"), default="mean",
                    help="risk measure over the campaign's draws (default mean)")
+    p.add_argument("--requirement", default=None, metavar="NAME",
+                   help="with --campaign: minimise --risk of minus this requirement's "
+                   "robustness over the draws instead of the OPI (--risk worst: make it hold "
+                   "with the largest margin on the least favourable draw)")
     p.add_argument("--alpha", type=float, default=0.9,
                    help="CVaR level: the mean of the worst 1 - alpha of the draws (default 0.9)")
     p.add_argument("--units", default="z,phi,theta,psi",
@@ -87,15 +91,16 @@ def _num(v: float | None) -> str:
     return "inf" if v is None else f"{v:.6g}"
 
 
-def run(args: argparse.Namespace) -> int:
-    """Run the tuner; 0 on success, 1 if no feasible candidate was found, 130 if interrupted."""
-    from ..tune import TuneConfig, default_checkpoint, tune
-
+def _check_campaign_options(args: argparse.Namespace) -> None:
+    """The options that only go with --campaign, and those that may not."""
     if args.campaign is None and (args.risk != "mean" or args.alpha != 0.9):
         raise config_error("--risk" if args.risk != "mean" else "--alpha",
                            args.risk if args.risk != "mean" else args.alpha,
                            "the default unless --campaign is given (a risk measure is over "
                            "a campaign's draws)")
+    if args.requirement is not None and args.campaign is None:
+        raise config_error("--requirement", args.requirement, "unset unless --campaign is given "
+                           "(a requirement's robustness is scored over a campaign's draws)")
     if args.risk != "cvar" and args.alpha != 0.9:
         raise config_error("--alpha", args.alpha, "only with --risk cvar (the CVaR level)")
     if args.campaign is not None:
@@ -105,6 +110,14 @@ def run(args: argparse.Namespace) -> int:
             if given != default:
                 raise config_error(opt, given, f"unset with --campaign (the campaign names its "
                                    f"{opt[2:]})")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the tuner; 0 on success, 1 if no feasible candidate was found, 130 if interrupted."""
+    from ..tune import TuneConfig, default_checkpoint, tune
+
+    _check_campaign_options(args)
+    if args.campaign is not None:
         scen = Path(args.campaign).stem if args.campaign.endswith(".toml") else args.campaign
     else:
         scen = "+".join(Path(s).stem if s.endswith(".toml") else s
@@ -134,6 +147,7 @@ def run(args: argparse.Namespace) -> int:
         campaign=args.campaign,
         risk=args.risk,
         alpha=args.alpha,
+        requirement=args.requirement,
     )
     with budget_limits(args):
         res = tune(config, out=out, checkpoint=ckpt, resume=args.resume,
@@ -148,7 +162,9 @@ def run(args: argparse.Namespace) -> int:
     measure = "" if res.campaign is None else (
         f" ({res.config.risk}{'' if res.config.risk != 'cvar' else f' {res.config.alpha:g}'} "
         f"over {res.campaign['draws']} draws of {res.campaign['name']})")
-    print(f"OPI{measure}: start {res.start_opi:.6g} -> tuned {res.best_opi:.6g}"
+    score = ("OPI" if args.requirement is None
+             else f"-robustness of requirement {args.requirement}")
+    print(f"{score}{measure}: start {res.start_opi:.6g} -> tuned {res.best_opi:.6g}"
           + ("" if not res.front else f"; Pareto front of {len(res.front)} points"))
     if res.campaign is not None:
         print(f"failed draws: start {res.campaign['start_fail_share']:.1%} -> tuned "

@@ -89,6 +89,7 @@ from ..defaults import OPI_TERM_WEIGHTS, OPI_UNIT_WEIGHT
 from ..errors import config_error
 from ..metrics import OPI_TERMS, OPIWeights, opi, opi_terms
 from ..presets import Preset
+from ..requirements import Requirement, evaluate, series_needed, to_unit
 from ..scenarios import Scenario
 from ..sim import STATUS_NAMES, SimBounds, simulate
 from ..sim.rng import derive_seed
@@ -260,6 +261,13 @@ class Objective:
         ``vehicle`` must then be the campaign's.
     risk : RiskMeasure, optional
         The measure of the per-draw OPIs (default the mean); campaign only.
+    requirement : iadrc.requirements.Requirement, optional
+        Campaign only: instead of the OPI, the GA minimises ``risk`` of the
+        per-draw loss ``-robustness`` of this requirement (the least over the
+        draw's cases it judges, in its unit): ``worst`` maximises the
+        robustness on the least favourable draw, ``cvar`` the mean of the
+        worst ``1 - alpha`` share. A draw on which a run stopped scores like
+        a failed draw of the OPI (:func:`failed_draw_score`).
 
     Attributes
     ----------
@@ -290,9 +298,14 @@ class Objective:
         vehicle: Vehicle | None = None,
         campaign: Any = None,
         risk: RiskMeasure | None = None,
+        requirement: Requirement | None = None,
     ) -> None:
         scs = (scenarios,) if isinstance(scenarios, Scenario) else tuple(scenarios)
         _check_batchable(scs)
+        if requirement is not None and campaign is None:
+            raise config_error("requirement", requirement.name, "a requirement of a campaign "
+                               "(--campaign): its robustness is scored over the draws")
+        self.requirement = requirement
         if campaign is not None and pareto:
             raise config_error("pareto", True, "the weighted-sum GA when tuning over a campaign "
                                "(the Pareto mode scores one world)")
@@ -332,6 +345,13 @@ class Objective:
         self._x0 = np.ascontiguousarray(np.stack([scs[i].initial_states()[c]
                                                   for i, c in self.cases]))
         self._scheds = [scs[i].schedules()[c] for i, c in self.cases]
+        #: per simulated case: whether the requirement judges it
+        self._judged = np.array([requirement is not None and requirement.name in
+                                 {r.name for r in campaign.spec.requirements_of(scs[i])}
+                                 for i, _ in self.cases], dtype=bool)
+        if requirement is not None and not self._judged.any():
+            raise config_error("requirement", requirement.name, "a requirement that judges "
+                               "a tuned case (of the campaign or of its scenarios)")
         self._hover = self.plant.hover_thrust
         inner = [u for u in self.units if u in UNIT_CHANNELS]
         # the stability check's true gains: the plant flown (the vehicle's outside the ideal
@@ -379,7 +399,7 @@ class Objective:
                                 "position_loop": self.position_loop}
         row = pack_params(kind, preset, **args)
         ctrl = build_controller(kind, preset, **args)
-        terms, status, stop = self._simulate(ctrl, row[None, :], ideal=True)
+        terms, status, stop, _ = self._simulate(ctrl, row[None, :], ideal=True)
         terms, status, stop = terms[:, 0], status[:, 0], stop[:, 0]
         label = f"{kind}:{preset.name}"
         bad = np.flatnonzero(status[0] != 0)
@@ -413,25 +433,26 @@ class Objective:
 
     # -- evaluation -------------------------------------------------------------
     def _simulate(self, ctrl, rows: np.ndarray, ideal: bool = False
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Run ``rows`` (n, N_PARAMS) on every selected case (and draw), batched.
 
         ``ideal``: in the paper's world, on the nominal plant, whatever
         :attr:`conditions` are (the normalisers; one draw).
 
         Returns terms (n, D, n_scenarios, n_units, 3), each summed over the
-        scenario's cases, status (n, D, n_cases) and stop times (n, D,
-        n_cases), s; ``D`` is 1 when ``ideal`` or without a campaign.
+        scenario's cases, status (n, D, n_cases), stop times (n, D,
+        n_cases), s, and the requirement's robustness (n, D, n_cases; SI, zeros
+        without one); ``D`` is 1 when ``ideal`` or without a campaign.
         """
         n = rows.shape[0]
         per = len(self.cases) * (1 if ideal else self.n_draws)
         group = max(1, MAX_BATCH_RUNS // per) if self.campaign is not None else max(n, 1)
         parts = [self._simulate_batch(ctrl, rows[a:a + group], ideal)
                  for a in range(0, n, group)]
-        return tuple(np.concatenate([p[k] for p in parts]) for k in range(3))  # type: ignore
+        return tuple(np.concatenate([p[k] for p in parts]) for k in range(4))  # type: ignore
 
     def _simulate_batch(self, ctrl, rows: np.ndarray, ideal: bool
-                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """One simulate call of :meth:`_simulate` (see there)."""
         n, nc = rows.shape[0], len(self.cases)
         nd = 1 if ideal else self.n_draws
@@ -452,7 +473,9 @@ class Objective:
             schedule=scheds,
             references=refs,
             bounds=self.sim_bounds,
-            record=("states", "refs", "commands"),  # all the OPI reads
+            # all the OPI reads, and what the requirement reads
+            record=("states", "refs", "commands",
+                    *sorted(series_needed([self.requirement] if self.requirement else []))),
             meta={"scenario": ",".join(self.scenario_names), "purpose": "tune"},
             **world,
         )
@@ -464,7 +487,9 @@ class Objective:
                 per_case = np.asarray(tj[term]).reshape(n, nd, nc)
                 for si in range(len(self.scenarios)):
                     terms[:, :, si, j, k] = per_case[:, :, self._scen_of_case == si].sum(axis=2)
-        return (terms, res.status.reshape(n, nd, nc), res.stop_time.reshape(n, nd, nc))
+        rho = (evaluate([self.requirement], res)[self.requirement.name].reshape(n, nd, nc)
+               if self.requirement is not None and not ideal else np.zeros((n, nd, nc)))
+        return (terms, res.status.reshape(n, nd, nc), res.stop_time.reshape(n, nd, nc), rho)
 
     def _stability(self, rows: np.ndarray) -> tuple[np.ndarray, list[str], np.ndarray]:
         """Stability verdicts of the tuned IADRC units of each row.
@@ -550,7 +575,7 @@ class Objective:
         per_draw = np.full((n, self.n_draws), np.nan)
         fail_share = np.full(n, np.nan)
         if idx.size:
-            t_sim, status, stop = self._simulate(self.controller, rows[idx])
+            t_sim, status, stop, rho = self._simulate(self.controller, rows[idx])
             m, nd = t_sim.shape[:2]
             flat = t_sim.reshape((m * nd,) + t_sim.shape[2:])
             o = self._scores(flat, self._w_opi).reshape(m, nd)
@@ -563,8 +588,11 @@ class Objective:
                                         axis=1)
             if self.campaign is not None:
                 lived = np.mean(np.clip(stop / self.duration, 0.0, 1.0), axis=2)   # (m, D)
+                score = o if self.requirement is None else self._loss(rho)
+                if self.requirement is not None:
+                    failed = (status != 0).any(axis=2) | ~np.isfinite(score)
                 risk = risk_of(np.where(failed, failed_draw_score(lived),
-                                        np.minimum(o, FEASIBLE_CAP)), self.risk)
+                                        np.minimum(score, FEASIBLE_CAP)), self.risk)
             if self.pareto:
                 fo = np.column_stack([self._scores(flat, self._w_itae),
                                       self._scores(flat, self._w_usqr)])
@@ -593,6 +621,20 @@ class Objective:
         F = F[:, 0] if n_obj == 1 else F
         return Evaluation(F=F, opi=opi_v, terms=terms, reasons=reasons, n_runs=n_runs,
                           per_draw=per_draw, fail_share=fail_share)
+
+    def _loss(self, rho: np.ndarray) -> np.ndarray:
+        """Per draw: minus the least robustness over the judged cases, in the requirement's unit."""
+        assert self.requirement is not None
+        least = np.min(np.where(self._judged, rho, np.inf), axis=2)
+        return -np.asarray(to_unit(self.requirement, least), dtype=np.float64)
+
+    @property
+    def score_name(self) -> str:
+        """What the GA minimises: ``"OPI"``, or the requirement's loss."""
+        if self.requirement is None:
+            return "OPI"
+        unit = f" {self.requirement.unit}" if self.requirement.unit else ""
+        return f"-robustness of {self.requirement.name}{unit}"
 
     def terms_dict(self, terms: np.ndarray) -> dict[str, dict[str, dict[str, float]]]:
         """One candidate's terms (n_scenarios, n_units, 3) as ``{scenario: {unit: {term: v}}}``."""

@@ -133,6 +133,11 @@ class TuneConfig:
         ``[limits]`` do not apply).
     risk : {"mean", "cvar", "worst"}
         The risk measure over the campaign's draws (default ``mean``).
+    requirement : str, optional
+        With ``campaign``: the name of one of its requirements (its own or its
+        scenarios'); the GA then minimises ``risk`` of the per-draw
+        ``-robustness`` of it instead of the OPI (``worst``: the robustness
+        on the least favourable draw, maximised).
     alpha : float
         The CVaR level (default 0.9: the mean of the worst 10 % of draws).
     """
@@ -154,6 +159,7 @@ class TuneConfig:
     campaign: str | Path | None = None
     risk: str = "mean"
     alpha: float = 0.9
+    requirement: str | None = None
 
 
 @dataclass(frozen=True)
@@ -371,7 +377,8 @@ def prepare(config: TuneConfig) -> _Setup:
     objective = Objective(
         config.controller, start, scenarios, space, weights, sim_bounds,
         reference=reference, pareto=config.pareto,
-        conditions=conditions, vehicle=vehicle, campaign=plan, risk=risk)
+        conditions=conditions, vehicle=vehicle, campaign=plan, risk=risk,
+        requirement=_requirement(config, plan))
     ref_kind, ref_preset = objective.reference
     n_steps = round(objective.duration / objective.T)
     nsub = round(objective.T / objective.h)
@@ -403,7 +410,23 @@ def prepare(config: TuneConfig) -> _Setup:
     if plan is not None:
         fingerprint["campaign_digest"] = plan.digest
         fingerprint["risk"] = risk.label
+    if objective.requirement is not None:
+        fingerprint["requirement"] = objective.requirement.text
     return _Setup(config, scenarios, start, weights, bounds, space, objective, fingerprint)
+
+
+def _requirement(config: TuneConfig, plan: Any) -> Any:
+    """The requirement the GA scores (None: the OPI)."""
+    if config.requirement is None:
+        return None
+    if plan is None:
+        raise config_error("requirement", config.requirement, "unset without --campaign (a "
+                           "requirement's robustness is scored over a campaign's draws)")
+    reqs = {r.name: r for r in plan.requirements}
+    if config.requirement not in reqs:
+        raise config_error("requirement", config.requirement,
+                           f"a requirement of the campaign, one of {list(reqs)}")
+    return reqs[config.requirement]
 
 
 def _campaign_plan(config: TuneConfig) -> Any:
@@ -588,7 +611,7 @@ def tune(
                     "history": history, "penalties": penalties, "n_eval": n_eval,
                 })
             saved = gen
-            bar.update(gen, entry["best_opi"], len(pop))
+            bar.update(gen, entry["best_opi"], len(pop), obj.score_name)
             if on_generation is not None:
                 on_generation(GenerationInfo(gen, config.generations, entry["best_F"],
                                              entry["best_opi"], n_eval, ckpt))
@@ -697,11 +720,12 @@ def _description(setup: _Setup, res: TuneResult) -> str:
     c = setup.config
     mode = "NSGA-II (ITAE, USQR), least-OPI front member" if c.pareto else "GA on the OPI"
     if res.campaign is not None:
-        mode = (f"GA on the {setup.objective.risk.label} of the OPI over the "
+        mode = (f"GA on the {setup.objective.risk.label} of the {setup.objective.score_name} "
+                f"over the "
                 f"{res.campaign['draws']} draws of campaign {res.campaign['name']!r}")
     return (f"{c.controller} gains tuned by iadrc tune ({mode}) on "
             f"{'+'.join(setup.objective.scenario_names)}: "
-            f"OPI {res.best_opi:.4g} vs {res.start_opi:.4g} for the start "
+            f"{setup.objective.score_name} {res.best_opi:.4g} vs {res.start_opi:.4g} for the start "
             f"({setup.start.name}); other sections as in {setup.start.name}")
 
 
