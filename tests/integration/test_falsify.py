@@ -146,6 +146,9 @@ def test_the_command_writes_its_files_and_exits_1_on_a_violation(spec_file, tmp_
         assert str(tmp_path) not in (out / r["file"]).read_text()     # no machine path
         assert r["least_robustness"] is None or math.isfinite(r["least_robustness"])
     assert (out / "search.png").read_bytes()[:4] == b"\x89PNG"
+    html = (out / "report.html").read_text()
+    assert html.index("verdict") < html.index("The search")          # the verdict first
+    assert "lpid:robust cmaes" in html
     assert sorted(x.name for x in (out / "history").iterdir()) == [
         "lpid-robust-cmaes.json", "lpid-robust-random.json"]
     # the same command again: the recorded generations are replayed, nothing new is flown
@@ -226,3 +229,34 @@ def test_a_held_out_check_of_another_preset_names_it_not_its_path(spec_file, tmp
     doc = json.loads(text)
     assert [r["preset"] for r in doc["searches"].values()] == ["mine"]
     assert list(doc["searches"]) == ["lpid:mine cmaes"]
+
+
+def test_ctrl_c_keeps_the_generations_flown_and_the_same_command_continues(spec_file, tmp_path,
+                                                                          monkeypatch, capsys):
+    """Ctrl-C in the second generation: exit 130, the first generation's history kept, no
+    falsify.json; the same command then gives what an uninterrupted one gives."""
+    from iadrc.cli import main
+
+    args = ["falsify", str(spec_file), "--requirement", "tilt", "--controller", "iadrc",
+            "--budget", "24", "--worst", "--quiet"]
+    real = fz._Flyer.fly
+    calls = []
+
+    def interrupted(self, u):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(self, u)
+
+    monkeypatch.setattr(fz._Flyer, "fly", interrupted)
+    assert main([*args, "--out", str(tmp_path / "a")]) == 130
+    assert "interrupted" in capsys.readouterr().err
+    hist = json.loads((tmp_path / "a" / "history" / "iadrc-robust-cmaes.json").read_text())
+    assert len(hist["generations"]) == 1
+    assert not (tmp_path / "a" / "falsify.json").exists()
+    monkeypatch.setattr(fz._Flyer, "fly", real)
+    assert main([*args, "--out", str(tmp_path / "a")]) in (0, 1)
+    assert main([*args, "--out", str(tmp_path / "b")]) in (0, 1)
+    a = json.loads((tmp_path / "a" / "falsify.json").read_text())["searches"]
+    b = json.loads((tmp_path / "b" / "falsify.json").read_text())["searches"]
+    assert a == b

@@ -19,7 +19,9 @@ and its grid) for the conditions that minimise the requirement's robustness
 ``falsified-<kind>-<preset>-<method>.png``
     that run's figure (its least robust scenario case);
 ``search.png``
-    the least robustness found against the runs flown, per search.
+    the least robustness found against the runs flown, per search;
+``report.html``
+    the verdict of every search first, then these figures.
 
 Exit 0 when no search found a violation, 1 when one did, 2 for bad input,
 130 interrupted (the generations flown are kept: the same command continues).
@@ -135,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
         for p in spec.presets:               # every search is checked before --out is touched
             for k in kinds:
                 prepare(spec, reqs[name], k, p, args.budget, args.population)
-        folder = output_folder(out, expect=("falsify.json", "search.png"))
+        folder = output_folder(out, expect=("falsify.json", "search.png", "report.html"))
         return _searches(args, spec, reqs[name], kinds, methods, seed, folder, out)
 
 
@@ -209,7 +211,8 @@ def _searches(args, spec, req, kinds, methods, seed, folder, out: str) -> int:
            "budget_runs": args.budget, "population": pop, "seed": seed, "worst": args.worst,
            "searches": results, "provenance": provenance("falsify")}
     write_json(folder.path("falsify.json"), doc)
-    _plot(searches, req, folder)
+    search_png = _plot(searches, req, folder)
+    _report(doc, req, search_png, folder)
     folder.commit(provenance("falsify"))
     _print(req, results, out)
     return 1 if any(r["violated"] for r in results.values()) else 0
@@ -313,7 +316,7 @@ def _run_figure(doc: dict[str, Any], file: Path, req, s, folder) -> str:
     return name
 
 
-def _plot(searches, req, folder) -> None:
+def _plot(searches, req, folder) -> bytes:
     import numpy as np
     from matplotlib.figure import Figure
 
@@ -334,7 +337,41 @@ def _plot(searches, req, folder) -> None:
     ax.set_ylabel(f"least robustness ({req.unit or 'SI'})")
     ax.set_title(f"{req.name}: {req.text}", fontsize=9)
     ax.legend(fontsize=8)
-    save_png(figure_png(fig), folder.path("search.png"))
+    png = figure_png(fig)
+    save_png(png, folder.path("search.png"))
+    return png
+
+
+def _report(doc: dict[str, Any], req, search_png: bytes, folder) -> None:
+    """``report.html``: the verdict per search first, then the search figure and each run's."""
+    from ..report.html import _CSS, _e, _img, _table
+    from ..report.html import write_report as write_html
+
+    rows = []
+    for label, r in doc["searches"].items():
+        least = _shown(_num(r["least_robustness"]), req.unit)
+        verdict = (f"<td class='bad'>violated after {r['runs_to_first_violation']} runs</td>"
+                   if r["violated"] else f"<td>held in {r['runs']} runs</td>")
+        conds = ", ".join(f"{k} = {v:.4g}" for k, v in r["conditions"].items())
+        rows.append([f"<td>{_e(label)}</td>", verdict, f"<td class='num'>{_e(least)}</td>",
+                     f"<td>{_e(conds)}</td>", f"<td><code>{_e(r['replay'])}</code></td>"])
+    figs = []
+    for label, r in doc["searches"].items():
+        png = folder.path(r["figure"]).read_bytes()
+        figs.append(f"<h3>{_e(label)}: its least robust run</h3>" + _img(png, label))
+    title = f"Falsification of {req.name} on campaign {doc['campaign']}"
+    page = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{_e(title)}"
+            f"</title><style>{_CSS}</style></head><body><h1>{_e(title)}</h1>"
+            f"<p>Requirement <code>{_e(req.name)}</code>: <code>{_e(req.text)}</code>. "
+            f"Budget {doc['budget_runs']} runs per search, {doc['population']} candidates a "
+            f"generation, seed {doc['seed']}. A robustness below zero breaks the requirement "
+            "(by that much); the replay command, run in this folder, flies the least robust "
+            "conditions again.</p>"
+            + _table(["controller and method", "verdict", "least robustness", "conditions",
+                      "replay"], rows)
+            + "<h2>The search</h2>" + _img(search_png, "least robustness against runs flown")
+            + "<h2>The runs</h2>" + "".join(figs) + "</body></html>")
+    write_html(folder.path("report.html"), page)
 
 
 def _print(req, results: dict[str, Any], out: str) -> None:
@@ -347,5 +384,5 @@ def _print(req, results: dict[str, Any], out: str) -> None:
                   f"robustness {least} at {conds}")
         else:
             print(f"  {label}: held in {r['runs']} runs; least robustness {least} at {conds}")
-    print(f"wrote {out}/falsify.json, {out}/search.png and the falsified campaigns; in "
+    print(f"wrote {out}/report.html, falsify.json, search.png and the falsified campaigns; in "
           f"{out}, the 'replay' command of falsify.json flies one again")
