@@ -105,3 +105,49 @@ name = "circle"
                  "--out", str(tmp_path / "out"), "--plot"]) == 0
     assert (tmp_path / "out" / "circle_path.png").stat().st_size > 1000
     assert "circle_path.png" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(("args", "preset"), [
+    (["disturbance"], "tuned"),
+    (["disturbance", "--conditions", "realistic"], "robust"),
+    (["figure-eight"], "tuned-path"),
+    (["figure-eight", "--conditions", "realistic"], "robust-path"),
+    (["disturbance", "--vehicle", "x500", "--conditions", "realistic"], "designed-x500"),
+    (["disturbance", "--controller", "se3"], "designed-paper"),
+])
+def test_the_default_preset_is_the_one_made_for_the_vehicle_and_world(args, preset):
+    """Without --preset, simulate flies the packaged preset made for what it flies (the
+    paper's literal gains are one option away), and the preset has the kind's section."""
+    import argparse
+
+    from iadrc.commands.simulate import _choose
+    from iadrc.presets import as_preset
+
+    ns = argparse.Namespace(case=args[0], controller="iadrc", preset=None, out=None,
+                            vehicle="paper", conditions="ideal")
+    for opt, val in zip(args[1::2], args[2::2], strict=True):
+        setattr(ns, opt.removeprefix("--"), val)
+    _choose(ns)
+    assert ns.preset == preset
+    as_preset(ns.preset).require(ns.controller)
+    assert ns.out.startswith("results/simulate/")
+    assert preset in ns.out
+
+
+def test_a_second_run_goes_to_its_own_folder_or_says_it_replaces(tmp_path, capsys,
+                                                                  monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["simulate", "hover", "--duration", "0.5"]) == 0
+    assert main(["simulate", "open-loop", "--duration", "0.5"]) == 0
+    assert sorted(p.name for p in (tmp_path / "results" / "simulate").iterdir()) == [
+        "hover", "open-loop"]
+    capsys.readouterr()
+    out = str(tmp_path / "mine")
+    assert main(["simulate", "hover", "--duration", "0.5", "--out", out]) == 0
+    assert "holds the results" not in capsys.readouterr().err
+    assert main(["simulate", "hover", "--duration", "0.5", "--out", out]) == 0   # the same run
+    assert "holds the results" not in capsys.readouterr().err
+    assert main(["simulate", "open-loop", "--duration", "0.5", "--out", out]) == 0
+    err = capsys.readouterr().err
+    assert "holds the results of another run (hover iadrc paper ideal)" in err
+    assert "replaced by this one's (open-loop iadrc paper ideal)" in err

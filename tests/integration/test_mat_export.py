@@ -79,7 +79,7 @@ def test_simulate_mat_holds_each_run_and_its_metrics(tmp_path, short, capsys, mo
         n = res.valid(i).stop
         assert r.case == SHORT["case"][i]["name"]
         assert (r.scenario, r.controller, r.preset, r.conditions) == (
-            "short-one", "iadrc", "paper", "ideal")
+            "short-one", "iadrc", "tuned", "ideal")   # the default preset in the ideal world
         assert np.array_equal(r.t, res.t[:n])
         for name in ("states", "refs", "commands", "disturbances", "signals"):
             assert np.array_equal(getattr(r, name), getattr(res, name)[i, :n]), name
@@ -101,7 +101,7 @@ def test_simulate_mat_holds_each_run_and_its_metrics(tmp_path, short, capsys, mo
             assert m.unit == row["unit"]
     prov = d["provenance"]
     assert (prov.tool, prov.iadrc_version, prov.scenario, prov.preset) == (
-        "iadrc", iadrc.__version__, "short-one", "paper")
+        "iadrc", iadrc.__version__, "short-one", "tuned")
     assert prov.args.format == "mat"
     assert prov.args.controller == "iadrc"
     # the reading from Python docs/guide/export.md documents: simplify_cells gives dicts and lists

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import defaults
-from ..errors import config_error
+from ..errors import ConfigError, config_error
 from ..outdir import OutputFolder, safe_name
 from ..vocab import CONTROLLER_KINDS, RESULT_FORMATS
 from ._common import (
@@ -66,7 +66,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    + " (default hover)")
     p.add_argument("--controller", choices=CONTROLLER_KINDS, default="iadrc",
                    help="controller kind (default iadrc)")
-    p.add_argument("--preset", default="paper", help="preset name or .toml path (default paper)")
+    p.add_argument("--preset", default=None,
+                   help="preset name or .toml path (default: the packaged preset made for the "
+                   "vehicle and world flown: tuned in the ideal world, robust in a realistic "
+                   "one, tuned-path or robust-path for the position loop, designed-<vehicle> "
+                   "on another vehicle or for se3 and cascade; paper: the paper's own gains)")
     p.add_argument("--plot", action="store_true",
                    help="also write one figure per case (and its 3-D path with the position loop)")
     p.add_argument("--format", choices=RESULT_FORMATS, default="csv",
@@ -79,8 +83,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "(default 0.01)")
     p.add_argument("--h", type=float, default=None, help="demos only: RK4 sub-step, s "
                    "(default 0.001)")
-    p.add_argument("--out", default="results/simulate", help="output folder "
-                   "(default results/simulate)")
+    p.add_argument("--out", default=None, help="output folder (default "
+                   "results/simulate/<scenario>-<controller>-<preset>[-<vehicle>-<conditions>]:"
+                   " one folder per run, so a second run never replaces the first)")
     p.add_argument("--record-every", type=int, default=1, metavar="N",
                    help="keep every N-th control sample in the result files (default 1: all); "
                    "for long runs, so the record fits in memory")
@@ -127,7 +132,7 @@ def _demo(args: argparse.Namespace, folder: OutputFolder) -> int:
     series_path = _series_file(args, folder, res, lambda: run_structs(res, [labels]),
                                {"scenario": args.case, "conditions": cond.name})
     npz_path = res.save_npz(folder.path("result.npz"))
-    folder.commit(provenance("simulate"))
+    folder.commit({**provenance("simulate"), "run": args.run_label})
     x = res.final_state[0]
     print(f"case {args.case}: status {res.status_name(0)}")
     print(f"final position [m]: x={x[0]:.4f} y={x[1]:.4f} z={x[2]:.4f}; "
@@ -151,10 +156,72 @@ def format_table(rows: list[dict[str, Any]]) -> str:
                      for line in body)
 
 
+def default_preset(kind: str, position_loop: bool, ideal: bool, vehicle: str) -> str:
+    """The packaged preset made for a vehicle and world (see ``--preset``'s help)."""
+    from ..presets import as_preset, list_presets
+
+    names = {n for n, _ in list_presets()}
+    designed = f"designed-{vehicle}"
+    if vehicle == defaults.VEHICLE:
+        name = ("tuned" if ideal else "robust") + ("-path" if position_loop else "")
+    else:
+        name = designed if designed in names else "robust"
+    try:
+        as_preset(name).require(kind)
+    except ConfigError:
+        name = designed if designed in names else "designed-paper"
+    return name
+
+
+def _choose(args: argparse.Namespace) -> None:
+    """Fill in the default preset and output folder, naming the run."""
+    from ..conditions import load_conditions, load_vehicle
+
+    veh, cond = load_vehicle(args.vehicle), load_conditions(args.conditions)
+    demo = args.case in DEMOS
+    if args.preset is None:
+        if demo:
+            args.preset = "paper"            # a demo flies no preset
+        else:
+            from ..scenarios import load_scenario
+
+            loop = load_scenario(args.case).position_loop
+            args.preset = default_preset(args.controller, loop, cond.is_ideal, veh.name)
+            args.preset_note = f" (the default for the {veh.name} vehicle, {cond.name} world)"
+    stem = Path(args.case).stem if args.case.endswith(".toml") else args.case
+    pstem = Path(args.preset).stem if args.preset.endswith(".toml") else args.preset
+    args.run_label = " ".join([stem, args.controller, *([] if demo else [pstem]), veh.name,
+                               cond.name])
+    if args.out is None:
+        world = "" if cond.is_ideal and veh.name == defaults.VEHICLE else \
+            f"-{veh.name}-{cond.name}"
+        parts = [stem] if demo else [stem, args.controller, pstem]
+        args.out = str(Path("results/simulate") / safe_name("-".join(parts) + world))
+
+
+def _warn_if_replacing(out: str, label: str) -> None:
+    """One line when ``--out`` holds another run's results (they are replaced, not silently)."""
+    import json
+    import sys
+
+    from ..outdir import MANIFEST
+
+    try:
+        before = json.loads((Path(out) / MANIFEST).read_text(encoding="utf-8")).get("run")
+    except (OSError, ValueError, AttributeError):
+        return
+    if isinstance(before, str) and before != label:
+        print(f"iadrc simulate: warning: {out} holds the results of another run ({before}); "
+              f"they are replaced by this one's ({label})", file=sys.stderr)
+
+
 def run(args: argparse.Namespace) -> int:
     """Run a demo or a scenario; exit 0 when every run ended ``ok``, 1 otherwise."""
+    with budget_limits(args):
+        _choose(args)
     folder = output_folder(args.out, expect=(f"result.{args.format}", "result.npz",
                                              "metrics.json"))
+    _warn_if_replacing(args.out, args.run_label)
     with budget_limits(args):
         if args.case in DEMOS:
             return _demo(args, folder)
@@ -240,9 +307,10 @@ def _scenario(args: argparse.Namespace, folder: OutputFolder) -> int:
             if fig is not None:
                 written.append(save_png(figure_png(fig),
                                         folder.path(f"{safe_name(c.name)}_observer.png")))
-    folder.commit(provenance("simulate"))
+    folder.commit({**provenance("simulate"), "run": args.run_label})
     where = "" if cond.is_ideal else f", vehicle {veh.name} under {cond.name}"
-    print(f"scenario {sc.name}, controller {args.controller}, preset {pre.name}{where}: "
+    note = getattr(args, "preset_note", "")
+    print(f"scenario {sc.name}, controller {args.controller}, preset {pre.name}{note}{where}: "
           + "; ".join(f"{c.name} {res.status_name(i)}" for i, c in enumerate(sc.cases)))
     print(format_table(rows))
     print("units: ITAE m s^2 / rad s^2; USQR, UABS of f_t - m g (N) and torques (N m); "
