@@ -13,6 +13,7 @@ from ..scenarios import Scenario
 from ..study import Claim
 from .figures import LABELS
 from .grid import GRID_CSS, claim_grid, details_html, grid_html
+from .verdict import verdict_html, verdict_rows
 
 __all__ = ["render_report", "write_report", "scenario_readings"]
 
@@ -116,8 +117,11 @@ def render_report(
     out = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{_e(title)}"
            f"</title><style>{_CSS}{GRID_CSS}</style></head><body><h1>{_e(title)}</h1>"]
     nav = " ".join(f'<a href="#{_anchor(p)}">preset {_e(p)}</a>' for p in presets)
-    out.append(f"<nav><a href='#claims'>claims</a> <a href='#provenance'>provenance</a> "
-               f"<a href='#readings'>readings</a> {nav}</nav>")
+    out.append(f"<nav><a href='#verdict'>verdict</a> <a href='#claims'>claims</a> "
+               f"<a href='#provenance'>provenance</a> <a href='#readings'>readings</a> "
+               f"{nav}</nav>")
+    out.append("<h2 id='verdict'>Which controller flies each case best</h2>"
+               + verdict_html(verdict_rows(rows, kinds), kinds, LABELS))
     out.append("<h2 id='claims'>Claims of the paper against the measurements</h2>")
     grid = claim_grid(claims)
     out.append(grid_html(grid))
