@@ -134,8 +134,8 @@ KIND_CASCADE: Final = CONTROLLER_KINDS.index("cascade")
 KIND_COMMANDS: Final = MappingProxyType({
     **{k: ("simulate", "reproduce", "campaign", "tune", "design", "export", "step", "rotorpy")
        for k in KINDS},
-    "se3": ("simulate", "design", "step"),
-    "cascade": ("simulate", "design", "step"),
+    "se3": ("simulate", "design", "step", "campaign", "falsify"),
+    "cascade": ("simulate", "design", "step", "campaign", "falsify"),
 })
 
 # --- structural options ---------------------------------------------------------

@@ -150,3 +150,23 @@ def test_a_grid_campaign_maps_each_requirement(tmp_path):
     assert "Robustness map: requirement settle" in html
     assert "id='requirements'" in html
     assert res.table.num_rows == 2 * 2 * 2
+
+
+def test_the_geometric_and_px4_kinds_fly_campaigns_and_replay_exactly(tmp_path):
+    """se3 and cascade (with a designed preset, which has all five kinds) fly a campaign;
+    each of their runs replays bit for bit, requirements included. A preset without a
+    kind's section is refused naming it."""
+    spec = _files(tmp_path, controllers=["iadrc", "se3", "cascade"], presets=["designed-paper"],
+                  samples=2)
+    res = run_campaign(spec, OutputFolder(tmp_path / "out").check(), progress=False)
+    kinds = res.table.column("controller").to_pylist()
+    assert kinds == ["iadrc", "se3", "cascade"] * 2
+    for run in range(res.plan.n_runs):
+        rep = replay(tmp_path / "out", run)
+        assert rep.mismatched == [], (kinds[run], rep.mismatched)
+    import tomllib
+
+    bad = _files(tmp_path, controllers=["se3"], presets=["robust"])
+    with pytest.raises(ConfigError, match=r"presets\[0\] = 'robust' is invalid: a preset with a "
+                                          "section for each controller"):
+        CampaignSpec.from_dict(tomllib.loads(bad.read_text()), "req", str(bad))

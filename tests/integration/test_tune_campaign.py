@@ -66,7 +66,7 @@ def test_the_tuner_flies_the_campaigns_own_runs(setup, table):
     obj = setup.objective
     assert obj.n_draws == 6
     assert obj.runs_per_candidate == 6
-    terms, status, _ = obj._simulate(obj.controller, obj.base_row[None, :])
+    terms, status, _, _ = obj._simulate(obj.controller, obj.base_row[None, :])
     failed = table["status"] != "ok"
     assert failed.any()
     assert not failed.all()

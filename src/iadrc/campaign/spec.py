@@ -63,7 +63,7 @@ from ..io import load_named_file, packaged_files
 from ..presets import Preset, as_preset
 from ..requirements import Requirement, merge, parse_requirements
 from ..scenarios import Scenario, load_scenario
-from ..vocab import KINDS
+from ..vocab import CONTROLLER_KINDS, KIND_COMMANDS, KINDS
 from .params import PARAMETERS, check_parameter
 from .sampling import SAMPLERS, Distribution
 
@@ -331,9 +331,10 @@ class CampaignSpec:
         if not isinstance(desc, str):
             raise config_error("description", desc, "a string")
         kinds = _names("controllers", d.get("controllers"), list(KINDS))
+        flown = [k for k in CONTROLLER_KINDS if "campaign" in KIND_COMMANDS[k]]
         for i, k in enumerate(kinds):
-            if k not in KINDS:
-                raise config_error(f"controllers[{i}]", k, f"a controller kind among {list(KINDS)}")
+            if k not in flown:
+                raise config_error(f"controllers[{i}]", k, f"a controller kind among {flown}")
         sampler = d.get("sampler", "random")
         if sampler not in SAMPLERS:
             raise config_error("sampler", sampler, f"one of {list(SAMPLERS)}")
@@ -370,6 +371,17 @@ class CampaignSpec:
                 raise config_error("h", self.h, f"a step that divides every scenario's T "
                                    f"(T = {sc.T:g} s in {sc.name!r})") from None
 
+    def _check_preset_kinds(self) -> None:
+        """Every preset has a section for every controller kind it is flown with."""
+        for i, p in enumerate(self.load_presets()):
+            for k in self.controllers:
+                try:
+                    p.require(k)
+                except ConfigError as exc:
+                    raise config_error(f"presets[{i}]", self.presets[i],
+                                       f"a preset with a section for each controller ({exc}; "
+                                       "the designed-<vehicle> presets have all five)") from None
+
     def _check_references(self) -> None:
         for key, load in (("vehicle", self.load_vehicle), ("conditions", self.load_conditions),
                           ("scenarios", self.load_scenarios), ("presets", self.load_presets)):
@@ -387,6 +399,7 @@ class CampaignSpec:
             if a.name in self.vary:
                 raise config_error(f"grid.{a.name}", a.to_dict(),
                                    "a parameter that is not also in [vary]")
+        self._check_preset_kinds()
         names = [p.name for p in self.load_presets()]
         for i, nm in enumerate(names):
             if nm in names[:i]:

@@ -38,11 +38,13 @@ __all__ = ["COLORS", "STYLES", "LABELS", "case_figure", "observer_figure", "path
            "figure_png", "save_png"]
 
 #: One colour per controller, the same in every figure.
-COLORS: dict[str, str] = {"iadrc": "#1f77b4", "lpid": "#d62728", "nlpid": "#2ca02c"}
+COLORS: dict[str, str] = {"iadrc": "#1f77b4", "lpid": "#d62728", "nlpid": "#2ca02c",
+                          "se3": "#9467bd", "cascade": "#ff7f0e"}
 #: Line style per controller (the NLPID dashed: with gains close to the LPID's it may overlap).
-STYLES: dict[str, str] = {"iadrc": "-", "lpid": "-", "nlpid": "--"}
+STYLES: dict[str, str] = {"iadrc": "-", "lpid": "-", "nlpid": "--", "se3": "-", "cascade": "-."}
 #: Legend labels.
-LABELS: dict[str, str] = {"iadrc": "IADRC", "lpid": "LPID", "nlpid": "NLPID"}
+LABELS: dict[str, str] = {"iadrc": "IADRC", "lpid": "LPID", "nlpid": "NLPID", "se3": "SE3",
+                          "cascade": "PX4 cascade"}
 
 _OUTPUT_LABEL = {
     "x": "x (m)", "y": "y (m)", "z": "altitude z (m)",
