@@ -63,8 +63,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Search the box of the campaign SPEC (its [vary] distributions' supports "
         "and its grid) for the conditions that minimise a requirement's robustness, per "
         "controller and preset, with CMA-ES or plain Monte Carlo, one generation a batch of "
-        "runs. Writes falsify.json, the falsifying conditions as a one-draw campaign file "
-        "(iadrc campaign flies it again), the search's history and search.png into --out. "
+        "runs. Writes report.html (the verdict of every search first), falsify.json, the "
+        "falsifying conditions as a one-draw campaign file (iadrc campaign flies it again) "
+        "with its figure, the search's history and search.png into --out. "
         "Exit 0 when no violation was found, 1 when one was, 2 for bad input, 130 "
         "interrupted (the same command continues).",
     )
