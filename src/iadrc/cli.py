@@ -110,27 +110,24 @@ def _in_unsafe_place(frame: FrameType | None) -> bool:
         name = frame.f_code.co_filename
         module = frame.f_globals.get("__name__") or ""
         if "llvmlite" in name or name.startswith("<frozen importlib") or \
-                module.startswith(("numba.", "llvmlite.")):
+                module in _UNBOXING_MODULES:
             return True
         frame = frame.f_back
     return False
 
 
-def _in_llvmlite(frame: FrameType | None) -> bool:
-    """Whether the interrupted frame is inside an llvmlite callback (called from C)."""
-    while frame is not None:
-        if "llvmlite" in frame.f_code.co_filename:
-            return True
-        frame = frame.f_back
-    return False
+#: numba's modules whose Python code a compiled kernel calls from C to unbox a
+#: first-class function argument (its address, its memoised pickled signature).
+_UNBOXING_MODULES = frozenset({"numba.core.serialize", "numba.experimental.function_type"})
 
 
 def _exit_now() -> None:
     """End the process at once, exit 130: for an interrupt that cannot be raised.
 
-    A KeyboardInterrupt raised inside an llvmlite callback is swallowed by its C
-    caller and printed as a traceback, so when the program is still inside one
-    after :data:`_MAX_DEFER_S` the half-written temporaries are removed (the
+    A KeyboardInterrupt raised inside an llvmlite callback (or an import's
+    callbacks, or numba's argument unboxing) is swallowed by its C caller and
+    printed as a traceback, so when the program is still inside one after
+    :data:`_MAX_DEFER_S` the half-written temporaries are removed (the
     files they were to replace keep their previous contents), stdout is
     flushed and the process exits without unwinding (so ``atexit`` handlers
     and open ``with`` blocks, e.g. a temporary folder of the tuner's
@@ -165,8 +162,8 @@ def _on_interrupt(signum: int, frame: FrameType | None) -> None:
         return
     expired = bool(_deferred)
     _deferred.clear()
-    if expired and _in_llvmlite(frame):
-        _exit_now()
+    if expired and _in_unsafe_place(frame):
+        _exit_now()     # still where a raise would be swallowed or mangled: end at once
     raise KeyboardInterrupt
 
 

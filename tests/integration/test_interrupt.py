@@ -389,6 +389,10 @@ def test_ctrl_c_while_the_package_is_first_imported_is_clean():
     assert proc.stderr == "iadrc: interrupted\n"
 
 
+class _Exited(Exception):
+    pass
+
+
 def test_an_interrupt_inside_an_llvmlite_callback_is_retried_not_lost():
     """numba's cache loading runs Python callbacks from C (llvmlite) that swallow a
     KeyboardInterrupt; the CLI's handler defers it there and raises it at the first retry
@@ -410,14 +414,33 @@ def test_an_interrupt_inside_an_llvmlite_callback_is_retried_not_lost():
         signal.signal(signal.SIGALRM, old)
     with pytest.raises(KeyboardInterrupt):
         cli._on_interrupt(signal.SIGINT, sys._getframe())
-    # never deferred for longer than _MAX_DEFER_S: out of an import it is raised ...
-    ns = {}
-    exec(compile("import sys\nframe = sys._getframe()", "<frozen importlib._bootstrap>",
-                 "exec"), ns)
+    # never deferred for longer than _MAX_DEFER_S: outside the unsafe places it is raised ...
     cli._deferred[:] = [time.monotonic() - 2 * cli._MAX_DEFER_S]
     with pytest.raises(KeyboardInterrupt):
-        cli._on_interrupt(signal.SIGINT, ns["frame"])
+        cli._on_interrupt(signal.SIGALRM, sys._getframe())
     assert cli._deferred == []
+
+
+def test_an_interrupt_still_inside_an_import_after_the_deferral_ends_the_process(monkeypatch,
+                                                                                 capfd):
+    """... and still inside an import's callbacks (where CPython prints a raised interrupt
+    as "Exception ignored" with a traceback, seen in CI) the process ends at once, exit 130."""
+    ns: dict = {}
+    exec(compile("import sys\nframe = sys._getframe()", "<frozen importlib._bootstrap>",
+                 "exec"), ns)
+    codes = []
+
+    def fake_exit(code):
+        codes.append(code)
+        raise _Exited
+
+    monkeypatch.setattr(cli.os, "_exit", fake_exit)
+    cli._deferred[:] = [time.monotonic() - 2 * cli._MAX_DEFER_S]
+    with pytest.raises(_Exited):
+        cli._on_interrupt(signal.SIGALRM, ns["frame"])
+    assert codes == [130]
+    assert cli._deferred == []
+    assert capfd.readouterr().err.endswith("interrupted\n")
 
 
 def test_an_interrupt_inside_a_kernels_argument_unboxing_is_deferred_not_turned_into_an_error(
@@ -503,10 +526,6 @@ def test_an_error_that_follows_a_ctrl_c_is_reported_as_the_interrupt(capsys):
         cli._sigint_seen.clear()
     assert cli._run(argparse.Namespace(func=broken), "iadrc x") == 1
     assert "internal error: TypeError" in capsys.readouterr().err
-
-
-class _Exited(Exception):
-    pass
 
 
 def test_an_interrupt_still_inside_an_llvmlite_callback_after_the_deferral_exits_130(
