@@ -90,8 +90,10 @@ _deferred: list[float] = []
 _RETRY_S = 0.001
 #: The running command's name, for the message of a hard exit.
 _command = ["iadrc"]
-#: Whether a SIGINT arrived during the running command (a one-element flag).
-_sigint_seen: list[bool] = []
+#: When the last SIGINT arrived during the running command (monotonic s; empty: none).
+_sigint_seen: list[float] = []
+#: An error this soon after a SIGINT is taken for the interrupt surfacing (s).
+_SIGINT_ERROR_S = 1.0
 
 
 def _in_unsafe_place(frame: FrameType | None) -> bool:
@@ -152,7 +154,7 @@ def _on_interrupt(signum: int, frame: FrameType | None) -> None:
     """
     now = time.monotonic()
     if signum == signal.SIGINT:
-        _sigint_seen[:] = [True]
+        _sigint_seen[:] = [now]
     if signum == signal.SIGALRM and not _deferred:
         return  # a stale retry timer
     if _in_unsafe_place(frame) and (not _deferred or now - _deferred[0] < _MAX_DEFER_S):
@@ -248,9 +250,10 @@ def _run(args: argparse.Namespace, name: str) -> int:
     except Exception as exc:
         if os.environ.get("IADRC_DEBUG") == "1":
             raise
-        if _sigint_seen:
+        if _sigint_seen and time.monotonic() - _sigint_seen[0] < _SIGINT_ERROR_S:
             # an interrupt that C code turned into another error on its way up (the
-            # deferral above covers the places known): the user's Ctrl-C, not a defect
+            # deferral above covers the places known): the user's Ctrl-C, not a defect (a
+            # command that caught a Ctrl-C and went on long enough reports its own errors)
             print(f"{name}: interrupted", file=sys.stderr)
             return 130
         print(f"{name}: internal error: {type(exc).__name__}: {exc} (please report it; "

@@ -169,6 +169,7 @@ class Search:
     first_violation: tuple[int, int] | None = None
     interrupted: bool = False
     preset_name: str = ""
+    scenarios: tuple[str, ...] = ()
 
     @property
     def label(self) -> str:
@@ -222,6 +223,11 @@ class _Flyer:
         if not judged:
             raise config_error("--requirement", req.name, "a requirement of the campaign or of "
                                "one of its scenarios")
+        if len(judged) < len(self.plan0.scenarios):   # fly only what the requirement judges
+            keep = [r for r, sc in zip(base.scenarios, self.plan0.scenarios, strict=True)
+                    if sc in judged]
+            self.plan0 = make_plan(replace(base, scenarios=tuple(keep)), check=False)
+        self.scenario_refs = self.plan0.spec.scenarios
         self.names = tuple(a.name for a in axes) + tuple(fixed)
         self.relative = tuple(a.relative for a in axes) + tuple(r for _, r in fixed.values())
 
@@ -287,7 +293,8 @@ class _Asker:
 
     def tell(self, rho: np.ndarray) -> None:
         if self.es is not None:
-            f = np.where(np.isfinite(rho), rho, _STOPPED)
+            # -inf (a run stopped) is the worst, +inf (met on an empty window) the best
+            f = np.clip(np.nan_to_num(rho, nan=_STOPPED), _STOPPED, -_STOPPED)
             self.es.tell(self._x, f.tolist())
 
 
@@ -311,6 +318,9 @@ def prepare(spec: CampaignSpec, req: Requirement, kind: str, preset: str, budget
     axes, fixed = search_axes(spec)
     flyer = _Flyer(spec, req, kind, preset, axes, fixed)
     pop = population_size(len(axes), population)
+    if pop < 2:
+        raise config_error("--population", pop, "at least 2 candidates a generation (CMA-ES "
+                           "ranks them)")
     per_gen = pop * flyer.runs_per_candidate
     if budget < per_gen:
         raise config_error("--budget", budget, f"at least one generation: {pop} candidates x "
@@ -318,11 +328,28 @@ def prepare(spec: CampaignSpec, req: Requirement, kind: str, preset: str, budget
     return flyer, pop
 
 
+def _preset_id(flyer: _Flyer) -> str:
+    """A preset by its name and content, never its path (the same search anywhere)."""
+    p = flyer.plan0.presets[0]
+    blob = json.dumps(p.to_dict(), sort_keys=True, default=str).encode()
+    return f"{p.name}:{hashlib.sha256(blob).hexdigest()[:16]}"
+
+
 def search_key(spec: CampaignSpec, req: Requirement, kind: str, preset: str, method: str,
                population: int, seed: int) -> str:
-    """What decides a search's generations: a recorded history is replayed only under it."""
-    doc = {"campaign": spec.digest(), "requirement": req.text, "kind": kind, "preset": preset,
-           "method": method, "population": population, "seed": seed}
+    """What decides a search's generations: a recorded history is replayed only under it.
+
+    The campaign (by content), the requirement, the controller and preset (by name and
+    content), the method and its settings, and the iadrc code (version and source hash).
+    """
+    from ._jitcache import code_stamp
+    from .campaign.spec import _resolve
+    from .presets import as_preset
+
+    p = as_preset(_resolve(preset, spec.path))      # as the campaign resolves it
+    doc = {"campaign": spec.digest(), "requirement": req.text, "kind": kind,
+           "preset": [p.name, p.to_dict()], "method": method, "population": population,
+           "seed": seed, "iadrc_code": code_stamp()}
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 
@@ -375,11 +402,13 @@ def falsify(spec: CampaignSpec, req: Requirement, kind: str, preset: str, *,
     per_gen = pop * flyer.runs_per_candidate
     lo = np.array([a.unit_range[0] for a in axes])
     hi = np.array([a.unit_range[1] for a in axes])
-    asker = _Asker(method, len(axes), pop, derive_seed(seed, "falsify", method, kind, preset),
-                   lo, hi)
+    asker = _Asker(method, len(axes), pop,
+                   derive_seed(seed, "falsify", method, kind, _preset_id(flyer)), lo, hi)
     s = Search(kind, preset, method, axes, fixed, flyer.runs_per_candidate,
-               preset_name=flyer.plan0.presets[0].name)
+               preset_name=flyer.plan0.presets[0].name, scenarios=flyer.scenario_refs)
     for g in recorded:
+        if s.runs + per_gen > budget or not (worst or s.first_violation is None):
+            break                   # a shorter budget, or no --worst: as a fresh search stops
         u = asker.ask()
         if u.shape != g.u.shape or not np.array_equal(u, g.u):
             raise ConfigError("the recorded search does not replay (other iadrc code or "
@@ -436,7 +465,7 @@ def falsified_campaign(spec: CampaignSpec, s: Search, u: np.ndarray,
     d["samples"] = 1
     d["controllers"] = [s.kind]
     d["presets"] = [refs(s.preset)]
-    d["scenarios"] = [refs(x) for x in spec.scenarios]
+    d["scenarios"] = [refs(x) for x in (s.scenarios or spec.scenarios)]
     d["vehicle"], d["conditions"] = refs(spec.vehicle), refs(spec.conditions)
     rel = {a.name: a.relative for a in s.axes} | {n: r for n, (_, r) in s.fixed.items()}
     # every entry a table, so a TOML writer keeps their order (it decides how the values

@@ -180,7 +180,9 @@ def merge(*groups: tuple[Requirement, ...], where: str = "requirements"
         for r in group:
             if r.name in out and out[r.name].text != r.text:
                 raise config_error(f"{where}.{r.name}", r.text,
-                                   f"one formula per name (it is also {out[r.name].text!r})")
+                                   f"one formula per name (it is also {out[r.name].text!r}; "
+                                   "a list's entries are named r1, r2, ... in every file: name "
+                                   "them in a [requirements] table)")
             out.setdefault(r.name, r)
     return tuple(out.values())
 

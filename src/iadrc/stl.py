@@ -212,11 +212,16 @@ class Formula:
     horizon: float
 
 
+#: Deepest nesting of a formula (operators and parentheses).
+MAX_DEPTH = 64
+
+
 class _Parser:
     def __init__(self, text: str) -> None:
         self.text = text
         self.toks = _tokens(text)
         self.i = 0
+        self.depth = 0
         self.signals: list[str] = []
         self.units: set[str | None] = set()
 
@@ -275,7 +280,20 @@ class _Parser:
             return _Until(lo, hi, left, self.unary())
         return left
 
+    def nest(self) -> None:
+        """One level deeper; a formula nested past MAX_DEPTH is refused at that token."""
+        self.depth += 1
+        if self.depth > MAX_DEPTH:
+            raise STLSyntaxError(f"nested more than {MAX_DEPTH} levels deep", self.peek().pos)
+
     def unary(self) -> object:
+        self.nest()
+        try:
+            return self._unary()
+        finally:
+            self.depth -= 1
+
+    def _unary(self) -> object:
         if self.at("not", "!"):
             self.take()
             return _Not(self.unary())
@@ -326,6 +344,9 @@ class _Parser:
                             + (" or inf" if allow_inf else ""))
         self.take()
         value = float(t.text)
+        if not math.isfinite(value):
+            raise STLSyntaxError(f"a time of {t.text} s is not finite (inf is written inf)",
+                                 t.pos)
         u = self.peek()
         if u.kind == "name" and u.text in UNITS:
             if u.text not in _TIME_UNITS:
@@ -350,12 +371,21 @@ class _Parser:
         return left
 
     def factor(self) -> object:
+        self.nest()
+        try:
+            return self._factor()
+        finally:
+            self.depth -= 1
+
+    def _factor(self) -> object:
         t = self.peek()
         if self.at("-"):
             self.take()
             return _Neg(self.factor())
         if t.kind == "number":
             self.take()
+            if not math.isfinite(float(t.text)):
+                raise STLSyntaxError(f"the number {t.text} is not finite", t.pos)
             u = self.peek()
             if u.kind in ("name", "unit") and u.text in UNITS:
                 self.take()
@@ -518,6 +548,19 @@ def _until(f: np.ndarray, g: np.ndarray, a: int, b: int) -> np.ndarray:
     """``f until g`` over sample offsets ``[a, b]`` (rtamt's: f held on ``[t, t')``)."""
     shape = f.shape
     n = shape[1]
+    if b == n - 1 and a < n:
+        # to the end of the run: the backward recursion U[i] = max(g[i], min(f[i], U[i+1]))
+        # (one pass), shifted by a with f held over the first a samples
+        u = np.full(shape, -np.inf)
+        nxt = np.full(shape[0], -np.inf)
+        for i in range(n - 1, -1, -1):
+            nxt = np.maximum(g[:, i], np.minimum(f[:, i], nxt))
+            u[:, i] = nxt
+        if a == 0:
+            return u
+        out = np.full(shape, -np.inf)
+        out[:, :n - a] = np.minimum(_slide(f, 0, a - 1, "min")[:, :n - a], u[:, a:])
+        return out
     out = np.full(shape, -np.inf)
     held = np.full(shape, np.inf)           # min of f over [i, i + d)
     for d in range(0, max(b, -1) + 1):

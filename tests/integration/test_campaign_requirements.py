@@ -65,7 +65,7 @@ def test_each_requirement_has_a_robustness_column_recounted_in_the_summary(flown
             least = r["least"][0]
             worst = mine.min()
             if math.isinf(worst):
-                assert least["robustness"] is None
+                assert least["robustness"] == "-inf"
             else:
                 assert least["robustness"] == pytest.approx(worst * unit, rel=1e-12)
     # the study is not trivial: some run misses the settling requirement

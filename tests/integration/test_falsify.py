@@ -144,7 +144,8 @@ def test_the_command_writes_its_files_and_exits_1_on_a_violation(spec_file, tmp_
         assert (out / r["file"]).is_file()
         assert (out / r["figure"]).read_bytes()[:4] == b"\x89PNG"    # the run's figure
         assert str(tmp_path) not in (out / r["file"]).read_text()     # no machine path
-        assert r["least_robustness"] is None or math.isfinite(r["least_robustness"])
+        least = r["least_robustness"]
+        assert least in ("inf", "-inf") or math.isfinite(least)
     assert (out / "search.png").read_bytes()[:4] == b"\x89PNG"
     html = (out / "report.html").read_text()
     assert html.index("verdict") < html.index("The search")          # the verdict first
@@ -260,3 +261,25 @@ def test_ctrl_c_keeps_the_generations_flown_and_the_same_command_continues(spec_
     a = json.loads((tmp_path / "a" / "falsify.json").read_text())["searches"]
     b = json.loads((tmp_path / "b" / "falsify.json").read_text())["searches"]
     assert a == b
+
+
+def test_infinities_survive_the_history_and_a_shorter_budget_replays_no_further(spec_file):
+    """+inf (met on an empty window) and -inf (stopped) are stored as themselves; a resume
+    with a smaller budget replays only the generations that budget allows; one candidate a
+    generation is refused (CMA-ES ranks at least two)."""
+    from iadrc.commands.falsify import _json_num, _num
+    from iadrc.errors import ConfigError
+
+    for v in (math.inf, -math.inf, 1.5):
+        assert _num(json.loads(json.dumps(_json_num(v)))) == v
+    spec = load_campaign(spec_file)
+    req = _req(spec, "tilt")
+    whole = fz.falsify(spec, req, "iadrc", "robust", budget=32, method="random", seed=4,
+                       worst=True)
+    assert len(whole.generations) == 4
+    short = fz.falsify(spec, req, "iadrc", "robust", budget=16, method="random", seed=4,
+                       worst=True, recorded=whole.generations)
+    assert short.runs == 16
+    assert len(short.generations) == 2
+    with pytest.raises(ConfigError, match="--population = 1 is invalid: at least 2"):
+        fz.falsify(spec, req, "iadrc", "robust", budget=32, population=1)

@@ -153,3 +153,24 @@ def test_a_bad_formula_names_the_position(text, position, words):
         parse(text, signals=lambda s: s in ("phi", "phi_ref"))
     assert words in str(info.value)
     assert info.value.position == position - 1
+
+
+def test_parenthesised_expressions_units_and_limits():
+    """A comparison may start with a parenthesised expression; rates take their units; a
+    formula nested too deep or with a non-finite bound is a syntax error, not a crash."""
+    sig = {"x": np.array([0.2, 0.4, 0.9]), "y": np.array([0.1, 0.1, 0.1])}
+    assert _ours("(x + y) < 1", sig, at_all=False) == pytest.approx(1 - 0.3)
+    assert _ours("((x + y) < 1) and (y > 0)", sig, at_all=False) == pytest.approx(0.1)
+    f = parse("always (abs(p) < 30 deg/s)")
+    assert f.unit == "deg/s"
+    rho = robustness(f, lambda s: np.zeros((1, 3)), 1, 3, DT)
+    assert rho[0] == pytest.approx(math.radians(30.0))
+    assert parse("always (abs(z - z_ref) < 5 cm)").unit == "cm"
+    with pytest.raises(STLSyntaxError, match="nested more than 64 levels"):
+        parse("-" * 600 + "x < 1")
+    with pytest.raises(STLSyntaxError, match="nested more than 64 levels"):
+        parse("not " * 400 + "(x < 1)")
+    with pytest.raises(STLSyntaxError, match="not finite"):
+        parse("always[1e400, inf] (x < 1)")
+    with pytest.raises(STLSyntaxError, match="not finite"):
+        parse("x < 1e999")

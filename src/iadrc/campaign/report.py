@@ -749,10 +749,15 @@ def _worst_table(summary: dict[str, Any], series: Sequence[Series], folder: str)
                    "parameters", "replay"], body)
 
 
-def _rho(v: float | None, unit: str) -> str:
-    """A robustness cell: the margin (green: met, red: missed), or "stopped" (-inf)."""
+def _rho(v: float | str | None, unit: str) -> str:
+    """A robustness cell: the margin (met, or missed in red), -inf "stopped", +inf met."""
     if v is None:
-        return "<td class='num bad'>stopped</td>"
+        return "<td class='num'>–</td>"
+    if v == "-inf":
+        return "<td class='num bad'>stopped (−∞)</td>"
+    if v == "inf":
+        return "<td class='num'>+∞</td>"
+    v = float(v)
     shown = f"{v:+.3g}" + (f" {_e(unit)}" if unit else "")
     return f"<td class='num{'' if v >= 0 else ' bad'}'>{shown}</td>"
 

@@ -240,8 +240,13 @@ def summarise(plan: Plan, table: pa.Table, json_safe: bool = True) -> dict[str, 
     return out
 
 
-def _finite_or_none(x: float, json_safe: bool) -> float | None:
-    return x if math.isfinite(x) or not json_safe else None
+def _finite_or_none(x: float, json_safe: bool) -> float | str | None:
+    """A robustness for the summary: JSON has no infinities, so "inf" / "-inf" (json_safe)."""
+    if math.isnan(x):
+        return None
+    if math.isinf(x) and json_safe:
+        return "inf" if x > 0 else "-inf"
+    return x
 
 
 def _requirements(plan: Plan, table: pa.Table, m: np.ndarray, json_safe: bool
@@ -263,7 +268,7 @@ def _requirements(plan: Plan, table: pa.Table, m: np.ndarray, json_safe: bool
             least.append({"run": int(runs[r]), "run_id": int(ids[r]), "status": str(status[r]),
                           "robustness": _finite_or_none(float(rho[r]), json_safe),
                           "parameters": {nm: float(column(table, nm)[r]) for nm in plan.names}})
-        q: dict[str, float | None] = {}
+        q: dict[str, float | str | None] = {}
         for p in (0.01, 0.1, 0.5):
             v = float(np.quantile(rho[judged], p, method="inverted_cdf")) if n else math.nan
             q[f"p{round(p * 100)}"] = _finite_or_none(v, json_safe) if n else None

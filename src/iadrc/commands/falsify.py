@@ -226,11 +226,13 @@ def _stem(kind: str, preset: str, method: str) -> str:
 
 
 def _num(x: Any) -> float:
-    return -math.inf if x is None else float(x)
+    """A robustness as stored: a number, or the strings "inf" / "-inf"."""
+    return float(x)
 
 
-def _json_num(x: float) -> float | None:
-    return None if math.isinf(x) else float(x)
+def _json_num(x: float) -> float | str:
+    """A robustness for JSON: a number, or "inf" / "-inf" (JSON has no infinities)."""
+    return ("inf" if x > 0 else "-inf") if math.isinf(x) else float(x)
 
 
 def _read_history(path: Path, key: str) -> list[dict[str, Any]]:
@@ -247,7 +249,7 @@ def _read_history(path: Path, key: str) -> list[dict[str, Any]]:
 
 def _shown(v: float, unit: str) -> str:
     if math.isinf(v):
-        return "stopped" if v < 0 else "-"
+        return "-inf (a run stopped, or an empty window)" if v < 0 else "+inf (vacuously met)"
     return f"{v:+.4g}" + (f" {unit}" if unit else "")
 
 

@@ -253,7 +253,8 @@ def _requirements(sc: Any, res: Any) -> list[dict[str, Any]]:
     for r in sc.requirements:
         vals = np.asarray(to_unit(r, rho[r.name]), dtype=np.float64)
         out.append({"name": r.name, "formula": r.text, "unit": r.unit,
-                    "robustness": {c.name: (None if math.isinf(v) else float(v))
+                    "robustness": {c.name: (("inf" if v > 0 else "-inf") if math.isinf(v)
+                                            else float(v))
                                    for c, v in zip(sc.cases, vals, strict=True)}})
     return out
 
@@ -316,9 +317,9 @@ def _scenario(args: argparse.Namespace, folder: OutputFolder) -> int:
     print("units: ITAE m s^2 / rad s^2; USQR, UABS of f_t - m g (N) and torques (N m); "
           "peak, coupling in m or deg")
     for r in judged:
-        shown = ", ".join(f"{c} {'stopped' if v is None else f'{v:+.4g}'}"
+        shown = ", ".join(f"{c} {v if isinstance(v, str) else f'{v:+.4g}'}"
                           for c, v in r["robustness"].items())
-        met = sum(v is not None and v >= 0 for v in r["robustness"].values())
+        met = sum(float(v) >= 0 for v in r["robustness"].values())
         unit = f" ({r['unit']})" if r["unit"] else ""
         print(f"requirement {r['name']} ({r['formula']}): met in {met} of "
               f"{len(r['robustness'])} cases; robustness{unit}: {shown}")

@@ -590,7 +590,10 @@ class Objective:
                 lived = np.mean(np.clip(stop / self.duration, 0.0, 1.0), axis=2)   # (m, D)
                 score = o if self.requirement is None else self._loss(rho)
                 if self.requirement is not None:
-                    failed = (status != 0).any(axis=2) | ~np.isfinite(score)
+                    # a loss of +inf: a run stopped (or an empty eventually); -inf: met on an
+                    # empty window, the best there is (held at -FEASIBLE_CAP)
+                    failed = (status != 0).any(axis=2) | (score == math.inf)
+                    score = np.maximum(score, -FEASIBLE_CAP)
                 risk = risk_of(np.where(failed, failed_draw_score(lived),
                                         np.minimum(score, FEASIBLE_CAP)), self.risk)
             if self.pareto:
