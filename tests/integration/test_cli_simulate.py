@@ -151,3 +151,25 @@ def test_a_second_run_goes_to_its_own_folder_or_says_it_replaces(tmp_path, capsy
     err = capsys.readouterr().err
     assert "holds the results of another run (hover iadrc paper ideal)" in err
     assert "replaced by this one's (open-loop iadrc paper ideal)" in err
+
+
+def test_two_files_of_one_name_are_two_runs(tmp_path):
+    """The default folder names a scenario or preset file by its stem and content, so two
+    different files called step.toml do not share (and silently replace) one folder."""
+    import argparse
+
+    from iadrc.commands.simulate import _choose
+
+    outs = []
+    for sub, dur in (("a", 1.0), ("b", 2.0)):
+        (tmp_path / sub).mkdir()
+        f = tmp_path / sub / "step.toml"
+        f.write_text(f'description = "d"\nduration = {dur}\nT = 0.01\nh = 0.001\n'
+                     '[[case]]\nname = "c"\n')
+        ns = argparse.Namespace(case=str(f), controller="iadrc", preset=None, out=None,
+                                vehicle="paper", conditions="ideal")
+        _choose(ns)
+        outs.append((ns.out, ns.run_label))
+    assert outs[0][0] != outs[1][0]
+    assert outs[0][1] != outs[1][1]
+    assert all(o.startswith("results/simulate/step.") for o, _ in outs)

@@ -138,6 +138,13 @@ def run(args: argparse.Namespace) -> int:
         for p in spec.presets:               # every search is checked before --out is touched
             for k in kinds:
                 prepare(spec, reqs[name], k, p, args.budget, args.population)
+        from .. import budget
+
+        sc = scenarios[0]
+        n_searches = len(spec.presets) * len(kinds) * len(methods)
+        budget.check(f"{n_searches} searches of {args.budget} runs of {sc.duration:g} s",
+                     substeps=n_searches * args.budget * round(sc.duration / sc.h),
+                     memory_hint="a smaller --budget")
         folder = output_folder(out, expect=("falsify.json", "search.png", "report.html"))
         return _searches(args, spec, reqs[name], kinds, methods, seed, folder, out)
 

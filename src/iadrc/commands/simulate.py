@@ -188,8 +188,7 @@ def _choose(args: argparse.Namespace) -> None:
             loop = load_scenario(args.case).position_loop
             args.preset = default_preset(args.controller, loop, cond.is_ideal, veh.name)
             args.preset_note = f" (the default for the {veh.name} vehicle, {cond.name} world)"
-    stem = Path(args.case).stem if args.case.endswith(".toml") else args.case
-    pstem = Path(args.preset).stem if args.preset.endswith(".toml") else args.preset
+    stem, pstem = _name_of(args.case), _name_of(args.preset)
     args.run_label = " ".join([stem, args.controller, *([] if demo else [pstem]), veh.name,
                                cond.name])
     if args.out is None:
@@ -197,6 +196,19 @@ def _choose(args: argparse.Namespace) -> None:
             f"-{veh.name}-{cond.name}"
         parts = [stem] if demo else [stem, args.controller, pstem]
         args.out = str(Path("results/simulate") / safe_name("-".join(parts) + world))
+
+
+def _name_of(ref: str) -> str:
+    """A packaged name as it is; a file by its stem and a digest of its content."""
+    if not ref.endswith(".toml"):
+        return ref
+    import hashlib
+
+    try:
+        digest = hashlib.sha256(Path(ref).read_bytes()).hexdigest()[:8]
+    except OSError:
+        return Path(ref).stem           # the loader names the problem
+    return f"{Path(ref).stem}.{digest}"
 
 
 def _warn_if_replacing(out: str, label: str) -> None:
