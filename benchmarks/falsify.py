@@ -28,7 +28,6 @@ import numpy as np
 
 from iadrc.campaign import load_campaign
 from iadrc.falsify import falsify
-from iadrc.requirements import merge
 
 SPEC = Path(__file__).resolve().parents[1] / "campaigns" / "falsify" / "rare-tilt.toml"
 
@@ -41,9 +40,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--requirement", default="tilt")
     args = ap.parse_args(argv)
     spec = load_campaign(SPEC)
-    req = next(r for r in merge(spec.requirements, *(s.requirements
-                                                      for s in spec.load_scenarios()))
-               if r.name == args.requirement)
+    req = next(r for r in spec.all_requirements() if r.name == args.requirement)
     out: dict[str, object] = {"campaign": spec.name, "requirement": req.text,
                               "budget": args.budget, "seeds": args.seeds}
     t0 = time.perf_counter()

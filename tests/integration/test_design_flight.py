@@ -10,40 +10,19 @@ Dryden turbulence, ground): shortened 8 s runs, the step at 1 s. The packaged
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from iadrc.conditions import load_conditions, load_vehicle
 from iadrc.design import design
 from iadrc.study.run import run_study
-
-STEPS = """
-name = "steps"
-description = "10 deg roll step and 1 m altitude step at hover"
-duration = 8.0
-T = 0.01
-h = 0.001
-position_loop = false
-[initial]
-z = 2.0
-[reference]
-z = 2.0
-[[case]]
-name = "roll"
-reference = { phi = { type = "steps", initial = 0.0, steps = [[1.0, 10.0]] } }
-[[case]]
-name = "alt"
-reference = { z = { type = "steps", initial = 2.0, steps = [[1.0, 1.0]] } }
-"""
+from iadrc.study.tasks import task_scenario
 
 
 @pytest.mark.parametrize("name", ["paper", "hummingbird", "crazyflie", "x500"])
-def test_the_designed_iadrc_meets_the_step_targets(name: str, tmp_path: Path) -> None:
-    (tmp_path / "steps.toml").write_text(STEPS)
+def test_the_designed_iadrc_meets_the_step_targets(name: str) -> None:
     d = design(load_vehicle(name), load_conditions("realistic"), kinds=("iadrc",))
-    st = run_study([tmp_path / "steps.toml"], [d.preset], ["iadrc"], conditions=["realistic"],
+    st = run_study([task_scenario("steps")], [d.preset], ["iadrc"], conditions=["realistic"],
                    vehicle=name)
     res = st.result(next(iter(st.presets)), "steps", "iadrc")
     assert list(res.status) == [0, 0], [res.status_name(i) for i in range(2)]

@@ -47,9 +47,7 @@ def _req(spec, name):
 
 
 def fz_requirements(spec):
-    from iadrc.requirements import merge
-
-    return merge(spec.requirements, *(s.requirements for s in spec.load_scenarios()))
+    return spec.all_requirements()
 
 
 def test_the_least_robust_conditions_fly_again_as_a_one_draw_campaign(spec_file, tmp_path):

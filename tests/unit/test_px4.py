@@ -110,25 +110,9 @@ def test_the_cascade_section_is_validated() -> None:
 
 def test_the_designed_cascade_flies_a_position_step(tmp_path: Path) -> None:
     from iadrc.study.run import run_study
+    from iadrc.study.tasks import task_scenario
 
-    (tmp_path / "s.toml").write_text("""
-name = "pstep"
-description = "1 m north and 1 m up"
-duration = 8.0
-T = 0.01
-h = 0.001
-position_loop = true
-[initial]
-z = 2.0
-[reference]
-x = { type = "steps", initial = 0.0, steps = [[1.0, 1.0]] }
-y = 0.0
-z = { type = "steps", initial = 2.0, steps = [[1.0, 1.0]] }
-psi = 0.0
-[[case]]
-name = "step"
-""")
-    st = run_study([tmp_path / "s.toml"], ["designed-x500"], ["cascade"],
+    st = run_study([task_scenario("pstep")], ["designed-x500"], ["cascade"],
                    conditions=["realistic"], vehicle="x500")
     res = st.result(next(iter(st.presets)), "pstep", "cascade")
     assert res.status[0] == 0

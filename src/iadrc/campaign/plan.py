@@ -35,7 +35,7 @@ from ..errors import ConfigError, config_error
 from ..metrics import itae, peak_error_after
 from ..presets import Preset
 from ..progress import ProgressBar
-from ..requirements import Requirement, evaluate, merge, requirement_column, series_needed
+from ..requirements import Requirement, evaluate, requirement_column, series_needed
 from ..scenarios import Scenario
 from ..sim import simulate
 from ..sim.rng import derive_seed
@@ -141,7 +141,7 @@ class Plan:
     @property
     def requirements(self) -> tuple[Requirement, ...]:
         """Every requirement of the campaign (its own, then its scenarios'), in order."""
-        return merge(self.spec.requirements, *(sc.requirements for sc in self.scenarios))
+        return self.spec.all_requirements(self.scenarios)
 
     @property
     def metric_names(self) -> list[str]:

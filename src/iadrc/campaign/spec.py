@@ -237,17 +237,27 @@ class CampaignSpec:
         return merge(self.requirements, sc.requirements,
                      where=f"scenario {sc.name!r}: requirements")
 
-    def requirement_names(self, scenarios: list[Scenario] | tuple[Scenario, ...]
-                          ) -> list[str]:
-        """Every requirement name of the campaign, in order (its run table's columns).
+    def all_requirements(self, scenarios: list[Scenario] | tuple[Scenario, ...] | None = None
+                         ) -> tuple[Requirement, ...]:
+        """Every requirement of the campaign (its own, then its scenarios'), in order.
+
+        Parameters
+        ----------
+        scenarios : sequence of Scenario, optional
+            The loaded scenarios (default: loaded now).
 
         Raises
         ------
         ConfigError
             When two files give one name two different formulas.
         """
-        return [r.name for r in merge(self.requirements,
-                                      *(s.requirements for s in scenarios))]
+        scs = self.load_scenarios() if scenarios is None else scenarios
+        return merge(self.requirements, *(s.requirements for s in scs))
+
+    def requirement_names(self, scenarios: list[Scenario] | tuple[Scenario, ...]
+                          ) -> list[str]:
+        """Every requirement name of the campaign, in order (its run table's columns)."""
+        return [r.name for r in self.all_requirements(scenarios)]
 
     # -- sizes -------------------------------------------------------------------
     @property

@@ -111,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
                             for p in (x.strip() for x in args.presets.split(",")) if p]
             spec = CampaignSpec.from_dict(d, spec.name, path=spec.path)
     scenarios = spec.load_scenarios()
-    reqs = {r.name: r for r in _all_requirements(spec, scenarios)}
+    reqs = {r.name: r for r in spec.all_requirements(scenarios)}
     if not reqs:
         raise config_error("SPEC", args.spec, "a campaign with requirements (a requirements "
                            "entry in the campaign or one of its scenarios)")
@@ -147,12 +147,6 @@ def run(args: argparse.Namespace) -> int:
                      memory_hint="a smaller --budget")
         folder = output_folder(out, expect=("falsify.json", "search.png", "report.html"))
         return _searches(args, spec, reqs[name], kinds, methods, seed, folder, out)
-
-
-def _all_requirements(spec, scenarios):
-    from ..requirements import merge
-
-    return merge(spec.requirements, *(sc.requirements for sc in scenarios))
 
 
 def _searches(args, spec, req, kinds, methods, seed, folder, out: str) -> int:

@@ -24,20 +24,21 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tempfile
+import tomllib
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..conditions import Conditions, Vehicle, load_conditions
 from ..presets import Preset
+from ..scenarios import Scenario
 from .run import run_study
 
-__all__ = ["TASKS", "Task", "TaskResult", "fly_tasks", "targets_met", "REACHED"]
+__all__ = ["TASKS", "Task", "TaskResult", "fly_tasks", "targets_met", "REACHED",
+           "task_scenario"]
 
 
 @dataclass(frozen=True)
@@ -114,6 +115,18 @@ name = "hold"
 """
 
 
+_SCENARIOS = {"steps": _STEPS, "pstep": _PSTEP, "hover": _HOVER}
+
+
+def task_scenario(name: str) -> Scenario:
+    """One of the tasks' own scenarios, by name.
+
+    ``"steps"``: 10° roll and 1 m altitude steps at 2 m; ``"pstep"``: 1 m north and
+    1 m up, with the position loop; ``"hover"``: hold 2 m.
+    """
+    return Scenario.from_dict(tomllib.loads(_SCENARIOS[name]), name)
+
+
 @dataclass(frozen=True)
 class TaskResult:
     """One kind on one task: its figure (NaN when the run stopped) and the run's status."""
@@ -164,16 +177,12 @@ def fly_tasks(vehicle: Vehicle, preset: Preset, kinds: Sequence[str],
     cond = load_conditions(conditions)
     faulty = dataclasses.replace(cond, name=f"{cond.name}+rotor-loss", faults=(
         *cond.faults, LossOfEffectiveness(rotor=1, time=2.0, remaining=0.7)))
-    with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
+    steps, pstep, hover = (task_scenario(n) for n in ("steps", "pstep", "hover"))
+    with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        d = Path(tmp)
-        for name, text in (("steps", _STEPS), ("pstep", _PSTEP), ("hover", _HOVER)):
-            (d / f"{name}.toml").write_text(text)
-        st = run_study([d / "steps.toml", d / "pstep.toml", d / "hover.toml", "trajectory",
-                        "disturbance-roll-pitch"], [preset], tuple(kinds), conditions=[cond],
-                       vehicle=vehicle)
-        sf = run_study([d / "hover.toml"], [preset], tuple(kinds), conditions=[faulty],
-                       vehicle=vehicle)
+        st = run_study([steps, pstep, hover, "trajectory", "disturbance-roll-pitch"], [preset],
+                       tuple(kinds), conditions=[cond], vehicle=vehicle)
+        sf = run_study([hover], [preset], tuple(kinds), conditions=[faulty], vehicle=vehicle)
     lab, labf = next(iter(st.presets)), next(iter(sf.presets))
     out: dict[str, dict[str, TaskResult]] = {}
     for k in kinds:
