@@ -28,6 +28,11 @@ extra_css:
 nav:
   - Home: index.md
   - Results: results.md
+  - Tutorials:
+      - Tutorials: tutorials/index.md
+      - A first comparison on your own vehicle: tutorials/first-comparison.md
+      - A campaign and its report: tutorials/campaign-report.md
+      - Exporting C: tutorials/exporting-c.md
   - Guide:
       - The command line: guide/cli.md
       - Scenarios and paths: guide/scenarios.md

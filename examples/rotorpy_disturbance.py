@@ -1,7 +1,9 @@
 """Fly the paper's disturbance case (section 6.2) in RotorPy with the project's IADRC.
 
-The ``disturbance`` scenario: attitude held at 10 deg on roll, pitch and yaw at
-1 m altitude, 0.5 N m torque steps on roll (10 s), pitch (25 s) and yaw (35 s).
+By default the ``disturbance-roll-pitch`` scenario, the part of the paper's case the
+rotors can hold: attitude held at 10 deg on roll, pitch and yaw at 1 m altitude,
+0.5 N m torque steps on roll (10 s) and pitch (25 s). ``--scenario disturbance``
+is the paper's whole case, with a third step on yaw (35 s).
 RotorPy flies the paper's vehicle (``to_rotorpy_params("paper")``, rotor limits
 included) with :class:`iadrc.interop.rotorpy.IADRCController` at T = 10 ms; the
 torques enter as the wind of eq. (2) through
@@ -9,9 +11,10 @@ torques enter as the wind of eq. (2) through
 :func:`iadrc.sim.simulate` in the project's ideal world (no rotor limits). The
 two agree (to about 1e-10) until the yaw torque at 35 s: holding it at hover
 thrust needs a negative rotor speed squared (docs/readings.md#realistic-world),
-which the ideal world applies and RotorPy's rotors clip, so yaw is lost there.
-``--motors rotorpy`` uses RotorPy's own first-order motors (the vehicle's 20 ms)
-instead of ideal ones; ``--scenario disturbance-roll-pitch`` drops the yaw torque.
+which the ideal world applies and RotorPy's rotors clip, so yaw is lost there
+(the largest attitude error printed is then in the thousands of degrees: the
+vehicle tumbles). ``--motors rotorpy`` uses RotorPy's own first-order motors
+(the vehicle's 20 ms) instead of ideal ones.
 
 Run::
 
@@ -45,7 +48,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("results/rotorpy"), help="output directory")
     ap.add_argument("--preset", default="tuned", help="controller preset (default tuned)")
-    ap.add_argument("--scenario", default="disturbance", help="scenario (default disturbance)")
+    ap.add_argument("--scenario", default="disturbance-roll-pitch",
+                    help="scenario (default disturbance-roll-pitch: the rotors hold it; "
+                    "disturbance adds the yaw torque they cannot)")
     ap.add_argument("--duration", type=float, default=None, help="s (default the scenario's)")
     ap.add_argument("--motors", choices=("ideal", "rotorpy"), default="ideal",
                     help="ideal motors, or RotorPy's first-order motor lag")

@@ -14,6 +14,7 @@ from typing import Final
 
 __all__ = [
     "RESULT_FORMATS",
+    "STUDY_FORMATS",
     "DEFAULT_SCENARIOS",
     "CLAIMS_TABLE_START",
     "CLAIMS_TABLE_END",
@@ -228,8 +229,11 @@ STATUS_NAMES: Final = tuple(s.name.lower() for s in Status)
 
 
 # --- output formats ------------------------------------------------------------------
-#: ``--format`` of ``simulate`` and ``reproduce``: the series as CSV, or one MATLAB file.
+#: ``--format`` of ``simulate``: the series as CSV, or one MATLAB file (beside result.npz).
 RESULT_FORMATS: Final = ("csv", "mat")
+#: ``--format`` of ``reproduce``: the series as Parquet (the default: a sixth of the CSV's
+#: size) or CSV files, or one MATLAB file.
+STUDY_FORMATS: Final = ("parquet", "csv", "mat")
 #: ``--format`` of ``campaign``: the run table as Parquet or CSV, or ``runs.mat`` beside
 #: ``runs.parquet`` (which resume and replay read).
 CAMPAIGN_FORMATS: Final = ("parquet", "csv", "mat")

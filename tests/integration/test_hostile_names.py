@@ -88,7 +88,7 @@ def test_reproduce_figure_and_data_names_stay_inside_out(tmp_path):
     out = tmp_path / "a" / "b" / "results"
     before = _everything(tmp_path)
     rep = reproduce(out, presets=[str(pre_path)], scenarios=[str(sc)], kinds=("iadrc", "lpid"),
-                    conditions=["ideal"])
+                    conditions=["ideal"], fmt="csv")   # a file per job, named from the inputs
     assert rep.report == out / "report.html"
     written = _check_inside(tmp_path, out, before)
     figures = sorted(w for w in written if w.startswith("figures/"))

@@ -1,8 +1,11 @@
 """The study pipeline: every scenario with every controller, metric rows, claims, the report."""
 
+import base64
 import csv
 import json
 import math
+import re
+import zlib
 
 import numpy as np
 import pytest
@@ -210,23 +213,84 @@ def mini_report(tmp_path_factory):
     return rep, out
 
 
+def _page_charts(doc: str) -> list[dict]:
+    """The chart specifications the page's script draws."""
+    m = re.search(r"<script type='application/json' id='iadrc-charts'>(.*?)</script>", doc, re.S)
+    assert m is not None
+    return json.loads(m.group(1).replace("<\\/", "</"))
+
+
+def _series(spec: dict, label: str) -> np.ndarray:
+    """One series of a chart, decoded here (zlib, cumulative sum mod 2**16): (3, m) lo/mid/hi."""
+    u = np.frombuffer(zlib.decompress(base64.b64decode(spec["v"])), dtype="<u2").astype(np.int64)
+    pos = 0
+    for s in spec["s"]:
+        rows = []
+        for _ in range(3):
+            rows.append(s["o"] + s["q"] * (np.cumsum(u[pos:pos + s["m"]]) % 65536))
+            pos += s["m"]
+        if s["l"] == label:
+            return np.array(rows)
+    raise AssertionError(f"no series {label!r} in {[s['l'] for s in spec['s']]}")
+
+
 def test_report_names_every_scenario_and_controller(mini_report):
     rep, out = mini_report
     doc = (out / "report.html").read_text()
     for name in ("mini_steps", "mini_helix", PRESET, "IADRC", "LPID", "NLPID"):
         assert name in doc
-    # 3 cases x (outputs + observer), and the helix's 3-D path (position loop)
-    assert doc.count("data:image/png;base64,") == 7
+    # only the helix's 3-D path is embedded as a figure; the rest are charts
+    assert doc.count("<p><img alt=") - doc.count("<noscript><p><img alt=") == 1
+    assert doc.count("alt='static figure'") == 6
     assert "Claims of the paper" in doc
     assert "not checked" in doc
     assert sorted(p.name for p in (out / "figures").iterdir()) == sorted(
         [f"{PRESET}__{s}__{c}{x}.png" for s, c in (("mini_steps", "one"), ("mini_steps", "two"),
                                                     ("mini_helix", "helix"))
          for x in ("", "_observer")] + [f"{PRESET}__mini_helix__helix_path.png"])
+    # every case and observer PNG is the static fallback of its charts (noscript) and linked
+    for p in (out / "figures").iterdir():
+        if not p.name.endswith("_path.png"):
+            assert f"<noscript><p><img alt='static figure' src='figures/{p.name}'>" in doc
     assert not list(out.rglob("*.part"))
 
 
+def test_report_charts_show_the_runs(mini_report):
+    rep, out = mini_report
+    doc = (out / "report.html").read_text()
+    specs = _page_charts(doc)
+    assert "new Dygraph(" in doc
+    assert "DecompressionStream('deflate')" in doc
+    assert doc.count("class='dg' data-chart=") == len(specs)
+    titles = [s["title"] for s in specs]
+    # case "one" steps roll: its roll output and effort, the four observer units
+    assert "phi: output and reference" in titles
+    assert "phi: control effort" in titles
+    assert "z: total disturbance, true and LESO estimate z3" in titles
+    # the roll chart of case "one" holds the run's roll angle: bin means of the IADRC's
+    # roll in degrees, recomputed here by a loop, within the quantisation step
+    spec = next(s for s in specs if s["title"] == "phi: output and reference")
+    res = rep.study.result(PRESET, "mini_steps", "iadrc")
+    n = int(res.n_valid[0])
+    t, phi = res.t[:n], np.degrees(res.states[0, :n, 6])
+    lo, mid, hi = _series(spec, "IADRC")
+    step = next(s for s in spec["s"] if s["l"] == "IADRC")["q"]
+    for b in (0, spec["n"] // 3, spec["n"] - 1):
+        inside = phi[np.minimum((t / spec["dx"]).astype(int), spec["n"] - 1) == b]
+        assert inside.size >= 1
+        assert mid[b] == pytest.approx(inside.mean(), abs=step)
+        assert lo[b] == pytest.approx(inside.min(), abs=step)
+        assert hi[b] == pytest.approx(inside.max(), abs=step)
+    assert max(hi) == pytest.approx(phi.max(), abs=step)
+    # the case's controllers can be shown one at a time
+    for k in KINDS:
+        assert f"data-kind='{k}'" in doc
+
+
 def test_report_files_hold_every_row_and_sample(mini_report):
+    import pyarrow.compute as pc
+    import pyarrow.parquet as pq
+
     rep, out = mini_report
     meta = json.loads((out / "metrics.json").read_text())
     assert meta["provenance"]["iadrc_version"]
@@ -238,15 +302,23 @@ def test_report_files_hold_every_row_and_sample(mini_report):
         table = list(csv.DictReader(fh))
     assert len(table) == len(meta["rows"])
     assert {"preset", "scenario", "case", "controller", "channel", "itae"} <= set(table[0])
+    assert sorted(p.name for p in (out / "data").iterdir()) == ["series.parquet"]
+    data = pq.read_table(out / "data" / "series.parquet")
+    head = json.loads(data.schema.metadata[b"iadrc"])
+    assert head["iadrc_version"] == meta["provenance"]["iadrc_version"]
     for kind in KINDS:
-        path = out / "data" / f"{PRESET}__mini_steps__{kind}.csv"
-        data = np.loadtxt(path, delimiter=",", skiprows=2)
         res = rep.study.result(PRESET, "mini_steps", kind)
-        assert data.shape[0] == int(res.n_valid.sum())
-        # phi column in degrees equals the simulated roll angle
+        assert head["status"][f"{PRESET}/ideal/mini_steps/{kind}"] == {
+            "one": res.status_name(0), "two": res.status_name(1)}
+        mine = data.filter(pc.and_(pc.equal(data["scenario"], "mini_steps"),
+                                   pc.equal(data["controller"], kind)))
+        assert mine.num_rows == int(res.n_valid.sum())
+        one = mine.filter(pc.equal(mine["case"], "one"))
         n0 = int(res.n_valid[0])
-        np.testing.assert_allclose(data[:n0, 5], np.degrees(res.states[0, :n0, 6]), rtol=1e-5,
-                                   atol=1e-6)
+        np.testing.assert_array_equal(one["t"].to_numpy(), res.t[:n0])
+        # phi in degrees equals the simulated roll angle to the stored 18 mantissa bits
+        np.testing.assert_allclose(one["phi"].to_numpy(), np.degrees(res.states[0, :n0, 6]),
+                                   rtol=2.0 ** -18, atol=1e-30)
 
 
 def test_interrupted_write_leaves_no_file(tmp_path, monkeypatch):
@@ -273,6 +345,10 @@ def test_cli_reproduce_and_bad_input(tmp_path, capsys):
     cap = capsys.readouterr()
     assert "[reproduce]" in cap.err
     assert "report:" in cap.out
+    lines = cap.out.splitlines()
+    assert len(lines) <= 15
+    assert lines[-1].startswith("report: ")
+    assert lines[0].startswith("cases won")
     assert "iadrc reproduce --preset" in json.loads(
         (out / "metrics.json").read_text())["provenance"]["command"]
     assert main(["reproduce", "--preset", "no_such_preset", "--out", str(out)]) == 2

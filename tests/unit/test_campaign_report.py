@@ -158,9 +158,14 @@ def test_files_written_and_in_the_manifest(campaigns, name):
     manifest = json.loads((root / MANIFEST).read_text())["files"]
     rel = {str(Path(f).relative_to(root)) for f in res.files}
     expected = {"summary.json", "report.html", "figures/success.png", "figures/ecdf.png"}
-    expected |= ({"figures/map-success.png", "figures/map-p90.png"} if name.startswith("grid")
-                 else {"figures/parameters.png"})
+    if name.startswith("grid"):
+        expected |= {"figures/map-success.png", "figures/map-p90.png"}
+    # the effect of each parameter drawn at random, with a grid too (grid2 draws the mass)
+    drawn = name in ("grid2", "nogrid")
+    if drawn:
+        expected.add("figures/parameters.png")
     assert expected <= rel
+    assert ("figures/parameters.png" in rel) == drawn
     assert {p for p in rel if p.startswith("figures/")} == {
         str(p.relative_to(root)) for p in (root / "figures").glob("*.png")}
     for f in rel:

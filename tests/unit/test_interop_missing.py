@@ -51,3 +51,26 @@ def test_core_and_stability_margins_without_pythoncontrol():
                          timeout=600)
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip().endswith("ok")
+
+
+def test_tune_without_pymoo_names_the_extra_and_the_rest_runs_without_it(tmp_path):
+    # pymoo is the 'tune' extra: `iadrc tune` names it (exit 2, one line, nothing
+    # written), and the main job's modules import without it
+    code = (
+        "import sys\n"
+        "sys.modules['pymoo'] = None\n"
+        "from iadrc.cli import main\n"
+        f"rc = main(['tune', '--controller', 'iadrc', '--out', {str(tmp_path / 'p.toml')!r}])\n"
+        "assert rc == 2, rc\n"
+        "import iadrc.report.reproduce, iadrc.campaign.run, iadrc.falsify, iadrc.api\n"
+        "assert not [m for m in sys.modules if m.startswith('pymoo') and sys.modules[m]]\n"
+        "print('ok')\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=600)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip().endswith("ok")
+    assert "iadrc tune needs the 'pymoo' package" in res.stderr
+    assert "pip install 'iadrc[tune]'" in res.stderr
+    assert "Traceback" not in res.stderr
+    assert not (tmp_path / "p.toml").exists()

@@ -245,7 +245,10 @@ def test_example_script_writes_its_figure(tmp_path, capsys):
     script = Path(__file__).resolve().parents[2] / "examples" / "rotorpy_disturbance.py"
     main = runpy.run_path(str(script))["main"]
     assert main(["--out", str(tmp_path), "--duration", "12"]) == 0
-    assert (tmp_path / "rotorpy_disturbance.png").stat().st_size > 10_000
+    assert (tmp_path / "rotorpy_disturbance-roll-pitch.png").stat().st_size > 10_000
     out = capsys.readouterr().out
     diff = float(out.split("before the yaw torque: ")[1].split()[0])
     assert diff < 1e-6
+    # the default case is one the rotors hold: flying, not tumbling, at the end
+    err = float(out.split("largest attitude error ")[1].split(", at the end ")[1].split()[0])
+    assert err < 5.0

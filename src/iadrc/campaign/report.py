@@ -10,9 +10,9 @@
 * ``figures/ecdf.png``: the empirical CDF of the peak roll/pitch error over all
   runs, a failed run counting as an infinite error (so each curve ends at its
   success rate, not at 1);
-* ``figures/parameters.png`` (a campaign without a grid that varies
-  parameters): the success rate against each varied parameter, in about
-  eight quantile bins;
+* ``figures/parameters.png`` (a campaign that draws parameters at random,
+  with or without a grid): the success rate against each drawn parameter,
+  in about eight quantile bins;
 * ``figures/map-success.png`` and ``figures/map-p90.png`` (a campaign with a
   grid): per controller and grid cell, the success rate and the 90th
   percentile of the peak roll/pitch error (:func:`iadrc.campaign.summary.map_arrays`):
@@ -347,7 +347,7 @@ def _rate_lines(ax: Any, x: np.ndarray, series: Sequence[Series], ok: np.ndarray
 
 def parameter_figure(plan: Plan, table: pa.Table, series: Sequence[Series],
                      ok: np.ndarray) -> Figure | None:
-    """Success rate against each varied parameter (a campaign without a grid).
+    """Success rate against each parameter drawn at random (with or without a grid).
 
     Parameters
     ----------
@@ -364,10 +364,11 @@ def parameter_figure(plan: Plan, table: pa.Table, series: Sequence[Series],
         in about :data:`N_BINS` quantile bins of the parameter (one bin per
         value for a parameter with few values), each bin's success rate (%)
         at its median value, a line per controller and its Wilson 95 % band.
-        None with a grid or without a varied parameter.
+        With a grid, each bin pools the runs of every cell (the grid's own
+        effect is in the maps). None without a parameter drawn at random.
     """
     names = [n for n, d in plan.spec.vary.items() if d.random]
-    if plan.spec.grid or not names:
+    if not names:
         return None
     fig, axes = _panels(len(names), 4.6, 3.2)
     for ax, name in zip(axes.flat, names, strict=False):
@@ -562,8 +563,8 @@ def campaign_figures(plan: Plan, table: pa.Table,
     Returns
     -------
     list of CampaignFigure
-        ``success.png``, ``ecdf.png``, then ``parameters.png`` (no grid,
-        varied parameters) or ``map-success.png`` and ``map-p90.png`` (a grid).
+        ``success.png``, ``ecdf.png``, ``parameters.png`` (parameters drawn at
+        random), and with a grid ``map-success.png`` and ``map-p90.png``.
     """
     series = controller_series(plan, table)
     ok = column(table, "status") == "ok"
@@ -592,10 +593,12 @@ def campaign_figures(plan: Plan, table: pa.Table,
     pf = parameter_figure(plan, table, series, ok)
     if pf is not None:
         out.append(CampaignFigure(
-            "parameters.png", "Success rate against each varied parameter",
-            f"The runs binned by each varied parameter into up to {N_BINS} quantile bins (one "
+            "parameters.png", "Success rate against each parameter drawn at random",
+            f"The runs binned by each drawn parameter into up to {N_BINS} quantile bins (one "
             "bin per value for a parameter with few values); each point is a bin's success "
-            "rate at the bin's median value, the band its Wilson 95 % interval.",
+            "rate at the bin's median value, the band its Wilson 95 % interval."
+            + (" Each bin pools the runs of every grid cell; the grid's effect is in the "
+               "maps." if plan.spec.grid else ""),
             figure_png(pf)))
     out += [CampaignFigure(name, title, caption, figure_png(fig))
             for name, title, caption, fig in _map_figures(plan, table, series, ok, maps,

@@ -4,9 +4,13 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import TYPE_CHECKING
 
-from ..vocab import CLAIMS_TABLE_END, CLAIMS_TABLE_START, DEFAULT_SCENARIOS, RESULT_FORMATS
+from ..vocab import CLAIMS_TABLE_END, CLAIMS_TABLE_START, DEFAULT_SCENARIOS, STUDY_FORMATS
 from ._common import add_budget_options, add_world_options, budget_limits, output_folder
+
+if TYPE_CHECKING:
+    from ..report.reproduce import Reproduction
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -18,9 +22,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         + ") with the IADRC, LPID and NLPID for each preset (default: paper, tuned and robust "
         "when those presets exist) under each conditions (default: ideal, the paper's world, "
         "and realistic, the paper's vehicle with motors, sensors, wind and ground), and "
-        "write DIR/report.html (self-contained), metrics.json, "
-        "metrics.csv, figures/*.png and data/*.csv (or, with --format mat, study.mat for "
-        "MATLAB). Every file is written to a temporary "
+        "write DIR/report.html (self-contained, the verdict first, interactive figures), "
+        "metrics.json, metrics.csv, figures/*.png and data/series.parquet (--format csv: "
+        "data/*.csv; --format mat: study.mat for MATLAB). Every file is written to a temporary "
         "name and renamed. Exit 0 when everything ran, even if some of the paper's claims "
         "did not hold (the report says which); 2 for bad input.",
     )
@@ -30,11 +34,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="scenario names or .toml paths (repeatable; default all study cases)")
     p.add_argument("--out", default="results", help="output folder "
                    "(default results/)")
-    p.add_argument("--no-data", action="store_true", help="skip the time series (data/*.csv, "
-                   "or the runs of study.mat)")
-    p.add_argument("--format", choices=RESULT_FORMATS, default="csv",
-                   help="format of the time series: csv (data/*.csv, the default) or mat "
-                   "(study.mat for MATLAB: every run as a struct, the metrics and the claims)")
+    p.add_argument("--no-data", action="store_true", help="skip the time series "
+                   "(data/series.parquet, or the runs of study.mat)")
+    p.add_argument("--format", choices=STUDY_FORMATS, default="parquet",
+                   help="format of the time series: parquet (data/series.parquet, the default), "
+                   "csv (data/*.csv) or mat (study.mat for MATLAB: every run as a struct, the "
+                   "metrics and the claims)")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--markdown", action="store_true",
                    help="also print the claims table in Markdown (one column per preset), "
@@ -62,7 +67,7 @@ def _command(args: argparse.Namespace) -> str:
         parts += ["--vehicle", args.vehicle]
     parts += ["--out", str(args.out)]
     parts += ["--no-data"] if args.no_data else []
-    parts += ["--format", args.format] if args.format != "csv" else []
+    parts += ["--format", args.format] if args.format != "parquet" else []
     parts += ["--no-figures"] if args.no_figures else []
     parts += ["--markdown"] if args.markdown else []
     return " ".join(parts)
@@ -72,7 +77,6 @@ def run(args: argparse.Namespace) -> int:
     """Run the study and print the claims (and with ``--markdown`` their table); 0 when it ran."""
     # the report stack (numba, matplotlib) is imported here, not for --help
     from ..report import reproduce
-    from ..report.grid import claim_grid, count_line
     from ..report.markdown import claims_markdown
 
     folder = output_folder(args.out, expect=("report.html", "metrics.json", "metrics.csv")
@@ -90,16 +94,8 @@ def run(args: argparse.Namespace) -> int:
             vehicle=args.vehicle,
             fmt=args.format,
         )
-    verdict = {True: "held", False: "did NOT hold", None: "not checked"}
-    for c in rep.claims:
-        print(f"[{c.preset}] {verdict[c.held]}: {c.claim} ({c.key})")
-        print(f"    measured: {c.measured}")
-    print("claims: " + count_line(claim_grid(rep.claims)))
-    bad = [f"{k[0]}/{k[1]}/{k[2]}: " + ", ".join(r.status_name(i) for i in range(r.n_runs))
-           for k, r in rep.study.results.items() if not r.ok.all()]
-    if bad:
-        print("runs that stopped (explicit status, see the report): " + "; ".join(bad))
-    print(f"report: {rep.report} ({rep.wall_s['total']:.1f} s)")
+    for line in summary_lines(rep):
+        print(line)
     if args.markdown:
         per_preset: dict[str, list] = {}
         for c in rep.claims:
@@ -109,3 +105,38 @@ def run(args: argparse.Namespace) -> int:
         print(claims_markdown(per_preset), end="")
         print(CLAIMS_TABLE_END)
     return 0
+
+
+#: Most lines the terminal summary prints (the report holds the rest).
+SUMMARY_LINES = 15
+
+
+def summary_lines(rep: Reproduction) -> list[str]:
+    """The terminal summary of a reproduction: at most :data:`SUMMARY_LINES` lines.
+
+    The winners per preset column (the report's verdict table, counted), the
+    claims held per column, how many runs stopped, and the report's path.
+    """
+    from ..report.figures import LABELS
+    from ..report.grid import claim_grid, count_line
+    from ..report.verdict import verdict_rows, wins
+
+    kinds = list(rep.study.kinds)
+    verdicts = verdict_rows(rep.rows, kinds)
+    cases: dict[str, int] = {}
+    for v in verdicts:
+        cases[v.preset] = cases.get(v.preset, 0) + 1
+    lines = ["cases won (least OPI among the runs that flew; the report's verdict table):"]
+    cols = list(wins(verdicts, kinds).items())
+    room = SUMMARY_LINES - 4
+    for col, w in cols[:room]:
+        lines.append(f"  {col}: " + ", ".join(f"{LABELS.get(k, k)} {w[k]}" for k in kinds)
+                     + f" of {cases[col]}")
+    if len(cols) > room:
+        lines[-1] = f"  ... and {len(cols) - room + 1} more columns (see the report)"
+    lines.append("claims: " + count_line(claim_grid(rep.claims)))
+    n_runs = sum(r.n_runs for r in rep.study.results.values())
+    n_stop = sum(int((~r.ok).sum()) for r in rep.study.results.values())
+    lines.append(f"runs that stopped: {n_stop} of {n_runs} (each with its status in the report)")
+    lines.append(f"report: {rep.report} ({rep.wall_s['total']:.1f} s)")
+    return lines

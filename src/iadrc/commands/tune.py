@@ -7,7 +7,7 @@ import sys
 from collections import Counter
 from pathlib import Path
 
-from ..errors import config_error
+from ..errors import config_error, missing_extra
 from ..outdir import check_output_file, hold_output_file
 from ..vocab import KINDS
 from ._common import add_budget_options, add_world_options, budget_limits
@@ -114,6 +114,10 @@ def _check_campaign_options(args: argparse.Namespace) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the tuner; 0 on success, 1 if no feasible candidate was found, 130 if interrupted."""
+    try:
+        import pymoo  # noqa: F401  (the 'tune' extra)
+    except ImportError:
+        raise missing_extra("iadrc tune", "pymoo", "tune") from None
     from ..tune import TuneConfig, default_checkpoint, tune
 
     _check_campaign_options(args)

@@ -16,6 +16,7 @@ from __future__ import annotations
 import io
 import math
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -29,13 +30,15 @@ from matplotlib.figure import Figure  # noqa: E402
 
 from ..io import atomic_write  # noqa: E402
 from ..presets import Preset  # noqa: E402
-from ..scenarios import Scenario  # noqa: E402
+from ..scenarios import Scenario, channel_unit  # noqa: E402
 from ..sim import SimResult  # noqa: E402
 from ..sim.signals import effort, output, reference, to_display, total_disturbance  # noqa: E402
 from ..vocab import UNIT_CHANNELS  # noqa: E402
 
-__all__ = ["COLORS", "STYLES", "LABELS", "case_figure", "observer_figure", "path_figure",
-           "figure_png", "save_png"]
+__all__ = ["COLORS", "STYLES", "LABELS", "EXCITED_MIN", "ENVELOPE_BINS", "EFFORT_SMOOTH_S",
+           "OUTPUT_LABEL", "EFFORT_LABEL", "Z3_LABEL", "Trace", "run_trace", "channel_traces",
+           "excited", "envelope", "case_figure", "observer_figure", "path_figure", "figure_png",
+           "save_png", "PNG_COLORS"]
 
 #: One colour per controller, the same in every figure.
 COLORS: dict[str, str] = {"iadrc": "#1f77b4", "lpid": "#d62728", "nlpid": "#2ca02c",
@@ -46,16 +49,17 @@ STYLES: dict[str, str] = {"iadrc": "-", "lpid": "-", "nlpid": "--", "se3": "-", 
 LABELS: dict[str, str] = {"iadrc": "IADRC", "lpid": "LPID", "nlpid": "NLPID", "se3": "SE3",
                           "cascade": "PX4 cascade"}
 
-_OUTPUT_LABEL = {
+#: y-axis labels of the outputs, the efforts and the observers' estimates per channel.
+OUTPUT_LABEL = {
     "x": "x (m)", "y": "y (m)", "z": "altitude z (m)",
     "phi": "roll φ (deg)", "theta": "pitch θ (deg)", "psi": "yaw ψ (deg)",
 }
-_EFFORT_LABEL = {
+EFFORT_LABEL = {
     "z": "f_t − m g (N)", "phi": "τ_x (N·m)", "theta": "τ_y (N·m)", "psi": "τ_z (N·m)",
     "x": "a_x command (m/s²)", "y": "a_y command (m/s²)",
 }
-_Z3_LABEL = {"z": "m/s²", "phi": "rad/s²", "theta": "rad/s²", "psi": "rad/s²"}
-_DPI = 80
+Z3_LABEL = {"z": "m/s²", "phi": "rad/s²", "theta": "rad/s²", "psi": "rad/s²"}
+_DPI = 72
 
 
 def _label(kind: str, res: SimResult, run: int) -> str:
@@ -63,10 +67,204 @@ def _label(kind: str, res: SimResult, run: int) -> str:
     return lab if res.status[run] == 0 else f"{lab} ({res.status_name(run)})"
 
 
-def _mark_stop(ax, res: SimResult, run: int, t: np.ndarray, y: np.ndarray, color: str) -> None:
-    if res.status[run] != 0 and y.size:
-        ax.plot(t[-1], y[-1], marker="x", color=color, ms=9, mew=2)
-        ax.axvline(t[-1], color=color, ls=":", lw=1)
+#: Smallest departure from the reference (display units: m, deg) that makes a channel
+#: of a case worth a panel: below it throughout, for every controller, the channel is
+#: left out (a channel the case does not excite draws flat lines).
+EXCITED_MIN: dict[str, float] = {"x": 0.01, "y": 0.01, "z": 0.01,
+                                 "phi": 0.1, "theta": 0.1, "psi": 0.1}
+#: Bins of the effort envelope (:func:`envelope`) across a run.
+ENVELOPE_BINS = 400
+#: Moving average of the effort's filtered line, s: readable under sensor noise (the
+#: band shows the raw values' extent), short against the loops' responses.
+EFFORT_SMOOTH_S = 0.3
+
+
+@dataclass(frozen=True)
+class Trace:
+    """One line of a panel: a controller's signal over its valid samples, or the reference.
+
+    Attributes
+    ----------
+    kind : str
+        Controller kind, or ``"reference"``.
+    label : str
+        Legend label (with the stop status of a run that stopped).
+    t : ndarray, shape (n,)
+        Times, s.
+    y : ndarray, shape (n,)
+        Values in display units (m, deg, N, N m).
+    stopped : str or None
+        The status of a run that stopped (``"tilt_limit at 3.50 s"``), else None.
+    reference : bool
+        A controller's own derived reference (the position loop's attitude
+        commands), drawn dashed.
+    """
+
+    kind: str
+    label: str
+    t: np.ndarray
+    y: np.ndarray
+    stopped: str | None = None
+    reference: bool = False
+
+
+def run_trace(kind: str, res: SimResult, run: int, t: np.ndarray, y: np.ndarray,
+              reference: bool = False) -> Trace:
+    """The :class:`Trace` of run ``run`` of ``res`` (labelled, its stop noted)."""
+    stopped = None if res.status[run] == 0 else res.status_name(run)
+    return Trace(kind, _label(kind, res, run), np.asarray(t, dtype=float),
+                 np.asarray(y, dtype=float), stopped, reference)
+
+
+def channel_traces(scenario: Scenario, case_index: int, results: Mapping[str, SimResult],
+                   ch: str) -> tuple[list[Trace], list[Trace]]:
+    """What a panel pair of one channel draws: output traces and effort traces.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    case_index : int
+        The case; it is the run index in every result.
+    results : mapping of kind to SimResult
+    ch : str
+        A scored channel.
+
+    Returns
+    -------
+    outputs : list of Trace
+        The reference (``kind="reference"``; with the position loop's derived
+        roll and pitch, each controller's own reference instead, ``reference=True``)
+        and each controller's output (m, deg).
+    efforts : list of Trace
+        Each controller's effort (:func:`iadrc.sim.signals.effort`: N, N m; the
+        x-y loop's acceleration command in m/s^2).
+    """
+    outs: list[Trace] = []
+    efforts: list[Trace] = []
+    run = case_index
+    derived = scenario.position_loop and ch in ("phi", "theta")
+    if not derived:
+        t_full = scenario.time_grid()
+        full = np.asarray(to_display(ch, scenario.cases[run].reference(ch, t_full)), dtype=float)
+        outs.append(Trace("reference", "reference", t_full, full))
+    hover = scenario.plant.hover_thrust
+    for kind, res in results.items():
+        sl = res.valid(run)
+        t = res.t[sl]
+        if derived:
+            outs.append(run_trace(kind, res, run, t, to_display(ch, reference(res, ch)[run, sl]),
+                                  reference=True))
+        outs.append(run_trace(kind, res, run, t, to_display(ch, output(res, ch)[run, sl])))
+        if ch in ("x", "y"):
+            try:
+                u = res.signal("pos.ax" if ch == "x" else "pos.ay")[run, sl]
+            except KeyError:
+                continue
+        else:
+            u = effort(res, ch, hover)[run, sl]
+        efforts.append(run_trace(kind, res, run, t, u))
+    return outs, efforts
+
+
+def excited(traces: tuple[list[Trace], list[Trace]], ch: str) -> bool:
+    """Whether a channel's panel shows anything: a varying reference, a departure, a stop.
+
+    True when the reference varies, when any output leaves its reference (the
+    scenario's, or for a derived one, zero) by at least :data:`EXCITED_MIN`,
+    or when a run stopped (its crash must stay visible).
+    """
+    outs, _ = traces
+    ref = next((tr for tr in outs if tr.kind == "reference"), None)
+    for tr in outs:
+        if tr.stopped or tr.y.size == 0:
+            if tr.stopped:
+                return True
+            continue
+        if tr.kind == "reference":
+            v = tr.y[np.isfinite(tr.y)]
+            if v.size and float(v.max() - v.min()) > 0.0:
+                return True
+            continue
+        base = ref.y[: tr.y.size] if ref is not None else 0.0
+        dev = np.abs(tr.y - base)
+        dev = dev[np.isfinite(dev)]
+        if dev.size and float(dev.max()) >= EXCITED_MIN[ch]:
+            return True
+    return False
+
+
+def envelope(t: np.ndarray, y: np.ndarray, t_end: float, n_bins: int, smooth_s: float = 0.0
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A signal in ``n_bins`` equal time bins over ``[0, t_end]``: band and filtered line.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Increasing times, s.
+    y : ndarray, shape (n,)
+        Values (non-finite ones are left out).
+    t_end : float
+        End of the last bin, s.
+    n_bins : int
+        Number of bins.
+    smooth_s : float
+        Length of the filtered line's moving average, s (at least one bin).
+
+    Returns
+    -------
+    bins : ndarray of int, shape (m,)
+        The index of each bin that holds a sample (m <= n_bins).
+    lo, mid, hi : ndarray, shape (m,)
+        Per bin the smallest value, the filtered line (the mean of the
+        samples in the bins within ``int(smooth_s / width / 2)`` bins either
+        side, ``width = t_end / n_bins``: a moving average; the bin's own mean
+        when that is 0) and the largest value.
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    keep = np.isfinite(y) & np.isfinite(t)
+    t, y = t[keep], y[keep]
+    if t.size == 0:
+        z = np.zeros(0)
+        return np.zeros(0, dtype=np.int64), z, z, z
+    width = t_end / n_bins if t_end > 0 else 1.0
+    b = np.minimum((t / width).astype(np.int64), n_bins - 1)
+    starts = np.flatnonzero(np.r_[True, b[1:] != b[:-1]])
+    counts = np.diff(np.r_[starts, b.size])
+    lo = np.minimum.reduceat(y, starts)
+    hi = np.maximum.reduceat(y, starts)
+    sums = np.add.reduceat(y, starts)
+    half = int(smooth_s / width / 2) if smooth_s > 0 else 0
+    if half:   # the sums and counts of the bins within `half` bins either side
+        kernel = np.ones(2 * half + 1)
+        every = np.zeros(n_bins)
+        every[b[starts]] = sums
+        sums = np.convolve(every, kernel, mode="same")[b[starts]]
+        every[:] = 0.0
+        every[b[starts]] = counts
+        counts = np.convolve(every, kernel, mode="same")[b[starts]]
+    return b[starts], lo, sums / counts, hi
+
+
+def _envelope_line(ax: Any, tr: Trace, t_end: float, color: str) -> None:
+    """The effort of one controller: the raw signal's band per bin and its bin mean.
+
+    With fewer than two samples per bin the signal itself is drawn.
+    """
+    ls = STYLES.get(tr.kind, "-")
+    if tr.t.size < 2 * ENVELOPE_BINS:
+        ax.plot(tr.t, tr.y, color=color, lw=0.9, ls=ls)
+        return
+    bins, lo, mid, hi = envelope(tr.t, tr.y, t_end, ENVELOPE_BINS, EFFORT_SMOOTH_S)
+    x = (bins + 0.5) * (t_end / ENVELOPE_BINS)
+    ax.fill_between(x, lo, hi, color=color, alpha=0.22, lw=0)
+    ax.plot(x, mid, color=color, lw=1.0, ls=ls)
+
+
+def _mark_stop(ax: Any, tr: Trace, color: str) -> None:
+    if tr.stopped and tr.y.size:
+        ax.plot(tr.t[-1], tr.y[-1], marker="x", color=color, ms=9, mew=2)
+        ax.axvline(tr.t[-1], color=color, ls=":", lw=1)
 
 
 def _finite(series: list[np.ndarray]) -> np.ndarray:
@@ -122,67 +320,62 @@ def case_figure(
     Returns
     -------
     matplotlib.figure.Figure
-        One row per scored channel: left the reference (black, dashed) and the
-        outputs (m, deg), right the effort (N, N m; m/s^2 for the x-y loop's
-        acceleration commands). The y-range of the outputs follows the
+        One row per scored channel the case excites (:func:`excited`; the
+        others are named under the figure): left the reference (black, dashed)
+        and the outputs (m, deg), right the effort (N, N m; m/s^2 for the x-y
+        loop's acceleration commands) as its band per time bin and the bin mean
+        (:func:`envelope`: readable under sensor noise). The y-range of the outputs follows the
         reference and the runs that finished, so a diverging run may leave the
         axes (its stop is marked).
     """
-    chans = scenario.channels
+    traces = {ch: channel_traces(scenario, case_index, results, ch)
+              for ch in scenario.channels}
+    chans = [ch for ch in scenario.channels if excited(traces[ch], ch)]
     rotors = rotor_limits is not None and any(r.rotor_speeds is not None
                                               for r in results.values())
-    n_rows = len(chans) + (1 if rotors else 0)
+    n_rows = max(len(chans), 1) + (1 if rotors else 0)
     fig, axes = plt.subplots(n_rows, 2, figsize=(11.0, 1.9 * n_rows + 0.8),
                              sharex=True, squeeze=False)
-    hover = scenario.plant.hover_thrust
-    run = case_index
-    case = scenario.cases[case_index]
     for row, ch in enumerate(chans):
         ax_y, ax_u = axes[row]
         fit_y: list[np.ndarray] = []
         fit_u: list[np.ndarray] = []
         stop_y: list[np.ndarray] = []
         stop_u: list[np.ndarray] = []
-        derived = scenario.position_loop and ch in ("phi", "theta")
-        if not derived:
-            t_full = scenario.time_grid()
-            full = np.asarray(to_display(ch, case.reference(ch, t_full)))
-            ax_y.plot(t_full, full, color="k", ls="--", lw=1.0, label="reference")
-            fit_y.append(full)
-        for kind, res in results.items():
-            sl = res.valid(run)
-            t = res.t[sl]
-            col = COLORS.get(kind, "k")
-            y = to_display(ch, output(res, ch)[run, sl])
-            if derived:  # each controller's position loop derives its own reference
-                r = to_display(ch, reference(res, ch)[run, sl])
-                ax_y.plot(t, r, color=col, ls="--", lw=0.8, alpha=0.7)
-            ls = STYLES.get(kind, "-")
-            ax_y.plot(t, y, color=col, lw=1.1, ls=ls, label=_label(kind, res, run))
-            _mark_stop(ax_y, res, run, t, y, col)
-            if ch in ("x", "y"):
-                try:
-                    u = res.signal("pos.ax" if ch == "x" else "pos.ay")[run, sl]
-                except KeyError:
-                    u = np.zeros(0)
+        outs, efforts = traces[ch]
+        for tr in outs:
+            if tr.kind == "reference":
+                ax_y.plot(tr.t, tr.y, color="k", ls="--", lw=1.0, label="reference")
+                fit_y.append(tr.y)
+                continue
+            col = COLORS.get(tr.kind, "k")
+            if tr.reference:    # each controller's position loop derives its own reference
+                ax_y.plot(tr.t, tr.y, color=col, ls="--", lw=0.8, alpha=0.7)
             else:
-                u = effort(res, ch, hover)[run, sl]
-            if u.size:
-                ax_u.plot(t, u, color=col, lw=0.9, ls=ls)
-                _mark_stop(ax_u, res, run, t, u, col)
-            ok = res.status[run] == 0
-            (fit_y if ok else stop_y).append(np.asarray(y))
-            if derived:
-                (fit_y if ok else stop_y).append(np.asarray(r))
-            (fit_u if ok else stop_u).append(np.asarray(u))
+                ax_y.plot(tr.t, tr.y, color=col, lw=1.1, ls=STYLES.get(tr.kind, "-"),
+                          label=tr.label)
+                _mark_stop(ax_y, tr, col)
+            (stop_y if tr.stopped else fit_y).append(tr.y)
+        for tr in efforts:
+            col = COLORS.get(tr.kind, "k")
+            _envelope_line(ax_u, tr, scenario.duration, col)
+            _mark_stop(ax_u, tr, col)
+            (stop_u if tr.stopped else fit_u).append(tr.y)
         _limits(ax_y, fit_y, stop_y)
         _limits(ax_u, fit_u, stop_u)
-        ax_y.set_ylabel(_OUTPUT_LABEL[ch])
-        ax_u.set_ylabel(_EFFORT_LABEL[ch])
+        ax_y.set_ylabel(OUTPUT_LABEL[ch])
+        ax_u.set_ylabel(EFFORT_LABEL[ch])
         for ax in (ax_y, ax_u):
             ax.grid(True, alpha=0.3)
+    if not chans:
+        axes[0, 0].text(0.5, 0.5, "no channel excited", ha="center", transform=axes[0, 0].transAxes)
+    left_out = [ch for ch in scenario.channels if ch not in chans]
+    if left_out:
+        fig.text(0.01, 0.005, "not shown (not excited: within "
+                 + ", ".join(f"{EXCITED_MIN[c]:g} {channel_unit(c)}" for c in left_out)
+                 + " of the reference throughout): " + ", ".join(left_out), fontsize=7)
     if rotors and rotor_limits is not None:
-        _rotor_row(axes[-1], results, run, rotor_limits)
+        _rotor_row(axes[-1], results, case_index, rotor_limits)
     for ax in axes[-1]:
         ax.set_xlabel("time (s)")
         ax.set_xlim(0.0, scenario.duration)
@@ -193,8 +386,9 @@ def case_figure(
                  y=1.0 - 0.08 / height, va="top")
     handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.55 / height))
-    fig.legend(handles, labels, loc="upper center", ncol=len(labels), fontsize=8,
-               bbox_to_anchor=(0.5, 1.0 - 0.28 / height), frameon=False)
+    if labels:      # none when the case excites no channel
+        fig.legend(handles, labels, loc="upper center", ncol=len(labels), fontsize=8,
+                   bbox_to_anchor=(0.5, 1.0 - 0.28 / height), frameon=False)
     return fig
 
 
@@ -263,8 +457,8 @@ def observer_figure(
         tt = t[:-1]
         ax.plot(tt, true, color="k", lw=1.4, label="true f = y'' − b0 (U − U_ff)")
         ax.plot(tt, est, color=COLORS["iadrc"], lw=0.9, ls="--", label="LESO estimate z3")
-        _mark_stop(ax, res, run, tt, est, COLORS["iadrc"])
-        ax.set_ylabel(f"{ch} ({_Z3_LABEL[ch]})")
+        _mark_stop(ax, run_trace("iadrc", res, run, tt, est), COLORS["iadrc"])
+        ax.set_ylabel(f"{ch} ({Z3_LABEL[ch]})")
         ax.grid(True, alpha=0.3)
         _limits(ax, [true, est])
     axes[0].legend(loc="best", fontsize=7)
@@ -335,7 +529,7 @@ def path_figure(
         ax_err.plot(t, err, color=col, ls=ls, lw=1.1)
         if res.status[run] != 0 and t.size:
             ax_top.plot(p["y"][-1], p["x"][-1], marker="x", color=col, ms=9, mew=2)
-        _mark_stop(ax_err, res, run, t, err, col)
+        _mark_stop(ax_err, run_trace(kind, res, run, t, err), col)
     _equal_3d(ax3, drawn)
     ax3.set_xlabel("east y (m)")
     ax3.set_ylabel("north x (m)")
@@ -372,14 +566,27 @@ def _equal_3d(ax: Any, paths: Sequence[Mapping[str, np.ndarray]]) -> None:
     ax.set_box_aspect((1.0, 1.0, 1.0))
 
 
+#: Colours of a figure's PNG palette: a line figure of a few colours loses nothing
+#: visible and its file shrinks three- to four-fold against full colour.
+PNG_COLORS = 64
+
+
 def figure_png(fig: Figure) -> bytes:
-    """Render a figure to PNG bytes and close it."""
+    """Render a figure to PNG bytes (a :data:`PNG_COLORS`-colour palette) and close it."""
+    from PIL import Image  # matplotlib's own dependency
+
     buf = io.BytesIO()
     try:
         fig.savefig(buf, format="png", dpi=_DPI)
     finally:
         plt.close(fig)
-    return buf.getvalue()
+    buf.seek(0)
+    small = io.BytesIO()
+    with Image.open(buf) as im:
+        im.convert("RGB").quantize(colors=PNG_COLORS, method=Image.Quantize.MEDIANCUT,
+                                   dither=Image.Dither.NONE).save(small, format="png",
+                                                                  optimize=True)
+    return small.getvalue()
 
 
 def save_png(png: bytes, path: str | Path) -> Path:

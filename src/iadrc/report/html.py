@@ -1,4 +1,10 @@
-"""The self-contained HTML report: claims, readings, figures (base64 PNG) and metric tables."""
+"""The self-contained HTML report: the verdict, claims, readings, figures and metric tables.
+
+The figures are interactive (:mod:`iadrc.report.interactive`: dygraphs charts
+whose data sit in the page); the PNG files in ``figures/`` are their static
+fallback, shown by a browser without JavaScript. The 3-D path figures are
+embedded as PNG.
+"""
 
 from __future__ import annotations
 
@@ -9,10 +15,11 @@ from pathlib import Path
 from typing import Any
 
 from ..io import atomic_write
-from ..scenarios import Scenario
+from ..scenarios import Scenario, channel_unit
 from ..study import Claim
-from .figures import LABELS
+from .figures import EXCITED_MIN, LABELS
 from .grid import GRID_CSS, claim_grid, details_html, grid_html
+from .interactive import Chart, charts_script, dygraphs_assets, encode_page
 from .verdict import verdict_html, verdict_rows
 
 __all__ = ["render_report", "write_report", "scenario_readings"]
@@ -26,6 +33,13 @@ th{background:#f3f3f3} td.num{text-align:right;font-variant-numeric:tabular-nums
 .na{color:#777}.bad{color:#b00020} img{max-width:100%} pre{background:#f7f7f7;
 padding:0.6em;font-size:0.8em;white-space:pre-wrap} h2{border-bottom:2px solid #ddd}
 nav a{margin-right:1em}
+.kinds{position:sticky;top:0;background:#fff;padding:0.3em 0;border-bottom:1px solid #ddd;
+z-index:5;font-size:0.9em} .kinds label{margin-right:1em}
+details{margin:0.4em 0} summary{cursor:pointer;font-weight:600}
+.cg{display:grid;grid-template-columns:1fr 1fr;gap:4px 20px;margin:0.3em 0}
+.dg{height:190px} .lg{font-size:0.75em;min-height:1.2em;color:#333}
+.iadrc-stop{background:#fff !important;color:#b00020 !important;font-weight:bold}
+.note{font-size:0.8em;color:#555}
 """
 
 _METRIC_COLS = (
@@ -87,7 +101,10 @@ def render_report(
     kinds: Sequence[str],
     rows: Sequence[Mapping[str, Any]],
     claims: Sequence[Claim],
-    figures: Mapping[tuple[str, str, str, str], bytes],
+    figures: Mapping[tuple[str, str, str, str], str] | None = None,
+    embedded: Mapping[tuple[str, str, str, str], bytes] | None = None,
+    charts: Mapping[tuple[str, str, str, str], tuple[Sequence[Chart], Sequence[str]]]
+    | None = None,
     notes: Sequence[str] = (),
 ) -> str:
     """The report as one self-contained HTML document.
@@ -105,8 +122,17 @@ def render_report(
         Shown as the verdict grid (:func:`iadrc.report.grid.grid_html`: one
         column per ``preset`` label, in order), then the notes, then what was
         measured (:func:`iadrc.report.grid.details_html`).
-    figures : mapping
-        ``(preset, scenario, case, "case" | "path" | "observer")`` to PNG bytes.
+    figures : mapping, optional
+        ``(preset, scenario, case, "case" | "observer")`` to the PNG file's
+        path relative to the page: the static fallback of the charts (shown
+        without JavaScript, and linked).
+    embedded : mapping, optional
+        ``(preset, scenario, case, "path")`` to PNG bytes embedded in the page.
+    charts : mapping, optional
+        ``(preset, scenario, case, "case" | "observer")`` to the charts of
+        :func:`iadrc.report.interactive.case_charts` (charts, channels left
+        out) or ``observer_charts`` (charts, ``()``). Every series is binned
+        to :func:`iadrc.report.interactive.chart_bins` bins for the page's budget.
     notes : sequence of str
         Extra paragraphs (plain text) after the claims.
 
@@ -114,8 +140,12 @@ def render_report(
     -------
     str
     """
+    figures = figures or {}
+    embedded = embedded or {}
+    charts = charts or {}
+    _, dg_css = dygraphs_assets() if charts else ("", "")
     out = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{_e(title)}"
-           f"</title><style>{_CSS}{GRID_CSS}</style></head><body><h1>{_e(title)}</h1>"]
+           f"</title><style>{_CSS}{GRID_CSS}{dg_css}</style></head><body><h1>{_e(title)}</h1>"]
     nav = " ".join(f'<a href="#{_anchor(p)}">preset {_e(p)}</a>' for p in presets)
     out.append(f"<nav><a href='#verdict'>verdict</a> <a href='#claims'>claims</a> "
                f"<a href='#provenance'>provenance</a> <a href='#readings'>readings</a> "
@@ -139,27 +169,33 @@ def render_report(
 
     out.append("<h2 id='readings'>Scenarios and the readings adopted</h2>")
     for name, sc in scenarios.items():
-        out.append(f"<h3>{_e(name)}: {_e(sc.description)}</h3><p>Paper: {_e(sc.paper)}; "
+        out.append(f"<details><summary>{_e(name)}: {_e(sc.description)}</summary>"
+                   f"<p>Paper: {_e(sc.paper)}; "
                    f"{sc.duration:g} s, T = {sc.T:g} s, h = {sc.h:g} s; cases: "
                    + ", ".join(f"<code>{_e(c.name)}</code>" for c in sc.cases) + ".</p>")
         text = scenario_readings(sc)
         if text:
             out.append(f"<pre>{_e(text)}</pre>")
+        out.append("</details>")
 
+    encoded, n_bins = encode_page(charts)
+    specs: list[dict[str, Any]] = []
+    if charts:
+        boxes = " ".join(f"<label><input type='checkbox' class='kind' data-kind='{_e(k)}' "
+                         f"checked> {_e(LABELS.get(k, k))}</label>" for k in kinds)
+        out.append("<h2 id='figures'>Figures and tables per preset</h2>"
+                   "<p class='note'>Open a scenario to draw its figures. Hover a chart to read "
+                   "every line at that instant; drag across it to zoom, double-click to zoom "
+                   "out. Each line is the mean over bins of "
+                   f"at most {max(sc.duration for sc in scenarios.values()) / n_bins:.3g} s (or "
+                   "of one control period, when that is longer) with the band of the raw "
+                   "values in the bin (the effort under sensor noise "
+                   "reads as its band); a stopped run ends at a dashed line and an X "
+                   "(hover it for the status). The full time series are in data/.</p>"
+                   f"<div class='kinds'>Show: {boxes}</div>")
     for p in presets:
-        out.append(f"<h2 id='{_anchor(p)}'>Preset {_e(p)}</h2>")
-        for sname, sc in scenarios.items():
-            out.append(f"<h3 id='{_anchor(p, sname)}'>{_e(sname)} — {_e(sc.paper)}</h3>")
-            out.append(_status_table(p, sname, sc, kinds, rows))
-            for c in sc.cases:
-                out.append(f"<h4>{_e(sname)} / {_e(c.name)}: {_e(c.description)}</h4>")
-                for kind in ("case", "path", "observer"):
-                    png = figures.get((p, sname, c.name, kind))
-                    if png:
-                        out.append(_img(png, f"{p} {sname} {c.name} {kind}"))
-                mine = [r for r in rows
-                        if r["preset"] == p and r["scenario"] == sname and r["case"] == c.name]
-                out.append(_metric_table(mine))
+        out.append(_preset_html(p, scenarios, kinds, rows, figures, embedded, charts, encoded,
+                                specs))
     out.append(
         "<h2>Definitions</h2><p>ITAE = ∫ t |r − y| dt in m s² or rad s²; USQR = ∫ u² dt, "
         "UABS = ∫ |u| dt with u the applied wrench channel (thrust deviation f_t − m g in N for "
@@ -170,8 +206,66 @@ def render_report(
         "event; max coupling (m or deg): largest deviation of a channel not stepped after "
         "another channel's step. '–' means not applicable, never settled, or the run stopped "
         "(its status says when and why).</p>")
+    if specs:
+        out.append(charts_script(specs))
     out.append("</body></html>")
     return "\n".join(out)
+
+
+def _preset_html(
+    p: str, scenarios: Mapping[str, Scenario], kinds: Sequence[str],
+    rows: Sequence[Mapping[str, Any]], figures: Mapping[tuple[str, str, str, str], str],
+    embedded: Mapping[tuple[str, str, str, str], bytes],
+    charts: Mapping[tuple[str, str, str, str], tuple[Sequence[Chart], Sequence[str]]],
+    encoded: Mapping[tuple[str, str, str, str], list[dict[str, Any]]],
+    specs: list[dict[str, Any]],
+) -> str:
+    """One preset's section: per scenario its status table, then (collapsed) its cases."""
+    out: list[str] = []
+    out.append(f"<h2 id='{_anchor(p)}'>Preset {_e(p)}</h2>")
+    for sname, sc in scenarios.items():
+        out.append(f"<h3 id='{_anchor(p, sname)}'>{_e(sname)} — {_e(sc.paper)}</h3>")
+        out.append(_status_table(p, sname, sc, kinds, rows))
+        out.append(f"<details class='charts'><summary>{_e(sname)}: figures and metrics "
+                   f"of {sc.n_cases} case{'s' if sc.n_cases != 1 else ''}</summary>")
+        for c in sc.cases:
+            out.append(f"<h4>{_e(sname)} / {_e(c.name)}: {_e(c.description)}</h4>")
+            for kind in ("case", "path", "observer"):
+                key = (p, sname, c.name, kind)
+                if key in charts:
+                    out.append(_charts_html(encoded[key], charts[key][1], specs,
+                                            figures.get(key)))
+                elif key in figures:
+                    out.append(f"<p><img alt='{_e(' '.join(key))}' "
+                               f"src='{_e(figures[key])}'></p>")
+                png = embedded.get(key)
+                if png:
+                    out.append(_img(png, f"{p} {sname} {c.name} {kind}"))
+            mine = [r for r in rows
+                    if r["preset"] == p and r["scenario"] == sname and r["case"] == c.name]
+            out.append(_metric_table(mine))
+        out.append("</details>")
+    return "\n".join(out)
+
+
+def _charts_html(encoded: Sequence[dict[str, Any]], left_out: Sequence[str],
+                 specs: list[dict[str, Any]], fallback: str | None) -> str:
+    """A grid of chart placeholders (their specs appended to ``specs``) and the PNG fallback."""
+    cells = []
+    for spec in encoded:
+        cells.append(f"<div><div class='dg' data-chart='{len(specs)}'></div>"
+                     "<div class='lg'></div></div>")
+        specs.append(spec)
+    html_ = f"<div class='cg'>{''.join(cells)}</div>"
+    if left_out:
+        html_ += ("<p class='note'>Not shown (the case does not excite them: within "
+                  + ", ".join(f"{EXCITED_MIN[c]:g} {channel_unit(c)}" for c in left_out)
+                  + " of the reference throughout, for every controller): "
+                  + ", ".join(f"<code>{_e(c)}</code>" for c in left_out) + ".</p>")
+    if fallback:
+        html_ += (f"<noscript><p><img alt='static figure' src='{_e(fallback)}'></p></noscript>"
+                  f"<p class='note'>Static figure: <a href='{_e(fallback)}'>{_e(fallback)}</a></p>")
+    return html_
 
 
 def _status_table(

@@ -4,12 +4,15 @@ Outputs in ``out`` (each written to a temporary name and renamed, so an
 interrupted run never leaves a half-written file; ``report.html`` is written
 last)::
 
-    report.html       one self-contained file: claims, readings, figures, tables
+    report.html       one self-contained file: the verdict, claims, readings,
+                      interactive figures, tables (at most about 5 MB)
     metrics.json      provenance, metric rows (with per-step/per-event details), claims
     metrics.csv       one row per preset, scenario, case, controller, channel
-    figures/*.png     <preset>__<scenario>__<case>.png and ..._observer.png
-    data/*.csv        <preset>__<scenario>__<controller>.csv: every run's time series
-    study.mat         instead of data/*.csv with ``fmt="mat"``: every run as a struct
+    figures/*.png     <preset>__<scenario>__<case>.png and ..._observer.png (the
+                      report's static fallback), ..._path.png
+    data/series.parquet  every run's time series in one table (``fmt="csv"``:
+                      data/<preset>__<scenario>__<controller>.csv each)
+    study.mat         instead of data/* with ``fmt="mat"``: every run as a struct
                       (the struct array ``runs``), the metric rows and the claims as
                       tables, and the provenance (iadrc.matfile; MATLAB, see docs/guide/export.md)
 """
@@ -48,16 +51,17 @@ from ..study import (
     metric_rows,
     run_study,
 )
-from ..vocab import DEFAULT_SCENARIOS, RESULT_FORMATS
-from .data import write_json, write_metrics_csv, write_series_csv
+from ..vocab import DEFAULT_SCENARIOS, STUDY_FORMATS
+from .data import write_json, write_metrics_csv, write_series_csv, write_study_parquet
 from .figures import case_figure, figure_png, observer_figure, path_figure, save_png
 from .html import render_report, write_report
+from .interactive import Chart, case_charts, observer_charts
 
 __all__ = ["DEFAULT_SCENARIOS", "DEFAULT_CONDITIONS", "FORMATS", "Reproduction",
            "default_presets", "reproduce", "provenance"]
 
-#: Formats of the time series: ``data/*.csv``, or one ``study.mat``.
-FORMATS: tuple[str, ...] = RESULT_FORMATS
+#: Formats of the time series: ``data/*.parquet``, ``data/*.csv``, or one ``study.mat``.
+FORMATS: tuple[str, ...] = STUDY_FORMATS
 
 #: The worlds every preset is flown in: the paper's, and the realistic vehicle's.
 DEFAULT_CONDITIONS: tuple[str, ...] = ("ideal", "realistic")
@@ -160,21 +164,30 @@ def _title(sc: Scenario, case: str, preset: str) -> str:
     return f"preset {preset} — {sc.name} / {case}{ref}"
 
 
-def _series_csvs(folder: OutputFolder, study: Study, scs: Sequence[Scenario],
-                 kinds: Sequence[str], prov: dict[str, Any]) -> list[Path]:
-    """``data/<label>__<scenario>__<controller>.csv`` of every job (:func:`write_series_csv`)."""
-    files = []
+def _series_files(folder: OutputFolder, study: Study, scs: Sequence[Scenario],
+                  kinds: Sequence[str], prov: dict[str, Any], fmt: str) -> list[Path]:
+    """The time series of every job: ``data/series.parquet``, or CSV files.
+
+    With ``fmt="csv"``, ``data/<label>__<scenario>__<controller>.csv`` each
+    (:func:`write_series_csv`).
+    """
+    jobs = []
     for label in study.presets:
         for sc in scs:
             for k in kinds:
-                res = study.result(label, sc.name, k)
                 meta = {"preset": study.presets[label].name,
                         "conditions": study.conditions[label].name,
-                        "scenario": sc.name, "controller": k,
-                        "iadrc_version": __version__, "date_utc": prov["date_utc"],
-                        "T": sc.T, "h": sc.h, "duration": sc.duration}
-                name = f"{safe_name(label)}__{safe_name(sc.name)}__{safe_name(k)}.csv"
-                files.append(write_series_csv(folder.path("data", name), sc, res, meta))
+                        "scenario": sc.name, "controller": k}
+                jobs.append((label, meta, sc, study.result(label, sc.name, k)))
+    common = {"iadrc_version": __version__, "date_utc": prov["date_utc"]}
+    if fmt == "parquet":
+        return [write_study_parquet(folder.path("data", "series.parquet"),
+                                    [(m, sc, r) for _, m, sc, r in jobs], common)]
+    files = []
+    for label, meta, sc, res in jobs:
+        name = f"{safe_name(label)}__{safe_name(sc.name)}__{safe_name(meta['controller'])}.csv"
+        files.append(write_series_csv(folder.path("data", name), sc, res, {
+            **meta, **common, "T": sc.T, "h": sc.h, "duration": sc.duration}))
     return files
 
 
@@ -202,7 +215,7 @@ def reproduce(
     command: str | None = None,
     conditions: Sequence[str | Path | Conditions] | None = None,
     vehicle: str | Path | Vehicle = "paper",
-    fmt: str = "csv",
+    fmt: str = "parquet",
 ) -> Reproduction:
     """Run the study cases with every controller and preset, and write the report.
 
@@ -222,7 +235,7 @@ def reproduce(
     figures : bool
         Draw the figures (default True).
     data : bool
-        Write the time series ``data/*.csv`` (default True).
+        Write the time series (``data/series.parquet``; default True).
     progress : callable, optional
         Receives one line of text per phase and scenario.
     command : str, optional
@@ -232,8 +245,10 @@ def reproduce(
         :data:`DEFAULT_CONDITIONS`: the paper's ideal world and ``realistic``).
     vehicle : str, Path or Vehicle
         The vehicle outside the ideal world (default ``"paper"``).
-    fmt : {"csv", "mat"}
-        ``"csv"``: the time series as ``data/*.csv``; ``"mat"``: ``study.mat``
+    fmt : {"parquet", "csv", "mat"}
+        ``"parquet"`` (default): the time series as one table
+        ``data/series.parquet`` (:func:`iadrc.report.data.write_study_parquet`);
+        ``"csv"``: ``data/*.csv``; ``"mat"``: ``study.mat``
         instead, with the variables ``runs`` (struct array, one struct per
         column, scenario, controller and case, :func:`iadrc.matfile.study_runs`;
         left out when ``data`` is False), ``metrics`` (the rows of
@@ -279,7 +294,9 @@ def reproduce(
     prov["vehicle"] = veh.name
     files: list[Path] = []
 
-    figs: dict[tuple[str, str, str, str], bytes] = {}
+    figs: dict[tuple[str, str, str, str], str] = {}
+    embedded: dict[tuple[str, str, str, str], bytes] = {}
+    charts: dict[tuple[str, str, str, str], tuple[list[Chart], list[str]]] = {}
     if figures:
         t2 = time.perf_counter()
         for label, p in study.presets.items():
@@ -290,21 +307,24 @@ def reproduce(
                 for i, c in enumerate(sc.cases):
                     title = _title(sc, c.name, label)
                     stem = f"{safe_name(label)}__{safe_name(sc.name)}__{safe_name(c.name)}"
+                    key = (label, sc.name, c.name)
+                    charts[(*key, "case")] = case_charts(sc, i, results, limits)
                     png = figure_png(case_figure(sc, i, results, title, rotor_limits=limits))
-                    figs[(label, sc.name, c.name, "case")] = png
                     files.append(save_png(png, folder.path("figures", f"{stem}.png")))
+                    figs[(*key, "case")] = f"figures/{stem}.png"
                     path = path_figure(sc, i, results, title)
                     if path is not None:
                         png = figure_png(path)
-                        figs[(label, sc.name, c.name, "path")] = png
+                        embedded[(*key, "path")] = png
                         files.append(save_png(png, folder.path("figures", f"{stem}_path.png")))
                     if "iadrc" in results:
                         fig = observer_figure(sc, i, results["iadrc"], p, title)
                         if fig is not None:
-                            png = figure_png(fig)
-                            figs[(label, sc.name, c.name, "observer")] = png
-                            files.append(save_png(png, folder.path("figures",
-                                                                          f"{stem}_observer.png")))
+                            charts[(*key, "observer")] = (
+                                observer_charts(sc, i, results["iadrc"], p), [])
+                            files.append(save_png(figure_png(fig), folder.path(
+                                "figures", f"{stem}_observer.png")))
+                            figs[(*key, "observer")] = f"figures/{stem}_observer.png"
                 say(f"figures: {label}, {sc.name} ({sc.n_cases} cases) in "
                     f"{time.perf_counter() - t_s:.1f} s")
         wall["figures"] = time.perf_counter() - t2
@@ -315,8 +335,10 @@ def reproduce(
             files.append(_study_mat(folder.path("study.mat"), study, rows, claims, prov, data))
             say(f"data: study.mat in {time.perf_counter() - t3:.1f} s")
         else:
-            files += _series_csvs(folder, study, scs, kinds, prov)
-            say(f"data: {len(labels) * len(scs) * len(kinds)} time-series files in "
+            written = _series_files(folder, study, scs, kinds, prov, fmt)
+            files += written
+            say(f"data: {len(labels) * len(scs) * len(kinds)} jobs' time series in "
+                f"{len(written)} file{'s' if len(written) != 1 else ''} in "
                 f"{time.perf_counter() - t3:.1f} s")
         wall["data"] = time.perf_counter() - t3
 
@@ -339,6 +361,8 @@ def reproduce(
         rows=rows,
         claims=claims,
         figures=figs,
+        embedded=embedded,
+        charts=charts,
         notes=[
             "Each claim is turned into a check with a threshold chosen by the project "
             f"(iadrc.study.CLAIM_LIMITS = {dict(CLAIM_LIMITS)}). A stopped run fails the "
