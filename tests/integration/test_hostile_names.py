@@ -91,7 +91,8 @@ def test_reproduce_figure_and_data_names_stay_inside_out(tmp_path):
                     conditions=["ideal"], fmt="csv")   # a file per job, named from the inputs
     assert rep.report == out / "report.html"
     written = _check_inside(tmp_path, out, before)
-    figures = sorted(w for w in written if w.startswith("figures/"))
+    figures = sorted(w for w in written if w.startswith("figures/") and w != "figures/verdict.png")
+    assert "figures/verdict.png" in written
     data = sorted(w for w in written if w.startswith("data/"))
     assert len(figures) == 2 * len(HOSTILE_CASES), figures  # case + observer figures
     stem = f"{safe_name('/etc/../p')}__{safe_name('../../scen')}"

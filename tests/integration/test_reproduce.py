@@ -227,7 +227,7 @@ def _series(spec: dict, label: str) -> np.ndarray:
     for s in spec["s"]:
         rows = []
         for _ in range(3):
-            rows.append(s["o"] + s["q"] * (np.cumsum(u[pos:pos + s["m"]]) % 65536))
+            rows.append(s["o"] + s["q"] * (np.cumsum(u[pos:pos + s["m"]]) % 65536 - 32768))
             pos += s["m"]
         if s["l"] == label:
             return np.array(rows)
@@ -239,19 +239,24 @@ def test_report_names_every_scenario_and_controller(mini_report):
     doc = (out / "report.html").read_text()
     for name in ("mini_steps", "mini_helix", PRESET, "IADRC", "LPID", "NLPID"):
         assert name in doc
-    # only the helix's 3-D path is embedded as a figure; the rest are charts
-    assert doc.count("<p><img alt=") - doc.count("<noscript><p><img alt=") == 1
+    # embedded: the verdict's comparison figure and the helix's 3-D path; the rest are charts
+    assert doc.count('<p><img alt="') == 2
+    assert doc.index('alt="the OPI of every case per controller"') < doc.index("id='claims'")
     assert doc.count("alt='static figure'") == 6
     assert "Claims of the paper" in doc
     assert "not checked" in doc
     assert sorted(p.name for p in (out / "figures").iterdir()) == sorted(
         [f"{PRESET}__{s}__{c}{x}.png" for s, c in (("mini_steps", "one"), ("mini_steps", "two"),
                                                     ("mini_helix", "helix"))
-         for x in ("", "_observer")] + [f"{PRESET}__mini_helix__helix_path.png"])
-    # every case and observer PNG is the static fallback of its charts (noscript) and linked
+         for x in ("", "_observer")] + [f"{PRESET}__mini_helix__helix_path.png", "verdict.png"])
+    # every case and observer PNG is the static fallback of its charts, and linked
     for p in (out / "figures").iterdir():
-        if not p.name.endswith("_path.png"):
-            assert f"<noscript><p><img alt='static figure' src='figures/{p.name}'>" in doc
+        if not p.name.endswith("_path.png") and p.name != "verdict.png":
+            assert (f"<p class='fb'><img alt='static figure' loading='lazy' "
+                    f"src='figures/{p.name}'>") in doc
+    # the fallback is hidden only where the script can draw the charts
+    assert "html.js .fb{display:none}" in doc
+    assert "typeof DecompressionStream !== 'function'" in doc
     assert not list(out.rglob("*.part"))
 
 
@@ -308,8 +313,9 @@ def test_report_files_hold_every_row_and_sample(mini_report):
     assert head["iadrc_version"] == meta["provenance"]["iadrc_version"]
     for kind in KINDS:
         res = rep.study.result(PRESET, "mini_steps", kind)
-        assert head["status"][f"{PRESET}/ideal/mini_steps/{kind}"] == {
+        assert head["status"][PRESET]["ideal"]["mini_steps"][kind] == {
             "one": res.status_name(0), "two": res.status_name(1)}
+        assert head["scenarios"]["mini_steps"] == {"T": 0.01, "h": 0.001, "duration": 4.0}
         mine = data.filter(pc.and_(pc.equal(data["scenario"], "mini_steps"),
                                    pc.equal(data["controller"], kind)))
         assert mine.num_rows == int(res.n_valid.sum())
@@ -318,7 +324,7 @@ def test_report_files_hold_every_row_and_sample(mini_report):
         np.testing.assert_array_equal(one["t"].to_numpy(), res.t[:n0])
         # phi in degrees equals the simulated roll angle to the stored 18 mantissa bits
         np.testing.assert_allclose(one["phi"].to_numpy(), np.degrees(res.states[0, :n0, 6]),
-                                   rtol=2.0 ** -18, atol=1e-30)
+                                   rtol=2.0 ** -19 + 2.0 ** -24, atol=1e-30)
 
 
 def test_interrupted_write_leaves_no_file(tmp_path, monkeypatch):

@@ -39,7 +39,7 @@ def _reference_envelope(t, y, t_end, n_bins, half):
     return out
 
 
-@pytest.mark.parametrize(("smooth_s", "half"), [(0.0, 0), (0.35, 3)])
+@pytest.mark.parametrize(("smooth_s", "half"), [(0.0, 0), (0.35, 3), (30.0, 300)])
 def test_envelope_matches_a_loop_over_bins(smooth_s, half):
     rng = np.random.default_rng(4)
     t = np.sort(rng.uniform(0.0, 5.0, 900))
@@ -73,7 +73,7 @@ def _decode(spec):
     for s in spec["s"]:
         rows = []
         for _ in range(3):
-            rows.append(s["o"] + s["q"] * (np.cumsum(u[pos:pos + s["m"]]) % 65536))
+            rows.append(s["o"] + s["q"] * (np.cumsum(u[pos:pos + s["m"]]) % 65536 - 32768))
             pos += s["m"]
         out.append(np.array(rows))
     assert pos == u.size
@@ -98,8 +98,8 @@ def test_encoded_charts_decode_to_the_envelope_within_half_a_step():
         bins, lo, mid, hi = envelope(tr.t, tr.y, 10.0, 200)
         for row, want in zip(d, (lo, mid, hi), strict=True):
             np.testing.assert_allclose(row[bins], want, atol=s["q"] / 2 * (1 + 1e-9))
-        assert s["o"] == lo.min()
-        assert s["o"] + s["q"] * 65535 == pytest.approx(hi.max())
+        assert s["o"] == pytest.approx((lo.min() + hi.max()) / 2)   # the range's centre
+        assert s["q"] * 65534 == pytest.approx(hi.max() - lo.min())
 
 
 def test_chart_bins_fit_the_budget_within_the_bounds():
@@ -132,6 +132,9 @@ def test_round_float32_keeps_the_stated_precision():
     assert rel.max() > 2.0 ** -24          # it does round (the low bits are dropped)
     low = r.view(np.uint32) & np.uint32((1 << (23 - PARQUET_MANTISSA_BITS)) - 1)
     assert not low.any()
+    assert round_float32(np.array([3.5e38]))[0] == np.inf      # beyond float32: inf
+    # below the smallest normal the error is absolute: 2**4 subnormal steps at most
+    assert abs(float(round_float32(np.array([1e-40]))[0]) - 1e-40) <= 2.0 ** -145
     special = round_float32(np.array([np.inf, -np.inf, np.nan, 0.0, 1.0]))
     assert np.isposinf(special[0])
     assert np.isneginf(special[1])
@@ -158,3 +161,30 @@ def test_a_channel_is_excited_by_a_departure_a_varying_reference_or_a_stop():
     t = np.linspace(0.0, 5.0, 501)
     step = Trace("reference", "reference", t, np.where(t > 1.0, 1.0, 0.0))
     assert excited(([step], []), "z")
+
+
+def test_a_late_series_takes_its_first_values_before_it_starts_and_holds_gaps():
+    t = np.arange(0.0, 10.0, 0.01)
+    late = (t >= 2.0) & ((t < 5.0) | (t >= 6.0))          # starts at 2 s, a gap 5-6 s
+    tr = Trace("lpid", "LPID", t[late], np.sin(t[late]) + 3.0)
+    (spec,) = encode_charts([Chart("x", "m", (tr,), 10.0)], 100)
+    (rows,) = _decode(spec)
+    bins, lo, mid, hi = envelope(tr.t, tr.y, 10.0, 100)
+    q = spec["s"][0]["q"]
+    np.testing.assert_allclose(rows[:, :20], np.repeat(rows[:, 20:21], 20, axis=1), atol=0)
+    np.testing.assert_allclose(rows[1, 20], mid[0], atol=q)    # the first bin with a sample
+    np.testing.assert_allclose(rows[:, 50:60], np.repeat(rows[:, 49:50], 10, axis=1), atol=0)
+    np.testing.assert_allclose(rows[1, 60], mid[bins == 60][0], atol=q)
+
+
+def test_huge_finite_values_encode_without_overflow():
+    # a range of 3e308 (beyond the float maximum) between one sample a bin
+    t = np.linspace(0.0, 1.0, 101)
+    y = np.where(t < 0.5, -1.5e308, 1.5e308)
+    (spec,) = encode_charts([Chart("x", "m", (Trace("iadrc", "IADRC", t, y),), 1.0)], 200)
+    assert spec["n"] == 101
+    (rows,) = _decode(spec)
+    assert np.isfinite(spec["s"][0]["q"])
+    assert np.isfinite(rows).all()
+    assert rows[0, 0] == pytest.approx(-1.5e308, rel=1e-4)
+    assert rows[2, -1] == pytest.approx(1.5e308, rel=1e-4)

@@ -16,6 +16,7 @@ import pytest
 
 from iadrc import ConfigError
 from iadrc.analysis import check_preset
+from iadrc.conditions import load_vehicle
 from iadrc.control import pack_params, param_layout
 from iadrc.presets import load_preset
 from iadrc.tune import (
@@ -491,3 +492,21 @@ def test_packaged_weights_template_equals_the_defaults():
 
     path = resources.files("iadrc.tune").joinpath("weights.toml")
     assert OPIWeights.from_toml(path) == OPIWeights()
+
+
+def test_a_preset_for_another_vehicle_is_normalised_and_scored_on_that_vehicle(short):
+    # designed-x500's gains crash the paper's airframe: before, the normalisers flew the
+    # scenario's (paper) plant and refused the start ("a reference controller that runs
+    # every tuning case to the end"); they fly the x500's nominal airframe, and the
+    # altitude effort is measured from the x500's hover thrust, not the paper's
+    x500, paper = load_vehicle("x500"), load_vehicle("paper")
+    setup = prepare(TuneConfig("iadrc", scenario=short, units=("z", "theta"),
+                               preset="designed-x500", vehicle="x500",
+                               conditions="realistic", population=4, generations=1))
+    norm = setup.objective.normalisers["short"]
+    offset = x500.hover_thrust - paper.hover_thrust           # about 10 N
+    assert abs(offset) > 5.0
+    # the reference holds the altitude: its thrust deviation is small against the offset
+    # that the paper's hover would have put in every sample (USQR = integral of u^2)
+    assert 0.0 < norm["z"]["usqr"] < 0.01 * offset**2 * 4.0
+    assert norm["theta"]["itae"] > 0.0

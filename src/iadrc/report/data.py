@@ -126,9 +126,12 @@ def round_float32(values: np.ndarray, bits: int = PARQUET_MANTISSA_BITS) -> np.n
     -------
     ndarray of float32
         Within a relative ``2**-(bits + 1)`` of the float32 value, which is
-        within ``2**-24`` of ``values``.
+        within ``2**-24`` of ``values`` for normal float32 numbers; below
+        float32's smallest normal (1.2e-38) the error is absolute (subnormals
+        may round to 0), and beyond its largest (3.4e38) a value becomes inf.
     """
-    x = np.asarray(values, dtype=np.float32)
+    with np.errstate(over="ignore"):      # beyond float32's range: inf, as documented
+        x = np.asarray(values).astype(np.float32)
     drop = 23 - bits
     if drop <= 0:
         return x
@@ -150,8 +153,10 @@ def write_study_parquet(
     of :func:`series_table` after ``case``: ``t`` float64 and the others
     float32 rounded to :data:`PARQUET_MANTISSA_BITS` bits
     (:func:`round_float32`), zstd-compressed, byte-stream-split. The file's
-    ``iadrc`` metadata (JSON) is the provenance and ``status``: per job
-    ``"preset/conditions/scenario/controller"`` each case's status. Read it
+    ``iadrc`` metadata (JSON) holds ``provenance``'s items, ``status``
+    (``status[preset][conditions][scenario][controller][case]``: each run's
+    status), ``scenarios`` (each one's ``T``, ``h`` and ``duration``, s) and
+    ``columns_units``. Read it
     with ``pyarrow.parquet.read_table`` (or ``pandas.read_parquet``) and
     filter by the first columns.
 
@@ -175,7 +180,8 @@ def write_study_parquet(
     labels: dict[str, list[np.ndarray]] = {k: [] for k in _JOB_COLUMNS}
     cases: list[np.ndarray] = []
     blocks: list[np.ndarray] = []
-    status: dict[str, dict[str, str]] = {}
+    status: dict[str, Any] = {}
+    timing: dict[str, dict[str, float]] = {}
     for meta, sc, res in jobs:
         data = series_table(sc, res)
         for k in _JOB_COLUMNS:
@@ -183,7 +189,11 @@ def write_study_parquet(
         names = np.array([c.name for c in sc.cases], dtype=object)
         cases.append(names[data[:, 0].astype(np.int64)])
         blocks.append(data)
-        status["/".join(meta[k] for k in _JOB_COLUMNS)] = _series_head(sc, res, {})["status"]
+        node = status
+        for k in _JOB_COLUMNS[:-1]:
+            node = node.setdefault(meta[k], {})
+        node[meta["controller"]] = _series_head(sc, res, {})["status"]
+        timing[sc.name] = {"T": sc.T, "h": sc.h, "duration": sc.duration}
     data = np.concatenate(blocks) if blocks else np.zeros((0, len(SERIES_COLUMNS)))
     def strings(parts: list[np.ndarray]) -> pa.Array:
         return pa.array(np.concatenate(parts) if parts else [], pa.string()).dictionary_encode()
@@ -192,7 +202,7 @@ def write_study_parquet(
     arrays.append(pa.array(data[:, 1]))
     arrays += [pa.array(round_float32(data[:, j])) for j in range(2, data.shape[1])]
     columns = [*_JOB_COLUMNS, *SERIES_COLUMNS]
-    head = {**provenance, "status": status,
+    head = {**provenance, "status": status, "scenarios": timing,
             "columns_units": {c: channel_unit(c) for c in REF_NAMES}}
     table = pa.Table.from_arrays(arrays, names=columns).replace_schema_metadata(
         {"iadrc": json.dumps(head)})

@@ -37,8 +37,8 @@ from ..vocab import UNIT_CHANNELS  # noqa: E402
 
 __all__ = ["COLORS", "STYLES", "LABELS", "EXCITED_MIN", "ENVELOPE_BINS", "EFFORT_SMOOTH_S",
            "OUTPUT_LABEL", "EFFORT_LABEL", "Z3_LABEL", "Trace", "run_trace", "channel_traces",
-           "excited", "envelope", "case_figure", "observer_figure", "path_figure", "figure_png",
-           "save_png", "PNG_COLORS"]
+           "excited", "envelope", "verdict_figure", "case_figure", "observer_figure",
+           "path_figure", "figure_png", "save_png", "PNG_COLORS"]
 
 #: One colour per controller, the same in every figure.
 COLORS: dict[str, str] = {"iadrc": "#1f77b4", "lpid": "#d62728", "nlpid": "#2ca02c",
@@ -238,16 +238,20 @@ def envelope(t: np.ndarray, y: np.ndarray, t_end: float, n_bins: int, smooth_s: 
     if half:   # the sums and counts of the bins within `half` bins either side
         kernel = np.ones(2 * half + 1)
         every = np.zeros(n_bins)
+        # full convolution, then the n_bins centred on each bin (a kernel may be longer than
+        # the bins: "same" mode would then return the kernel's length)
         every[b[starts]] = sums
-        sums = np.convolve(every, kernel, mode="same")[b[starts]]
+        sums = np.convolve(every, kernel)[half:half + n_bins][b[starts]]
         every[:] = 0.0
         every[b[starts]] = counts
-        counts = np.convolve(every, kernel, mode="same")[b[starts]]
+        counts = np.convolve(every, kernel)[half:half + n_bins][b[starts]]
     return b[starts], lo, sums / counts, hi
 
 
 def _envelope_line(ax: Any, tr: Trace, t_end: float, color: str) -> None:
-    """The effort of one controller: the raw signal's band per bin and its bin mean.
+    """The effort of one controller: the raw signal's band per bin and its moving average.
+
+    The line is :data:`EFFORT_SMOOTH_S` long's moving average (:func:`envelope`).
 
     With fewer than two samples per bin the signal itself is drawn.
     """
@@ -567,8 +571,78 @@ def _equal_3d(ax: Any, paths: Sequence[Mapping[str, np.ndarray]]) -> None:
 
 
 #: Colours of a figure's PNG palette: a line figure of a few colours loses nothing
-#: visible and its file shrinks three- to four-fold against full colour.
+#: visible and its file shrinks three- to four-fold against full colour (a heatmap's
+#: colour bar shows 64 steps).
 PNG_COLORS = 64
+
+
+#: Marker of each controller in the verdict figure (besides its colour).
+_MARKERS = {"iadrc": "o", "lpid": "s", "nlpid": "D", "se3": "^", "cascade": "v"}
+
+
+def verdict_figure(verdicts: Sequence[Any], kinds: Sequence[str]) -> Figure | None:
+    """Every case's OPI per controller, one panel per preset column: the verdict at a glance.
+
+    Parameters
+    ----------
+    verdicts : sequence of iadrc.report.verdict.VerdictRow
+        In their order (cases from top to bottom within a column).
+    kinds : sequence of str
+
+    Returns
+    -------
+    matplotlib.figure.Figure or None
+        Per column a panel: a row per case, each controller's OPI (eq. 28,
+        LPID-normalised, log scale: lower is better) as a marker in its colour,
+        the best of the row ringed; a run that stopped is an X at the right
+        edge, in the stopped band. None without rows.
+    """
+    cols = list(dict.fromkeys(v.preset for v in verdicts))
+    if not cols:
+        return None
+    cases = list(dict.fromkeys(f"{v.scenario} / {v.case}" for v in verdicts))
+    flown = [o for v in verdicts for o in v.opi.values() if o is not None and o > 0]
+    lo = min(flown) / 1.5 if flown else 0.1
+    hi = max(flown) * 1.5 if flown else 10.0
+    edge = hi * 3.0
+    ncol = min(3, len(cols))
+    nrow = math.ceil(len(cols) / ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.9 * ncol + 1.6, 0.24 * len(cases) * nrow
+                                                   + 0.9 * nrow + 0.5),
+                             sharey=True, sharex=True, squeeze=False)
+    for ax, col in zip(axes.flat, cols, strict=False):
+        mine = {f"{v.scenario} / {v.case}": v for v in verdicts if v.preset == col}
+        ax.axvspan(hi, edge * 1.6, color="#f3d6d6", lw=0)
+        for y, case in enumerate(cases):
+            v = mine.get(case)
+            if v is None:
+                continue
+            for j, k in enumerate(kinds):
+                dy = (j - (len(kinds) - 1) / 2) * 0.16
+                o = v.opi.get(k)
+                if v.status.get(k, "ok") != "ok":
+                    ax.plot(edge, y + dy, marker="x", color=COLORS.get(k, "k"), ms=6, mew=1.6)
+                elif o is not None and o > 0:
+                    ax.plot(o, y + dy, marker=_MARKERS.get(k, "o"), color=COLORS.get(k, "k"),
+                            ms=5, ls="none", mfc=COLORS.get(k, "k") if v.winner == k else "none")
+        ax.set_xscale("log")
+        ax.set_xlim(lo, edge * 1.6)
+        ax.set_title(col, fontsize=9)
+        ax.grid(True, axis="x", alpha=0.3)
+        ax.axvline(1.0, color="k", lw=0.6, ls=":")
+        ax.tick_params(labelsize=7)
+        ax.text(edge, -0.9, "stopped", fontsize=7, ha="center", color="#b00020")
+    for ax in axes.flat[len(cols):]:
+        ax.set_visible(False)
+    axes[0, 0].set_yticks(range(len(cases)), cases, fontsize=7)
+    axes[0, 0].set_ylim(len(cases) - 0.5, -1.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("OPI (LPID = 1; lower is better)", fontsize=8)
+    handles = [plt.Line2D([], [], marker=_MARKERS.get(k, "o"), color=COLORS.get(k, "k"),
+                          ls="none", label=LABELS.get(k, k)) for k in kinds]
+    fig.legend(handles=handles, loc="upper center", ncol=len(kinds), fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.35 / fig.get_figheight()))
+    return fig
 
 
 def figure_png(fig: Figure) -> bytes:

@@ -1,9 +1,11 @@
-"""The self-contained HTML report: the verdict, claims, readings, figures and metric tables.
+"""The HTML report: the verdict, claims, readings, figures and metric tables.
 
-The figures are interactive (:mod:`iadrc.report.interactive`: dygraphs charts
-whose data sit in the page); the PNG files in ``figures/`` are their static
-fallback, shown by a browser without JavaScript. The 3-D path figures are
-embedded as PNG.
+The page is self-contained: the figures are interactive
+(:mod:`iadrc.report.interactive`: dygraphs charts whose data sit in the page),
+the comparison and 3-D path figures embedded PNGs. Only the charts' static
+fallback, the PNG files in ``figures/`` beside it, is outside: a browser that
+cannot draw the charts (no JavaScript, or no ``DecompressionStream``) shows
+those instead.
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ details{margin:0.4em 0} summary{cursor:pointer;font-weight:600}
 .cg{display:grid;grid-template-columns:1fr 1fr;gap:4px 20px;margin:0.3em 0}
 .dg{height:190px} .lg{font-size:0.75em;min-height:1.2em;color:#333}
 .iadrc-stop{background:#fff !important;color:#b00020 !important;font-weight:bold}
+html.js .fb{display:none} html:not(.js) .cg{display:none}
 .note{font-size:0.8em;color:#555}
 """
 
@@ -105,6 +108,7 @@ def render_report(
     embedded: Mapping[tuple[str, str, str, str], bytes] | None = None,
     charts: Mapping[tuple[str, str, str, str], tuple[Sequence[Chart], Sequence[str]]]
     | None = None,
+    verdict_png: bytes | None = None,
     notes: Sequence[str] = (),
 ) -> str:
     """The report as one self-contained HTML document.
@@ -133,6 +137,9 @@ def render_report(
         :func:`iadrc.report.interactive.case_charts` (charts, channels left
         out) or ``observer_charts`` (charts, ``()``). Every series is binned
         to :func:`iadrc.report.interactive.chart_bins` bins for the page's budget.
+    verdict_png : bytes, optional
+        :func:`iadrc.report.figures.verdict_figure` as PNG, shown after the
+        verdict's summary lines, before its table.
     notes : sequence of str
         Extra paragraphs (plain text) after the claims.
 
@@ -151,7 +158,9 @@ def render_report(
                f"<a href='#provenance'>provenance</a> <a href='#readings'>readings</a> "
                f"{nav}</nav>")
     out.append("<h2 id='verdict'>Which controller flies each case best</h2>"
-               + verdict_html(verdict_rows(rows, kinds), kinds, LABELS))
+               + verdict_html(verdict_rows(rows, kinds), kinds, LABELS,
+                              figure=_img(verdict_png, "the OPI of every case per controller")
+                              if verdict_png else ""))
     out.append("<h2 id='claims'>Claims of the paper against the measurements</h2>")
     grid = claim_grid(claims)
     out.append(grid_html(grid))
@@ -186,12 +195,14 @@ def render_report(
         out.append("<h2 id='figures'>Figures and tables per preset</h2>"
                    "<p class='note'>Open a scenario to draw its figures. Hover a chart to read "
                    "every line at that instant; drag across it to zoom, double-click to zoom "
-                   "out. Each line is the mean over bins of "
+                   "out. Each line is the mean over bins (for the effort and the rotor speeds "
+                   "a 0.3 s moving average) of "
                    f"at most {max(sc.duration for sc in scenarios.values()) / n_bins:.3g} s (or "
                    "of one control period, when that is longer) with the band of the raw "
                    "values in the bin (the effort under sensor noise "
                    "reads as its band); a stopped run ends at a dashed line and an X "
-                   "(hover it for the status). The full time series are in data/.</p>"
+                   "(hover it for the status). The full time series are in data/ (unless "
+                   "the run was asked for none).</p>"
                    f"<div class='kinds'>Show: {boxes}</div>")
     for p in presets:
         out.append(_preset_html(p, scenarios, kinds, rows, figures, embedded, charts, encoded,
@@ -262,8 +273,9 @@ def _charts_html(encoded: Sequence[dict[str, Any]], left_out: Sequence[str],
                   + ", ".join(f"{EXCITED_MIN[c]:g} {channel_unit(c)}" for c in left_out)
                   + " of the reference throughout, for every controller): "
                   + ", ".join(f"<code>{_e(c)}</code>" for c in left_out) + ".</p>")
-    if fallback:
-        html_ += (f"<noscript><p><img alt='static figure' src='{_e(fallback)}'></p></noscript>"
+    if fallback:   # shown where the charts cannot be drawn (no script, or no inflating)
+        html_ += (f"<p class='fb'><img alt='static figure' loading='lazy' "
+                  f"src='{_e(fallback)}'></p>"
                   f"<p class='note'>Static figure: <a href='{_e(fallback)}'>{_e(fallback)}</a></p>")
     return html_
 

@@ -20,7 +20,9 @@ inflates it with its ``DecompressionStream``), so the page's size is bounded:
 from __future__ import annotations
 
 import base64
+import html
 import json
+import math
 import zlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -61,6 +63,7 @@ MIN_BINS, MAX_BINS = 100, 1000
 #: under sensor noise alone 6.6). :func:`encode_page` measures and re-bins when over.
 _BYTES_PER_BIN = 3
 _LEVELS = 0x10000
+_HALF = 0x8000
 
 
 @dataclass(frozen=True)
@@ -80,8 +83,8 @@ class Chart:
         The run's duration (end of the last bin), s.
     smooth_s : float
         The filtered line's moving average (:func:`iadrc.report.figures.envelope`), s:
-        :data:`iadrc.report.figures.EFFORT_SMOOTH_S` for an effort, 0 (the bin
-        mean) otherwise.
+        :data:`iadrc.report.figures.EFFORT_SMOOTH_S` for an effort and the rotor
+        speeds, 0 (the bin mean) otherwise.
     """
 
     title: str
@@ -122,8 +125,9 @@ def case_charts(scenario: Scenario, case_index: int, results: Mapping[str, SimRe
             continue
         outs, efforts = traces
         charts.append(Chart(f"{ch}: output and reference", OUTPUT_LABEL[ch], tuple(outs), t_end))
-        charts.append(Chart(f"{ch}: control effort", EFFORT_LABEL[ch], tuple(efforts), t_end,
-                            EFFORT_SMOOTH_S))
+        if any(tr.t.size for tr in efforts):       # none without the loop's signals
+            charts.append(Chart(f"{ch}: control effort", EFFORT_LABEL[ch], tuple(efforts),
+                                t_end, EFFORT_SMOOTH_S))
     if rotor_limits is not None:
         rot = [run_trace(k, r, case_index, r.t[r.valid(case_index)],
                          r.rotor_speeds[case_index, r.valid(case_index)].max(axis=1))
@@ -176,26 +180,32 @@ def chart_bins(n_series: int, budget: int = PAGE_BUDGET) -> int:
 
 def _quantise(lo: np.ndarray, mid: np.ndarray, hi: np.ndarray, bins: np.ndarray
               ) -> tuple[float, float, int, np.ndarray]:
-    """A series' bins as uint16 against its own range: ``(offset, step, m, q)``.
+    """A series' bins as uint16 about the centre of its range: ``(centre, step, m, q)``.
 
     ``q`` has shape (3, m): the lo, mid and hi rows over the bins ``0 .. m-1``
     (``m`` is one past the last bin with a sample: a stopped run ends there);
     a bin without a sample before it repeats the previous bin (the first one
-    with a sample for those before it). A value is ``offset + step * q``,
-    within ``step / 2`` of the true one.
+    with a sample for those before it). A value is ``centre + step * (q -
+    32768)``, within ``step / 2`` of the true one; centred, neither the
+    encoding nor the decoding overflows for values up to the float maximum.
     """
     if bins.size == 0:
         return 0.0, 1.0, 0, np.zeros((3, 0), dtype="<u2")
-    off = float(lo.min())
+    bottom = float(lo.min())
     top = float(hi.max())
-    step = (top - off) / (_LEVELS - 1) if top > off else 1.0
+    centre = bottom / 2 + top / 2
+    # each end divided first: top - bottom may overflow near the float maximum
+    step = top / (_LEVELS - 2) - bottom / (_LEVELS - 2)
+    if not (math.isfinite(step) and step > 0.0):
+        step = 1.0
     m = int(bins[-1]) + 1
     # every bin 0..m-1 takes the values of the latest bin with a sample at or before it
     idx = np.maximum(np.searchsorted(bins, np.arange(m), side="right") - 1, 0)
     q = np.empty((3, m), dtype="<u2")
     for j, v in enumerate((lo, mid, hi)):
-        q[j] = np.clip(np.rint((v[idx] - off) / step), 0, _LEVELS - 1).astype("<u2")
-    return off, step, m, q
+        k = np.rint(v[idx] / step - centre / step) + _HALF
+        q[j] = np.clip(k, 0, _LEVELS - 1).astype("<u2")
+    return centre, step, m, q
 
 
 def _pack(rows: Sequence[np.ndarray]) -> str:
@@ -213,9 +223,9 @@ def encode_charts(charts: Sequence[Chart], n_bins: int) -> list[dict[str, Any]]:
     ``dx`` s (``n_bins``, or fewer when the chart's longest series has fewer
     samples); ``v`` every series' lo, mid and hi rows (:func:`_quantise`),
     delta-coded uint16, deflated (zlib) and base64-encoded; a series is
-    ``{"l": label, "k": kind, "c": colour, "d": dashed, "o": offset,
+    ``{"l": label, "k": kind, "c": colour, "d": dashed, "o": centre,
     "q": step, "m": bins held, "stop": status text or null}`` and its value
-    in a bin ``o + q * v``.
+    in a bin ``o + q * (v - 32768)``.
     """
     specs = []
     for ch in charts:
@@ -226,16 +236,18 @@ def encode_charts(charts: Sequence[Chart], n_bins: int) -> list[dict[str, Any]]:
         rows: list[np.ndarray] = []
         for tr in ch.traces:
             bins, lo, mid, hi = envelope(tr.t, tr.y, ch.t_end, n, ch.smooth_s)
-            off, step, m, q = _quantise(lo, mid, hi, bins)
+            centre, step, m, q = _quantise(lo, mid, hi, bins)
             rows += list(q)
             color = {"reference": "#000000", "true": "#000000", "limit": "#555555"}.get(
                 tr.kind, COLORS.get(tr.kind, "#000000"))
             dashed = tr.kind in ("reference", "limit") or tr.reference \
                 or STYLES.get(tr.kind, "-") != "-"
             label = tr.label if not tr.reference else f"{LABELS.get(tr.kind, tr.kind)} reference"
-            series.append({"l": label, "k": tr.kind, "c": color, "d": dashed, "o": off,
+            series.append({"l": label, "k": tr.kind, "c": color, "d": dashed, "o": centre,
                            "q": step, "m": m, "stop": tr.stopped})
-        specs.append({"title": ch.title, "y": ch.ylabel, "n": n, "dx": dx,
+        # dygraphs sets the title and the axis label as HTML: escaped here
+        specs.append({"title": html.escape(ch.title), "y": html.escape(ch.ylabel), "n": n,
+                      "dx": dx,
                       "v": _pack(rows), "s": series})
     return specs
 
@@ -276,6 +288,8 @@ def dygraphs_assets() -> tuple[str, str]:
 
 _SCRIPT = r"""
 (function(){
+if (typeof DecompressionStream !== 'function' || typeof Dygraph !== 'function') return;
+document.documentElement.classList.add('js');
 var specs = JSON.parse(document.getElementById('iadrc-charts').textContent);
 var shown = {}, graphs = [];
 function inflate(b64){
@@ -294,7 +308,9 @@ function columns(spec, u){
     var rows = [];
     for (var j = 0; j < 3; j++){
       var acc = 0, r = new Array(s.m);
-      for (var i = 0; i < s.m; i++){ acc = (acc + u[pos + i]) & 65535; r[i] = s.o + s.q * acc; }
+      for (var i = 0; i < s.m; i++){
+        acc = (acc + u[pos + i]) & 65535; r[i] = s.o + s.q * (acc - 32768);
+      }
       pos += s.m; rows.push(r);
     }
     var col = new Array(n);
@@ -342,11 +358,12 @@ function draw(el, spec, cols){
   graphs.push(g);
   el.dataset.drawn = '1';
 }
+function fallback(){ document.documentElement.classList.remove('js'); }
 function build(el){
   if (el.dataset.built) return;
   el.dataset.built = '1';
   var spec = specs[+el.dataset.chart];
-  inflate(spec.v).then(function(u){ draw(el, spec, columns(spec, u)); });
+  inflate(spec.v).then(function(u){ draw(el, spec, columns(spec, u)); }).catch(fallback);
 }
 function buildIn(root){
   root.querySelectorAll('.dg').forEach(function(el){ build(el); });
@@ -370,7 +387,8 @@ def charts_script(specs: Sequence[dict[str, Any]]) -> str:
     """The page's script block: the chart data as JSON, the library and the drawing code."""
     js, _ = dygraphs_assets()
     data = json.dumps(list(specs), separators=(",", ":"), allow_nan=False)
-    # the data sits in a JSON script element: '</' is escaped so it cannot close it
-    data = data.replace("</", "<\\/")
+    # the data sit in a script element: every '<' escaped (JSON's \u003c), so nothing in
+    # them can close the element or open a comment
+    data = data.replace("<", "\\u003c")
     return (f"<script type='application/json' id='iadrc-charts'>{data}</script>"
             f"<script>{js}</script><script>{_SCRIPT}</script>")

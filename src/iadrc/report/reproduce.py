@@ -4,12 +4,14 @@ Outputs in ``out`` (each written to a temporary name and renamed, so an
 interrupted run never leaves a half-written file; ``report.html`` is written
 last)::
 
-    report.html       one self-contained file: the verdict, claims, readings,
+    report.html       one self-contained file (but for the charts' static
+                      fallback, figures/*.png): the verdict, claims, readings,
                       interactive figures, tables (at most about 5 MB)
     metrics.json      provenance, metric rows (with per-step/per-event details), claims
     metrics.csv       one row per preset, scenario, case, controller, channel
-    figures/*.png     <preset>__<scenario>__<case>.png and ..._observer.png (the
-                      report's static fallback), ..._path.png
+    figures/*.png     verdict.png (every case's OPI per controller, the report's
+                      comparison figure); <preset>__<scenario>__<case>.png and
+                      ..._observer.png (the report's static fallback), ..._path.png
     data/series.parquet  every run's time series in one table (``fmt="csv"``:
                       data/<preset>__<scenario>__<controller>.csv each)
     study.mat         instead of data/* with ``fmt="mat"``: every run as a struct
@@ -53,14 +55,22 @@ from ..study import (
 )
 from ..vocab import DEFAULT_SCENARIOS, STUDY_FORMATS
 from .data import write_json, write_metrics_csv, write_series_csv, write_study_parquet
-from .figures import case_figure, figure_png, observer_figure, path_figure, save_png
+from .figures import (
+    case_figure,
+    figure_png,
+    observer_figure,
+    path_figure,
+    save_png,
+    verdict_figure,
+)
 from .html import render_report, write_report
 from .interactive import Chart, case_charts, observer_charts
+from .verdict import verdict_rows
 
 __all__ = ["DEFAULT_SCENARIOS", "DEFAULT_CONDITIONS", "FORMATS", "Reproduction",
            "default_presets", "reproduce", "provenance"]
 
-#: Formats of the time series: ``data/*.parquet``, ``data/*.csv``, or one ``study.mat``.
+#: Formats of the time series: ``data/series.parquet``, ``data/*.csv``, or one ``study.mat``.
 FORMATS: tuple[str, ...] = STUDY_FORMATS
 
 #: The worlds every preset is flown in: the paper's, and the realistic vehicle's.
@@ -203,6 +213,43 @@ def _study_mat(path: Path, study: Study, rows: list[dict[str, Any]], claims: lis
     })
 
 
+def _draw(folder: OutputFolder, study: Study, scs: Sequence[Scenario], kinds: Sequence[str],
+          say: Callable[[str], None], figs: dict[tuple[str, str, str, str], str],
+          embedded: dict[tuple[str, str, str, str], bytes],
+          charts: dict[tuple[str, str, str, str], tuple[list[Chart], list[str]]]) -> list[Path]:
+    """Every case's PNG figures (written) and charts; fills ``figs``, ``embedded``, ``charts``."""
+    files: list[Path] = []
+    for label, p in study.presets.items():
+        for sc in scs:
+            t_s = time.perf_counter()
+            results = {k: study.result(label, sc.name, k) for k in kinds}
+            limits = _rotor_limits(study, label)
+            for i, c in enumerate(sc.cases):
+                title = _title(sc, c.name, label)
+                stem = f"{safe_name(label)}__{safe_name(sc.name)}__{safe_name(c.name)}"
+                key = (label, sc.name, c.name)
+                charts[(*key, "case")] = case_charts(sc, i, results, limits)
+                png = figure_png(case_figure(sc, i, results, title, rotor_limits=limits))
+                files.append(save_png(png, folder.path("figures", f"{stem}.png")))
+                figs[(*key, "case")] = f"figures/{stem}.png"
+                path = path_figure(sc, i, results, title)
+                if path is not None:
+                    png = figure_png(path)
+                    embedded[(*key, "path")] = png
+                    files.append(save_png(png, folder.path("figures", f"{stem}_path.png")))
+                if "iadrc" in results:
+                    fig = observer_figure(sc, i, results["iadrc"], p, title)
+                    if fig is not None:
+                        charts[(*key, "observer")] = (
+                            observer_charts(sc, i, results["iadrc"], p), [])
+                        files.append(save_png(figure_png(fig), folder.path(
+                            "figures", f"{stem}_observer.png")))
+                        figs[(*key, "observer")] = f"figures/{stem}_observer.png"
+            say(f"figures: {label}, {sc.name} ({sc.n_cases} cases) in "
+                f"{time.perf_counter() - t_s:.1f} s")
+    return files
+
+
 def reproduce(
     out: str | Path | OutputFolder = "results",
     presets: Sequence[str | Preset] | None = None,
@@ -268,6 +315,7 @@ def reproduce(
     say = progress or (lambda s: None)
     if fmt not in FORMATS:
         raise config_error("format", fmt, f"one of {list(FORMATS)}")
+    owned = not isinstance(out, OutputFolder)     # held here, so let go on return
     folder = out if isinstance(out, OutputFolder) else OutputFolder(out).check()
     out = folder.root
     pres = [as_preset(p) for p in (presets or default_presets())]
@@ -297,36 +345,14 @@ def reproduce(
     figs: dict[tuple[str, str, str, str], str] = {}
     embedded: dict[tuple[str, str, str, str], bytes] = {}
     charts: dict[tuple[str, str, str, str], tuple[list[Chart], list[str]]] = {}
+    verdict_png = None
     if figures:
         t2 = time.perf_counter()
-        for label, p in study.presets.items():
-            for sc in scs:
-                t_s = time.perf_counter()
-                results = {k: study.result(label, sc.name, k) for k in kinds}
-                limits = _rotor_limits(study, label)
-                for i, c in enumerate(sc.cases):
-                    title = _title(sc, c.name, label)
-                    stem = f"{safe_name(label)}__{safe_name(sc.name)}__{safe_name(c.name)}"
-                    key = (label, sc.name, c.name)
-                    charts[(*key, "case")] = case_charts(sc, i, results, limits)
-                    png = figure_png(case_figure(sc, i, results, title, rotor_limits=limits))
-                    files.append(save_png(png, folder.path("figures", f"{stem}.png")))
-                    figs[(*key, "case")] = f"figures/{stem}.png"
-                    path = path_figure(sc, i, results, title)
-                    if path is not None:
-                        png = figure_png(path)
-                        embedded[(*key, "path")] = png
-                        files.append(save_png(png, folder.path("figures", f"{stem}_path.png")))
-                    if "iadrc" in results:
-                        fig = observer_figure(sc, i, results["iadrc"], p, title)
-                        if fig is not None:
-                            charts[(*key, "observer")] = (
-                                observer_charts(sc, i, results["iadrc"], p), [])
-                            files.append(save_png(figure_png(fig), folder.path(
-                                "figures", f"{stem}_observer.png")))
-                            figs[(*key, "observer")] = f"figures/{stem}_observer.png"
-                say(f"figures: {label}, {sc.name} ({sc.n_cases} cases) in "
-                    f"{time.perf_counter() - t_s:.1f} s")
+        files += _draw(folder, study, scs, kinds, say, figs, embedded, charts)
+        fig = verdict_figure(verdict_rows(rows, list(kinds)), list(kinds))
+        if fig is not None:
+            verdict_png = figure_png(fig)
+            files.append(save_png(verdict_png, folder.path("figures", "verdict.png")))
         wall["figures"] = time.perf_counter() - t2
 
     if fmt == "mat" or data:
@@ -363,6 +389,7 @@ def reproduce(
         figures=figs,
         embedded=embedded,
         charts=charts,
+        verdict_png=verdict_png,
         notes=[
             "Each claim is turned into a check with a threshold chosen by the project "
             f"(iadrc.study.CLAIM_LIMITS = {dict(CLAIM_LIMITS)}). A stopped run fails the "
@@ -382,4 +409,6 @@ def reproduce(
     wall["report"] = time.perf_counter() - t4
     wall["total"] = time.perf_counter() - t0
     say(f"wrote {out / 'report.html'} ({len(files)} files) in {wall['total']:.1f} s")
+    if owned:
+        folder.release()
     return Reproduction(out, study, rows, claims, files, wall)

@@ -93,8 +93,8 @@ def wins(verdicts: Sequence[VerdictRow], kinds: Sequence[str]) -> dict[str, dict
 
 
 def verdict_html(verdicts: Sequence[VerdictRow], kinds: Sequence[str],
-                 labels: Mapping[str, str]) -> str:
-    """The verdict section: a line per preset column, then one table of every case.
+                 labels: Mapping[str, str], figure: str = "") -> str:
+    """The verdict section: a line per preset column, a figure, then one table of every case.
 
     Parameters
     ----------
@@ -102,6 +102,8 @@ def verdict_html(verdicts: Sequence[VerdictRow], kinds: Sequence[str],
     kinds : sequence of str
     labels : mapping
         Display name of each kind (``"IADRC"``).
+    figure : str
+        HTML of the comparison figure placed after the lines (none by default).
     """
     e = html.escape
     lines = []
@@ -132,8 +134,8 @@ def verdict_html(verdicts: Sequence[VerdictRow], kinds: Sequence[str],
                 "" if v.margin_pct is None else f", next {v.margin_pct:.0f} % higher")
         cells.append(f"<td>{best}</td>")
         body.append("<tr>" + "".join(cells) + "</tr>")
-    return ("<ul class='verdict'>" + "".join(lines) + "</ul>"
-            "<p>Each case's OPI (eq. 28, divided by the LPID's on the same case: LPID = 1, "
+    return ("<ul class='verdict'>" + "".join(lines) + "</ul>" + figure
+            + "<p>Each case's OPI (eq. 28, divided by the LPID's on the same case: LPID = 1, "
             "lower is better), bold the best among the runs that flew to the end; a stopped "
             "run shows its status.</p>"
             f"<div style='overflow-x:auto'><table><thead>{head}</thead><tbody>"

@@ -86,6 +86,7 @@ from ..analysis import check_unit, plant_gain
 from ..conditions import Conditions, Vehicle, load_conditions, load_vehicle
 from ..control import build_controller, pack_params, param_layout
 from ..defaults import OPI_TERM_WEIGHTS, OPI_UNIT_WEIGHT
+from ..defaults import VEHICLE as PAPER_VEHICLE
 from ..errors import config_error
 from ..metrics import OPI_TERMS, OPIWeights, opi, opi_terms
 from ..presets import Preset
@@ -352,7 +353,13 @@ class Objective:
         if requirement is not None and not self._judged.any():
             raise config_error("requirement", requirement.name, "a requirement that judges "
                                "a tuned case (of the campaign or of its scenarios)")
-        self._hover = self.plant.hover_thrust
+        # the nominal airframe flown: the normalisers' ideal runs and the hover thrust the
+        # altitude effort is measured from (Table A's for the paper vehicle, as the scenario's
+        # plant; another vehicle's own: its gains would not fly the paper's airframe)
+        self._nominal = (self.plant if self.vehicle.name == PAPER_VEHICLE
+                         or (self.conditions.is_ideal and self.campaign is None)
+                         else self.vehicle.to_params())
+        self._hover = self._nominal.hover_thrust
         inner = [u for u in self.units if u in UNIT_CHANNELS]
         # the stability check's true gains: the plant flown (the vehicle's outside the ideal
         # world, where the scenario's own plant flies)
@@ -393,9 +400,9 @@ class Objective:
         return OPIWeights(unit=dict(self.weights.unit), terms={u: dict(one) for u in self.units})
 
     def _normalisers(self, kind: str, preset: Preset) -> dict[str, dict[str, dict[str, float]]]:
-        # in the paper's world, whatever the candidates fly in: a fixed scale that exists even
-        # when no reference survives the realistic world
-        args: dict[str, Any] = {"T": self.T, "plant": self.plant,
+        # in the ideal world on the nominal airframe flown, whatever the candidates fly in: a
+        # fixed scale that exists even when no reference survives the realistic world
+        args: dict[str, Any] = {"T": self.T, "plant": self._nominal,
                                 "position_loop": self.position_loop}
         row = pack_params(kind, preset, **args)
         ctrl = build_controller(kind, preset, **args)
@@ -436,7 +443,8 @@ class Objective:
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Run ``rows`` (n, N_PARAMS) on every selected case (and draw), batched.
 
-        ``ideal``: in the paper's world, on the nominal plant, whatever
+        ``ideal``: in the ideal world on the nominal airframe flown (the
+        scenario's plant for the paper vehicle, another vehicle's own), whatever
         :attr:`conditions` are (the normalisers; one draw).
 
         Returns terms (n, D, n_scenarios, n_units, 3), each summed over the
@@ -456,7 +464,7 @@ class Objective:
         """One simulate call of :meth:`_simulate` (see there)."""
         n, nc = rows.shape[0], len(self.cases)
         nd = 1 if ideal else self.n_draws
-        world: dict[str, Any] = {"params": self.plant}
+        world: dict[str, Any] = {"params": self._nominal}
         x0, refs, scheds = self._x0, self._refs, self._scheds
         if not ideal and self.campaign is not None:
             # cyclic over the candidates: run (i, d, c) = (i * D + d) * nc + c
