@@ -406,7 +406,8 @@ def test_a_campaign_that_scores_no_angle_has_no_attitude_figures_and_aligned_tab
     res = run_campaign(spec, OutputFolder(tmp_path / "out").check(), progress=False,
                        report=write_report)
     figs = sorted(p.name for p in (tmp_path / "out" / "figures").glob("*.png"))
-    assert figs == ["map-success.png", "success.png"]
+    # no attitude figures (ecdf, p90 map); the effect of the drawn mass and noise is plotted
+    assert figs == ["map-success.png", "parameters.png", "success.png"]
     assert not [c for c in res.table.column_names if c.endswith(("_phi", "_theta", "_psi"))]
     html = (tmp_path / "out" / "report.html").read_text()
     table = re.search(r"<table class='summary' id='summary-table'>(.*?)</table>", html, re.S)

@@ -510,3 +510,27 @@ def test_a_preset_for_another_vehicle_is_normalised_and_scored_on_that_vehicle(s
     # that the paper's hover would have put in every sample (USQR = integral of u^2)
     assert 0.0 < norm["z"]["usqr"] < 0.01 * offset**2 * 4.0
     assert norm["theta"]["itae"] > 0.0
+
+
+def test_boxes_widen_to_hold_the_start_and_only_where_it_lies_outside():
+    sp = SearchSpace("iadrc", (ParamBound("phi.omega_o", 10.0, 1000.0, "log"),
+                               ParamBound("phi.alpha1", 0.8, 1.2, "lin"),
+                               ParamBound("phi.b0", 1e-3, 1e-1, "log")))
+    assert sp.containing(np.array([50.0, 1.0, 1e-2])) is sp
+    wide = sp.containing(np.array([4.0, 1.5, -1.0]))        # below, above, not on a log axis
+    assert [(b.lower, b.upper) for b in wide.params] == [(4.0, 1000.0), (0.8, 1.5),
+                                                         (1e-3, 1e-1)]
+    assert [b.scale for b in wide.params] == ["log", "lin", "log"]
+    # the start encodes and decodes to itself in the widened space, not clipped
+    x = wide.encode(np.array([[4.0, 1.5, 1e-2]]))
+    np.testing.assert_allclose(wide.decode(x), [[4.0, 1.5, 1e-2]], rtol=1e-12)
+
+
+def test_tuning_from_a_design_for_another_vehicle_never_ends_worse_than_its_start(short):
+    # designed-x500's bandwidths lie outside the packaged (paper) boxes: before, its seed
+    # was the design clipped, and a small GA ended worse than the design (OPI 21.8 vs 10.2)
+    res = tune(TuneConfig("iadrc", scenario=short, units=("phi", "theta"),
+                          preset="designed-x500", vehicle="x500", conditions="realistic",
+                          population=6, generations=2, seed=3), progress=False)
+    assert math.isfinite(res.start_opi)
+    assert res.best_opi <= res.start_opi

@@ -20,7 +20,12 @@ Algorithms (pymoo 0.6)
 
 The initial population is a Latin hypercube over the boxes of the bounds file
 plus ONE seed individual: the starting preset clipped into the boxes. With an
-elitist GA the result is therefore never worse than that seed.
+elitist GA the result is therefore never worse than that seed. On another
+vehicle than the paper's, where the packaged boxes (made around the paper
+vehicle's gains) are moved onto the vehicle flown, a box that does not hold the
+start's value (a design for that airframe may lie outside) is widened to reach
+it (:meth:`~iadrc.tune.space.SearchSpace.containing`): the seed is then the
+start itself, and the result never worse than the start.
 """
 
 from __future__ import annotations
@@ -353,7 +358,8 @@ def prepare(config: TuneConfig) -> _Setup:
     pos_ctrl = start.position.controller if start.position is not None else "nlpid"
     weights = _weights(config.weights)
     bounds = config.bounds if isinstance(config.bounds, Bounds) else load_bounds(config.bounds)
-    if config.bounds is None and not conditions.is_ideal and vehicle.name != defaults.VEHICLE:
+    moved = config.bounds is None and not conditions.is_ideal and vehicle.name != defaults.VEHICLE
+    if moved:
         # the packaged boxes are the paper vehicle's: moved onto the vehicle flown
         bounds = bounds.for_vehicle(vehicle)
     space = SearchSpace(config.controller, bounds.for_kind(config.controller, units, pos_ctrl),
@@ -379,6 +385,10 @@ def prepare(config: TuneConfig) -> _Setup:
         reference=reference, pareto=config.pareto,
         conditions=conditions, vehicle=vehicle, campaign=plan, risk=risk,
         requirement=_requirement(config, plan))
+    if moved:
+        # boxes made around the paper vehicle's gains need not hold a design for another
+        # airframe: widened where it lies outside, so the seed individual is the start itself
+        space = objective.space = space.containing(objective.base_row[space.slots])
     ref_kind, ref_preset = objective.reference
     n_steps = round(objective.duration / objective.T)
     nsub = round(objective.T / objective.h)

@@ -441,6 +441,32 @@ class SearchSpace:
         out[:, self.slots] = V
         return np.ascontiguousarray(out)
 
+    def containing(self, values: np.ndarray) -> SearchSpace:
+        """The boxes widened, where needed, to hold ``values`` (the starting preset's).
+
+        Parameters
+        ----------
+        values : ndarray, shape (n_var,)
+            A parameter value per variable, in its own unit.
+
+        Returns
+        -------
+        SearchSpace
+            ``self`` when every value is inside its box; otherwise a space whose
+            boxes reach each value outside (a log-scaled box only for a positive
+            value), so that the GA's seed individual is the start itself, not
+            the start clipped, and the tuned result is never worse than the start.
+        """
+        v = np.asarray(values, dtype=float).ravel()
+        out = []
+        for b, x in zip(self.params, v, strict=True):
+            if math.isfinite(x) and (b.scale == "lin" or x > 0.0) and not (
+                    b.lower <= x <= b.upper):
+                b = replace(b, lower=min(b.lower, x), upper=max(b.upper, x))
+            out.append(b)
+        widened = tuple(out)
+        return self if widened == self.params else replace(self, params=widened)
+
     def values(self, x: np.ndarray) -> dict[str, float]:
         """One candidate's GA variables (n_var,) as ``{layout name: value}``."""
         v = self.decode(np.asarray(x, dtype=float)[None, :])[0]
