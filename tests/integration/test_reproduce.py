@@ -378,3 +378,49 @@ def test_cli_reproduce_markdown_prints_the_claims_table_of_the_results(tmp_path,
     assert printed.endswith(f"{CLAIMS_TABLE_START}\n{table}{CLAIMS_TABLE_END}\n")
     assert table.startswith(f"| claim of the paper | `{PRESET}` |")
     assert len(table.splitlines()) == 2 + len(claims)
+
+
+ROLL_ONLY = """
+description = "a roll step and nothing else"
+duration = 2.0
+T = 0.01
+h = 0.001
+[initial]
+z = 1.0
+[reference]
+z = 1.0
+phi = { type = "steps", steps = [[0.5, 10.0]] }
+[[case]]
+name = "roll"
+[[case]]
+name = "roll_and_yaw"
+reference = { psi = 5.0 }
+"""
+
+
+def test_observer_units_a_case_does_not_excite_are_left_out(mini_report, tmp_path):
+    from iadrc.presets import as_preset
+    from iadrc.report.interactive import observer_charts
+
+    rep, out = mini_report
+    (tmp_path / "roll_only.toml").write_text(ROLL_ONLY)
+    study = run_study([tmp_path / "roll_only.toml"], [PRESET], kinds=("iadrc",),
+                      conditions=["ideal"])
+    sc = study.scenarios["roll_only"]
+    res = study.result(PRESET, "roll_only", "iadrc")
+    pre = as_preset(PRESET)
+    # a roll step alone leaves pitch and yaw exactly at rest in the ideal world: their
+    # observers see nothing; holding a yaw angle as well excites the yaw unit
+    one, left_one = observer_charts(sc, 0, res, pre)
+    two, left_two = observer_charts(sc, 1, res, pre)
+    assert np.abs(res.states[0, :, 7:9]).max() == 0.0
+    assert left_one == ["theta", "psi"]
+    assert [c.title.split(":")[0] for c in one] == ["z", "phi"]
+    assert "psi" not in left_two
+    assert len(two) + len(left_two) == 4
+    # the page names the units it left out, for every case that has some
+    doc = (out / "report.html").read_text()
+    with_left_out = sum(
+        1 for name, scn in rep.study.scenarios.items() for i in range(scn.n_cases)
+        if observer_charts(scn, i, rep.study.result(PRESET, name, "iadrc"), pre)[1])
+    assert doc.count("the estimate are zero throughout") == with_left_out

@@ -134,8 +134,8 @@ def render_report(
         ``(preset, scenario, case, "path")`` to PNG bytes embedded in the page.
     charts : mapping, optional
         ``(preset, scenario, case, "case" | "observer")`` to the charts of
-        :func:`iadrc.report.interactive.case_charts` (charts, channels left
-        out) or ``observer_charts`` (charts, ``()``). Every series is binned
+        :func:`iadrc.report.interactive.case_charts` or ``observer_charts``
+        (charts, the channels or units left out). Every series is binned
         to :func:`iadrc.report.interactive.chart_bins` bins for the page's budget.
     verdict_png : bytes, optional
         :func:`iadrc.report.figures.verdict_figure` as PNG, shown after the
@@ -245,7 +245,7 @@ def _preset_html(
                 key = (p, sname, c.name, kind)
                 if key in charts:
                     out.append(_charts_html(encoded[key], charts[key][1], specs,
-                                            figures.get(key)))
+                                            figures.get(key), observer=kind == "observer"))
                 elif key in figures:
                     out.append(f"<p><img alt='{_e(' '.join(key))}' "
                                f"src='{_e(figures[key])}'></p>")
@@ -260,7 +260,8 @@ def _preset_html(
 
 
 def _charts_html(encoded: Sequence[dict[str, Any]], left_out: Sequence[str],
-                 specs: list[dict[str, Any]], fallback: str | None) -> str:
+                 specs: list[dict[str, Any]], fallback: str | None, observer: bool = False
+                 ) -> str:
     """A grid of chart placeholders (their specs appended to ``specs``) and the PNG fallback."""
     cells = []
     for spec in encoded:
@@ -268,7 +269,11 @@ def _charts_html(encoded: Sequence[dict[str, Any]], left_out: Sequence[str],
                      "<div class='lg'></div></div>")
         specs.append(spec)
     html_ = f"<div class='cg'>{''.join(cells)}</div>"
-    if left_out:
+    if left_out and observer:
+        html_ += ("<p class='note'>Not shown (the true total disturbance and the estimate "
+                  "are zero throughout: the case does not excite them): "
+                  + ", ".join(f"<code>{_e(c)}</code>" for c in left_out) + ".</p>")
+    elif left_out:
         html_ += ("<p class='note'>Not shown (the case does not excite them: within "
                   + ", ".join(f"{EXCITED_MIN[c]:g} {channel_unit(c)}" for c in left_out)
                   + " of the reference throughout, for every controller): "

@@ -51,7 +51,8 @@ from .figures import (
     run_trace,
 )
 
-__all__ = ["PAGE_BUDGET", "MIN_BINS", "MAX_BINS", "Chart", "case_charts", "observer_charts",
+__all__ = ["PAGE_BUDGET", "MIN_BINS", "MAX_BINS", "OBSERVER_ZERO", "Chart", "case_charts",
+           "observer_charts",
            "chart_bins", "encode_charts", "encode_page", "charts_script", "dygraphs_assets"]
 
 #: Bytes of chart data a page may hold (its figures' share of the 5 MB page).
@@ -141,29 +142,46 @@ def case_charts(scenario: Scenario, case_index: int, results: Mapping[str, SimRe
     return charts, left_out
 
 
+#: An observer unit whose true total disturbance and estimate both stay within this of
+#: zero throughout (m/s^2, rad/s^2) is left out of the page: the case does not excite it.
+OBSERVER_ZERO = 1e-9
+
+
 def observer_charts(scenario: Scenario, case_index: int, res: SimResult,
-                    preset: Preset) -> list[Chart]:
+                    preset: Preset) -> tuple[list[Chart], list[str]]:
     """One chart per IADRC unit: the true total disturbance and the observer's ``z3``.
 
-    The same series as :func:`iadrc.report.figures.observer_figure`; empty
-    without observer signals or an IADRC section in the preset.
+    The same series as :func:`iadrc.report.figures.observer_figure`.
+
+    Returns
+    -------
+    charts : list of Chart
+        Empty without observer signals or an IADRC section in the preset.
+    left_out : list of str
+        The units whose true disturbance and estimate both stay within
+        :data:`OBSERVER_ZERO` of zero throughout (not charted).
     """
     if preset.iadrc is None or "z.z3" not in res.signal_names:
-        return []
+        return [], []
     run = case_index
     sl = res.valid(run)
     t = res.t[sl][:-1]           # the last period was not simulated
-    out = []
+    out, left_out = [], []
     for ch in UNIT_CHANNELS:
         u_ff = scenario.plant.hover_thrust if (ch == "z" and preset.options.hover_feedforward) \
             else 0.0
-        true = total_disturbance(res, run, ch, preset.iadrc[ch].b0, u_ff)[:-1]
+        true = np.asarray(total_disturbance(res, run, ch, preset.iadrc[ch].b0, u_ff)[:-1],
+                          dtype=float)
         est = res.signal(f"{ch}.z3")[run, sl][:-1]
+        if res.status[run] == 0 and not (np.abs(true) > OBSERVER_ZERO).any() \
+                and not (np.abs(est) > OBSERVER_ZERO).any():
+            left_out.append(ch)
+            continue
         out.append(Chart(f"{ch}: total disturbance, true and LESO estimate z3",
                          f"{ch} ({Z3_LABEL[ch]})",
-                         (Trace("true", "true f", t, np.asarray(true, dtype=float)),
+                         (Trace("true", "true f", t, true),
                           run_trace("iadrc", res, run, t, est)), scenario.duration))
-    return out
+    return out, left_out
 
 
 def chart_bins(n_series: int, budget: int = PAGE_BUDGET) -> int:

@@ -240,8 +240,7 @@ def _draw(folder: OutputFolder, study: Study, scs: Sequence[Scenario], kinds: Se
                 if "iadrc" in results:
                     fig = observer_figure(sc, i, results["iadrc"], p, title)
                     if fig is not None:
-                        charts[(*key, "observer")] = (
-                            observer_charts(sc, i, results["iadrc"], p), [])
+                        charts[(*key, "observer")] = observer_charts(sc, i, results["iadrc"], p)
                         files.append(save_png(figure_png(fig), folder.path(
                             "figures", f"{stem}_observer.png")))
                         figs[(*key, "observer")] = f"figures/{stem}_observer.png"
