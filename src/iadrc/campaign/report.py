@@ -58,6 +58,7 @@ from .summary import (
     N_WORST,
     QUANTILES,
     attitude_peak,
+    cell_means,
     column,
     controller_label,
     map_arrays,
@@ -623,14 +624,8 @@ def _requirement_maps(plan: Plan, table: pa.Table, series: Sequence[Series]
         some = [replace(s, mask=s.mask & judged) for s in series if (s.mask & judged).any()]
         what = f"runs meeting {req.name} (%)"
         if len(plan.spec.grid) == 2:
-            arrays = {}
-            for s in some:
-                share = np.full(n_cells, np.nan)
-                for c in range(n_cells):
-                    m = s.mask & (cell == c)
-                    if m.any():
-                        share[c] = met[m].mean()
-                arrays[s.label] = share.reshape(shape)
+            arrays = {s.label: cell_means(met, s.mask, cell, n_cells).reshape(shape)
+                      for s in some}
             fig = _grid_maps(plan, some, arrays, "success", what)
         else:
             (a0,) = plan.spec.grid

@@ -42,7 +42,8 @@ from .plan import Plan
 from .sampling import wilson_interval
 
 __all__ = ["ATTITUDE", "HEADING", "QUANTILES", "summarise", "controller_label", "map_arrays",
-           "N_WORST", "attitude_peak", "column", "quantile_with_failures", "scored"]
+           "cell_means", "N_WORST", "attitude_peak", "column", "quantile_with_failures",
+           "scored"]
 
 #: Quantiles of every metric in the summary.
 QUANTILES = (0.5, 0.9, 0.99)
@@ -278,6 +279,20 @@ def _requirements(plan: Plan, table: pa.Table, m: np.ndarray, json_safe: bool
     return out
 
 
+def cell_means(x: np.ndarray, mask: np.ndarray, cell: np.ndarray, n_cells: int) -> np.ndarray:
+    """Per grid cell the mean of ``x`` over the runs of ``mask`` in it (NaN where none).
+
+    ``x`` is per run (a bool array gives the share of runs), ``cell`` each run's
+    cell index; the result has shape (n_cells,).
+    """
+    out = np.full(n_cells, np.nan)
+    for c in range(n_cells):
+        m = mask & (cell == c)
+        if m.any():
+            out[c] = x[m].mean()
+    return out
+
+
 def map_arrays(plan: Plan, table: pa.Table) -> dict[str, dict[str, np.ndarray]]:
     """Per controller label: ``success``, ``p90`` and ``p90_heading`` arrays shaped as the grid.
 
@@ -300,12 +315,10 @@ def map_arrays(plan: Plan, table: pa.Table) -> dict[str, dict[str, np.ndarray]]:
     for pr in plan.presets:
         for k in plan.spec.controllers:
             m = (kinds == k) & (presets == pr.name)
-            succ = np.full(plan.cells.shape[0], np.nan)
+            succ = cell_means(ok, m, cell, plan.cells.shape[0])
             p90 = {key: np.full(plan.cells.shape[0], np.nan) for key in angles}
             for c in range(plan.cells.shape[0]):
                 mc = m & (cell == c)
-                if mc.any():
-                    succ[c] = ok[mc].mean()
                 for key, (att, on) in angles.items():
                     mo = mc & on
                     if mo.any():

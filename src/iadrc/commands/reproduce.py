@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections import Counter
 from typing import TYPE_CHECKING
 
 from ..vocab import CLAIMS_TABLE_END, CLAIMS_TABLE_START, DEFAULT_SCENARIOS, STUDY_FORMATS
@@ -123,9 +124,7 @@ def summary_lines(rep: Reproduction) -> list[str]:
 
     kinds = list(rep.study.kinds)
     verdicts = verdict_rows(rep.rows, kinds)
-    cases: dict[str, int] = {}
-    for v in verdicts:
-        cases[v.preset] = cases.get(v.preset, 0) + 1
+    cases = Counter(v.preset for v in verdicts)
     lines = ["cases won (least OPI among the runs that flew; the report's verdict table):"]
     cols = list(wins(verdicts, kinds).items())
     room = SUMMARY_LINES - 4

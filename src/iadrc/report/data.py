@@ -65,12 +65,18 @@ def series_table(scenario: Scenario, res: SimResult) -> np.ndarray:
     return np.concatenate(blocks) if blocks else np.zeros((0, len(SERIES_COLUMNS)))
 
 
+def _case_status(scenario: Scenario, res: SimResult) -> dict[str, str]:
+    """Each case's run status, by case name."""
+    return {c.name: res.status_name(i) for i, c in enumerate(scenario.cases)}
+
+
+#: The display unit of each output column (the files' ``columns_units``).
+_COLUMN_UNITS = {c: channel_unit(c) for c in REF_NAMES}
+
+
 def _series_head(scenario: Scenario, res: SimResult, provenance: dict[str, Any]
                  ) -> dict[str, Any]:
-    head = dict(provenance)
-    head["status"] = {c.name: res.status_name(i) for i, c in enumerate(scenario.cases)}
-    head["columns_units"] = {c: channel_unit(c) for c in REF_NAMES}
-    return head
+    return {**provenance, "status": _case_status(scenario, res), "columns_units": _COLUMN_UNITS}
 
 
 def write_series_csv(
@@ -141,6 +147,10 @@ def round_float32(values: np.ndarray, bits: int = PARQUET_MANTISSA_BITS) -> np.n
     return np.where(np.isfinite(x), r, x)
 
 
+#: The job columns that lead the Parquet table of :func:`write_study_parquet`.
+_JOB_COLUMNS = ("preset", "conditions", "scenario", "controller")
+
+
 def write_study_parquet(
     path: str | Path,
     jobs: Sequence[tuple[dict[str, str], Scenario, SimResult]],
@@ -192,9 +202,10 @@ def write_study_parquet(
         node = status
         for k in _JOB_COLUMNS[:-1]:
             node = node.setdefault(meta[k], {})
-        node[meta["controller"]] = _series_head(sc, res, {})["status"]
+        node[meta["controller"]] = _case_status(sc, res)
         timing[sc.name] = {"T": sc.T, "h": sc.h, "duration": sc.duration}
     data = np.concatenate(blocks) if blocks else np.zeros((0, len(SERIES_COLUMNS)))
+
     def strings(parts: list[np.ndarray]) -> pa.Array:
         return pa.array(np.concatenate(parts) if parts else [], pa.string()).dictionary_encode()
 
@@ -202,8 +213,7 @@ def write_study_parquet(
     arrays.append(pa.array(data[:, 1]))
     arrays += [pa.array(round_float32(data[:, j])) for j in range(2, data.shape[1])]
     columns = [*_JOB_COLUMNS, *SERIES_COLUMNS]
-    head = {**provenance, "status": status, "scenarios": timing,
-            "columns_units": {c: channel_unit(c) for c in REF_NAMES}}
+    head = {**provenance, "status": status, "scenarios": timing, "columns_units": _COLUMN_UNITS}
     table = pa.Table.from_arrays(arrays, names=columns).replace_schema_metadata(
         {"iadrc": json.dumps(head)})
     floats = list(SERIES_COLUMNS[2:])
@@ -211,10 +221,6 @@ def write_study_parquet(
         pq.write_table(table, tmp, compression="zstd", compression_level=9,
                        use_dictionary=[*_JOB_COLUMNS, "case"], use_byte_stream_split=floats)
     return path
-
-
-#: The job columns that lead the Parquet table of :func:`write_study_parquet`.
-_JOB_COLUMNS = ("preset", "conditions", "scenario", "controller")
 
 
 def write_metrics_csv(

@@ -37,8 +37,9 @@ from ..vocab import UNIT_CHANNELS  # noqa: E402
 
 __all__ = ["COLORS", "STYLES", "LABELS", "EXCITED_MIN", "ENVELOPE_BINS", "EFFORT_SMOOTH_S",
            "OUTPUT_LABEL", "EFFORT_LABEL", "Z3_LABEL", "Trace", "run_trace", "channel_traces",
-           "excited", "envelope", "verdict_figure", "case_figure", "observer_figure",
-           "path_figure", "figure_png", "save_png", "PNG_COLORS"]
+           "excited", "case_panels", "left_out_note", "observer_traces", "envelope",
+           "verdict_figure", "case_figure", "observer_figure", "path_figure", "figure_png",
+           "save_png", "PNG_COLORS"]
 
 #: One colour per controller, the same in every figure.
 COLORS: dict[str, str] = {"iadrc": "#1f77b4", "lpid": "#d62728", "nlpid": "#2ca02c",
@@ -174,23 +175,74 @@ def excited(traces: tuple[list[Trace], list[Trace]], ch: str) -> bool:
     or when a run stopped (its crash must stay visible).
     """
     outs, _ = traces
+    if any(tr.stopped for tr in outs):
+        return True
     ref = next((tr for tr in outs if tr.kind == "reference"), None)
+    if ref is not None:
+        v = _finite([ref.y])
+        if v.size and float(v.max() - v.min()) > 0.0:
+            return True
     for tr in outs:
-        if tr.stopped or tr.y.size == 0:
-            if tr.stopped:
-                return True
+        if tr.kind == "reference" or tr.y.size == 0:
             continue
-        if tr.kind == "reference":
-            v = tr.y[np.isfinite(tr.y)]
-            if v.size and float(v.max() - v.min()) > 0.0:
-                return True
-            continue
-        base = ref.y[: tr.y.size] if ref is not None else 0.0
-        dev = np.abs(tr.y - base)
-        dev = dev[np.isfinite(dev)]
-        if dev.size and float(dev.max()) >= EXCITED_MIN[ch]:
+        dev = _finite([tr.y - (ref.y[: tr.y.size] if ref is not None else 0.0)])
+        if dev.size and float(np.abs(dev).max()) >= EXCITED_MIN[ch]:
             return True
     return False
+
+
+def case_panels(scenario: Scenario, case_index: int, results: Mapping[str, SimResult]
+                ) -> tuple[dict[str, tuple[list[Trace], list[Trace]]], list[str]]:
+    """The traces of every scored channel the case excites, and the channels left out.
+
+    Returns
+    -------
+    panels : dict
+        Per excited channel (:func:`excited`), in scoring order, its
+        :func:`channel_traces`.
+    left_out : list of str
+        The scored channels the case does not excite.
+    """
+    panels = {}
+    left_out = []
+    for ch in scenario.channels:
+        traces = channel_traces(scenario, case_index, results, ch)
+        if excited(traces, ch):
+            panels[ch] = traces
+        else:
+            left_out.append(ch)
+    return panels, left_out
+
+
+def left_out_note(channels: Sequence[str]) -> str:
+    """Why ``channels`` have no panel: the text under a case's figure and charts."""
+    return ("the case does not excite them: within "
+            + ", ".join(f"{EXCITED_MIN[c]:g} {channel_unit(c)}" for c in channels)
+            + " of the reference throughout, for every controller")
+
+
+def observer_traces(scenario: Scenario, case_index: int, res: SimResult, preset: Preset
+                    ) -> dict[str, tuple[Trace, Trace]] | None:
+    """Per IADRC unit the true total disturbance and the LESO estimate ``z3``.
+
+    The true one is :func:`iadrc.sim.signals.total_disturbance` with the unit's
+    ``b0`` and the hover feed-forward of the preset; both over the valid
+    samples but the last (its period was not simulated). None when ``res``
+    has no observer signals or the preset no IADRC section.
+    """
+    if preset.iadrc is None or "z.z3" not in res.signal_names:
+        return None
+    run = case_index
+    sl = res.valid(run)
+    t = res.t[sl][:-1]
+    out = {}
+    for ch in UNIT_CHANNELS:
+        u_ff = scenario.plant.hover_thrust if (ch == "z" and preset.options.hover_feedforward) \
+            else 0.0
+        true = total_disturbance(res, run, ch, preset.iadrc[ch].b0, u_ff)[:-1]
+        out[ch] = (Trace("true", "true f", t, np.asarray(true, dtype=float)),
+                   run_trace("iadrc", res, run, t, res.signal(f"{ch}.z3")[run, sl][:-1]))
+    return out
 
 
 def envelope(t: np.ndarray, y: np.ndarray, t_end: float, n_bins: int, smooth_s: float = 0.0
@@ -249,11 +301,10 @@ def envelope(t: np.ndarray, y: np.ndarray, t_end: float, n_bins: int, smooth_s: 
 
 
 def _envelope_line(ax: Any, tr: Trace, t_end: float, color: str) -> None:
-    """The effort of one controller: the raw signal's band per bin and its moving average.
+    """The effort of one controller: the raw signal's band per bin, and its moving average.
 
-    The line is :data:`EFFORT_SMOOTH_S` long's moving average (:func:`envelope`).
-
-    With fewer than two samples per bin the signal itself is drawn.
+    The line is the :data:`EFFORT_SMOOTH_S` moving average of :func:`envelope`;
+    with fewer than two samples per bin the signal itself is drawn.
     """
     ls = STYLES.get(tr.kind, "-")
     if tr.t.size < 2 * ENVELOPE_BINS:
@@ -304,6 +355,7 @@ def case_figure(
     results: Mapping[str, SimResult],
     title: str = "",
     rotor_limits: tuple[float, float] | None = None,
+    panels: tuple[dict[str, tuple[list[Trace], list[Trace]]], list[str]] | None = None,
 ) -> Figure:
     """Outputs and control effort of one study case, all controllers overlaid.
 
@@ -320,6 +372,8 @@ def case_figure(
         ``(omega_min, omega_max)``, rad/s: with results that hold rotor
         speeds (a realistic world), a last row shows them against these limits
         and the commanded thrust against the applied one.
+    panels : tuple, optional
+        :func:`case_panels` of the case, when the caller has them already.
 
     Returns
     -------
@@ -327,14 +381,15 @@ def case_figure(
         One row per scored channel the case excites (:func:`excited`; the
         others are named under the figure): left the reference (black, dashed)
         and the outputs (m, deg), right the effort (N, N m; m/s^2 for the x-y
-        loop's acceleration commands) as its band per time bin and the bin mean
-        (:func:`envelope`: readable under sensor noise). The y-range of the outputs follows the
+        loop's acceleration commands) as its band per time bin and a
+        :data:`EFFORT_SMOOTH_S` moving average (:func:`envelope`: readable under
+        sensor noise). The y-range of the outputs follows the
         reference and the runs that finished, so a diverging run may leave the
         axes (its stop is marked).
     """
-    traces = {ch: channel_traces(scenario, case_index, results, ch)
-              for ch in scenario.channels}
-    chans = [ch for ch in scenario.channels if excited(traces[ch], ch)]
+    traces, left_out = panels if panels is not None else case_panels(scenario, case_index,
+                                                                      results)
+    chans = list(traces)
     rotors = rotor_limits is not None and any(r.rotor_speeds is not None
                                               for r in results.values())
     n_rows = max(len(chans), 1) + (1 if rotors else 0)
@@ -373,11 +428,9 @@ def case_figure(
             ax.grid(True, alpha=0.3)
     if not chans:
         axes[0, 0].text(0.5, 0.5, "no channel excited", ha="center", transform=axes[0, 0].transAxes)
-    left_out = [ch for ch in scenario.channels if ch not in chans]
     if left_out:
-        fig.text(0.01, 0.005, "not shown (not excited: within "
-                 + ", ".join(f"{EXCITED_MIN[c]:g} {channel_unit(c)}" for c in left_out)
-                 + " of the reference throughout): " + ", ".join(left_out), fontsize=7)
+        fig.text(0.01, 0.005, f"not shown ({left_out_note(left_out)}): " + ", ".join(left_out),
+                 fontsize=7)
     if rotors and rotor_limits is not None:
         _rotor_row(axes[-1], results, case_index, rotor_limits)
     for ax in axes[-1]:
@@ -424,7 +477,8 @@ def _rotor_row(axes: Any, results: Mapping[str, SimResult], run: int,
 
 
 def observer_figure(
-    scenario: Scenario, case_index: int, res: SimResult, preset: Preset, title: str = ""
+    scenario: Scenario, case_index: int, res: SimResult, preset: Preset, title: str = "",
+    traces: dict[str, tuple[Trace, Trace]] | None = None,
 ) -> Figure | None:
     """The IADRC's total-disturbance estimate ``z3`` against the true total disturbance.
 
@@ -439,6 +493,8 @@ def observer_figure(
         The preset of the run (``b0`` per unit and the hover feed-forward option).
     title : str
         Figure title.
+    traces : dict, optional
+        :func:`observer_traces` of the run, when the caller has them already.
 
     Returns
     -------
@@ -446,25 +502,19 @@ def observer_figure(
         One row per unit (z, phi, theta, psi); None when ``res`` has no
         observer signals or the preset no IADRC section.
     """
-    if preset.iadrc is None or "z.z3" not in res.signal_names:
+    if traces is None:
+        traces = observer_traces(scenario, case_index, res, preset)
+    if traces is None:
         return None
-    units = UNIT_CHANNELS
-    fig, axes = plt.subplots(len(units), 1, figsize=(11.0, 7.6), sharex=True)
+    fig, axes = plt.subplots(len(traces), 1, figsize=(11.0, 7.6), sharex=True)
     run = case_index
-    sl = res.valid(run)
-    t = res.t[sl]
-    for ax, ch in zip(axes, units, strict=True):
-        u_ff = scenario.plant.hover_thrust if (ch == "z" and preset.options.hover_feedforward) \
-            else 0.0
-        true = total_disturbance(res, run, ch, preset.iadrc[ch].b0, u_ff)[:-1]
-        est = res.signal(f"{ch}.z3")[run, sl][:-1]  # the last period was not simulated
-        tt = t[:-1]
-        ax.plot(tt, true, color="k", lw=1.4, label="true f = y'' − b0 (U − U_ff)")
-        ax.plot(tt, est, color=COLORS["iadrc"], lw=0.9, ls="--", label="LESO estimate z3")
-        _mark_stop(ax, run_trace("iadrc", res, run, tt, est), COLORS["iadrc"])
+    for ax, (ch, (true, est)) in zip(axes, traces.items(), strict=True):
+        ax.plot(true.t, true.y, color="k", lw=1.4, label="true f = y'' − b0 (U − U_ff)")
+        ax.plot(est.t, est.y, color=COLORS["iadrc"], lw=0.9, ls="--", label="LESO estimate z3")
+        _mark_stop(ax, est, COLORS["iadrc"])
         ax.set_ylabel(f"{ch} ({Z3_LABEL[ch]})")
         ax.grid(True, alpha=0.3)
-        _limits(ax, [true, est])
+        _limits(ax, [true.y, est.y])
     axes[0].legend(loc="best", fontsize=7)
     axes[-1].set_xlabel("time (s)")
     axes[-1].set_xlim(0.0, scenario.duration)

@@ -17,9 +17,9 @@ from pathlib import Path
 from typing import Any
 
 from ..io import atomic_write
-from ..scenarios import Scenario, channel_unit
+from ..scenarios import Scenario
 from ..study import Claim
-from .figures import EXCITED_MIN, LABELS
+from .figures import EFFORT_SMOOTH_S, LABELS, left_out_note
 from .grid import GRID_CSS, claim_grid, details_html, grid_html
 from .interactive import Chart, charts_script, dygraphs_assets, encode_page
 from .verdict import verdict_html, verdict_rows
@@ -196,7 +196,7 @@ def render_report(
                    "<p class='note'>Open a scenario to draw its figures. Hover a chart to read "
                    "every line at that instant; drag across it to zoom, double-click to zoom "
                    "out. Each line is the mean over bins (for the effort and the rotor speeds "
-                   "a 0.3 s moving average) of "
+                   f"a {EFFORT_SMOOTH_S:g} s moving average) of "
                    f"at most {max(sc.duration for sc in scenarios.values()) / n_bins:.3g} s (or "
                    "of one control period, when that is longer) with the band of the raw "
                    "values in the bin (the effort under sensor noise "
@@ -274,9 +274,7 @@ def _charts_html(encoded: Sequence[dict[str, Any]], left_out: Sequence[str],
                   "are zero throughout: the case does not excite them): "
                   + ", ".join(f"<code>{_e(c)}</code>" for c in left_out) + ".</p>")
     elif left_out:
-        html_ += ("<p class='note'>Not shown (the case does not excite them: within "
-                  + ", ".join(f"{EXCITED_MIN[c]:g} {channel_unit(c)}" for c in left_out)
-                  + " of the reference throughout, for every controller): "
+        html_ += (f"<p class='note'>Not shown ({_e(left_out_note(left_out))}): "
                   + ", ".join(f"<code>{_e(c)}</code>" for c in left_out) + ".</p>")
     if fallback:   # shown where the charts cannot be drawn (no script, or no inflating)
         html_ += (f"<p class='fb'><img alt='static figure' loading='lazy' "

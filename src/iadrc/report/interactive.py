@@ -34,8 +34,6 @@ import numpy as np
 from ..presets import Preset
 from ..scenarios import Scenario
 from ..sim import SimResult
-from ..sim.signals import total_disturbance
-from ..vocab import UNIT_CHANNELS
 from .figures import (
     COLORS,
     EFFORT_LABEL,
@@ -45,9 +43,9 @@ from .figures import (
     STYLES,
     Z3_LABEL,
     Trace,
-    channel_traces,
+    case_panels,
     envelope,
-    excited,
+    observer_traces,
     run_trace,
 )
 
@@ -96,7 +94,9 @@ class Chart:
 
 
 def case_charts(scenario: Scenario, case_index: int, results: Mapping[str, SimResult],
-                rotor_limits: tuple[float, float] | None = None) -> tuple[list[Chart], list[str]]:
+                rotor_limits: tuple[float, float] | None = None,
+                panels: tuple[dict[str, tuple[list[Trace], list[Trace]]], list[str]] | None = None,
+                ) -> tuple[list[Chart], list[str]]:
     """The charts of one case: per excited channel its outputs and its effort, then rotors.
 
     Parameters
@@ -108,6 +108,9 @@ def case_charts(scenario: Scenario, case_index: int, results: Mapping[str, SimRe
     rotor_limits : tuple of float, optional
         ``(omega_min, omega_max)``, rad/s: with rotor speeds in the results, a
         chart of each controller's highest rotor speed against the limit.
+    panels : tuple, optional
+        :func:`iadrc.report.figures.case_panels` of the case, when the caller
+        has them already.
 
     Returns
     -------
@@ -116,15 +119,11 @@ def case_charts(scenario: Scenario, case_index: int, results: Mapping[str, SimRe
         The scored channels the case does not excite
         (:func:`iadrc.report.figures.excited`), named under the charts.
     """
+    traces, left_out = panels if panels is not None else case_panels(scenario, case_index,
+                                                                      results)
     charts: list[Chart] = []
-    left_out: list[str] = []
     t_end = scenario.duration
-    for ch in scenario.channels:
-        traces = channel_traces(scenario, case_index, results, ch)
-        if not excited(traces, ch):
-            left_out.append(ch)
-            continue
-        outs, efforts = traces
+    for ch, (outs, efforts) in traces.items():
         charts.append(Chart(f"{ch}: output and reference", OUTPUT_LABEL[ch], tuple(outs), t_end))
         if any(tr.t.size for tr in efforts):       # none without the loop's signals
             charts.append(Chart(f"{ch}: control effort", EFFORT_LABEL[ch], tuple(efforts),
@@ -139,7 +138,7 @@ def case_charts(scenario: Scenario, case_index: int, results: Mapping[str, SimRe
             charts.append(Chart("highest of the four rotor speeds", "rotor speed (rad/s)",
                                 (*rot, lim) if np.isfinite(rotor_limits[1]) else tuple(rot),
                                 t_end, EFFORT_SMOOTH_S))
-    return charts, left_out
+    return charts, list(left_out)
 
 
 #: An observer unit whose true total disturbance and estimate both stay within this of
@@ -147,11 +146,13 @@ def case_charts(scenario: Scenario, case_index: int, results: Mapping[str, SimRe
 OBSERVER_ZERO = 1e-9
 
 
-def observer_charts(scenario: Scenario, case_index: int, res: SimResult,
-                    preset: Preset) -> tuple[list[Chart], list[str]]:
+def observer_charts(scenario: Scenario, case_index: int, res: SimResult, preset: Preset,
+                    traces: dict[str, tuple[Trace, Trace]] | None = None
+                    ) -> tuple[list[Chart], list[str]]:
     """One chart per IADRC unit: the true total disturbance and the observer's ``z3``.
 
-    The same series as :func:`iadrc.report.figures.observer_figure`.
+    The series of :func:`iadrc.report.figures.observer_traces` (``traces``,
+    when the caller has them already).
 
     Returns
     -------
@@ -161,26 +162,17 @@ def observer_charts(scenario: Scenario, case_index: int, res: SimResult,
         The units whose true disturbance and estimate both stay within
         :data:`OBSERVER_ZERO` of zero throughout (not charted).
     """
-    if preset.iadrc is None or "z.z3" not in res.signal_names:
-        return [], []
-    run = case_index
-    sl = res.valid(run)
-    t = res.t[sl][:-1]           # the last period was not simulated
-    out, left_out = [], []
-    for ch in UNIT_CHANNELS:
-        u_ff = scenario.plant.hover_thrust if (ch == "z" and preset.options.hover_feedforward) \
-            else 0.0
-        true = np.asarray(total_disturbance(res, run, ch, preset.iadrc[ch].b0, u_ff)[:-1],
-                          dtype=float)
-        est = res.signal(f"{ch}.z3")[run, sl][:-1]
-        if res.status[run] == 0 and not (np.abs(true) > OBSERVER_ZERO).any() \
-                and not (np.abs(est) > OBSERVER_ZERO).any():
+    if traces is None:
+        traces = observer_traces(scenario, case_index, res, preset)
+    out: list[Chart] = []
+    left_out: list[str] = []
+    for ch, (true, est) in (traces or {}).items():
+        if est.stopped is None and not (np.abs(true.y) > OBSERVER_ZERO).any() \
+                and not (np.abs(est.y) > OBSERVER_ZERO).any():
             left_out.append(ch)
             continue
         out.append(Chart(f"{ch}: total disturbance, true and LESO estimate z3",
-                         f"{ch} ({Z3_LABEL[ch]})",
-                         (Trace("true", "true f", t, true),
-                          run_trace("iadrc", res, run, t, est)), scenario.duration))
+                         f"{ch} ({Z3_LABEL[ch]})", (true, est), scenario.duration))
     return out, left_out
 
 

@@ -43,6 +43,7 @@ from ..metrics import OPIWeights
 from ..outdir import OutputFolder, safe_name
 from ..presets import Preset, as_preset, list_presets
 from ..scenarios import Scenario, load_scenario
+from ..sim import SimResult
 from ..study import (
     CLAIM_LIMITS,
     KINDS,
@@ -57,8 +58,10 @@ from ..vocab import DEFAULT_SCENARIOS, STUDY_FORMATS
 from .data import write_json, write_metrics_csv, write_series_csv, write_study_parquet
 from .figures import (
     case_figure,
+    case_panels,
     figure_png,
     observer_figure,
+    observer_traces,
     path_figure,
     save_png,
     verdict_figure,
@@ -213,6 +216,21 @@ def _study_mat(path: Path, study: Study, rows: list[dict[str, Any]], claims: lis
     })
 
 
+def _observer(folder: OutputFolder, sc: Scenario, i: int, res: SimResult, preset: Preset,
+              title: str, key: tuple[str, str, str], figs: dict[tuple[str, str, str, str], str],
+              charts: dict[tuple[str, str, str, str], tuple[list[Chart], list[str]]]
+              ) -> list[Path]:
+    """Case ``i``'s observer figure (written) and charts, from one set of traces."""
+    obs = observer_traces(sc, i, res, preset)
+    fig = observer_figure(sc, i, res, preset, title, traces=obs)
+    if obs is None or fig is None:
+        return []
+    stem = "__".join(safe_name(k) for k in key)
+    charts[(*key, "observer")] = observer_charts(sc, i, res, preset, traces=obs)
+    figs[(*key, "observer")] = f"figures/{stem}_observer.png"
+    return [save_png(figure_png(fig), folder.path("figures", f"{stem}_observer.png"))]
+
+
 def _draw(folder: OutputFolder, study: Study, scs: Sequence[Scenario], kinds: Sequence[str],
           say: Callable[[str], None], figs: dict[tuple[str, str, str, str], str],
           embedded: dict[tuple[str, str, str, str], bytes],
@@ -226,10 +244,12 @@ def _draw(folder: OutputFolder, study: Study, scs: Sequence[Scenario], kinds: Se
             limits = _rotor_limits(study, label)
             for i, c in enumerate(sc.cases):
                 title = _title(sc, c.name, label)
-                stem = f"{safe_name(label)}__{safe_name(sc.name)}__{safe_name(c.name)}"
                 key = (label, sc.name, c.name)
-                charts[(*key, "case")] = case_charts(sc, i, results, limits)
-                png = figure_png(case_figure(sc, i, results, title, rotor_limits=limits))
+                stem = "__".join(safe_name(k) for k in key)
+                panels = case_panels(sc, i, results)       # one set of traces for both
+                charts[(*key, "case")] = case_charts(sc, i, results, limits, panels)
+                png = figure_png(case_figure(sc, i, results, title, rotor_limits=limits,
+                                             panels=panels))
                 files.append(save_png(png, folder.path("figures", f"{stem}.png")))
                 figs[(*key, "case")] = f"figures/{stem}.png"
                 path = path_figure(sc, i, results, title)
@@ -238,12 +258,8 @@ def _draw(folder: OutputFolder, study: Study, scs: Sequence[Scenario], kinds: Se
                     embedded[(*key, "path")] = png
                     files.append(save_png(png, folder.path("figures", f"{stem}_path.png")))
                 if "iadrc" in results:
-                    fig = observer_figure(sc, i, results["iadrc"], p, title)
-                    if fig is not None:
-                        charts[(*key, "observer")] = observer_charts(sc, i, results["iadrc"], p)
-                        files.append(save_png(figure_png(fig), folder.path(
-                            "figures", f"{stem}_observer.png")))
-                        figs[(*key, "observer")] = f"figures/{stem}_observer.png"
+                    files += _observer(folder, sc, i, results["iadrc"], p, title, key, figs,
+                                       charts)
             say(f"figures: {label}, {sc.name} ({sc.n_cases} cases) in "
                 f"{time.perf_counter() - t_s:.1f} s")
     return files
