@@ -112,7 +112,8 @@ name = "circle"
     (["disturbance", "--conditions", "realistic"], "robust"),
     (["figure-eight"], "tuned-path"),
     (["figure-eight", "--conditions", "realistic"], "robust-path"),
-    (["disturbance", "--vehicle", "x500", "--conditions", "realistic"], "designed-x500"),
+    (["disturbance", "--vehicle", "x500", "--conditions", "realistic"], "robust-x500"),
+    (["disturbance", "--vehicle", "x500", "--controller", "se3"], "designed-x500"),
     (["disturbance", "--controller", "se3"], "designed-paper"),
 ])
 def test_the_default_preset_is_the_one_made_for_the_vehicle_and_world(args, preset):

@@ -258,6 +258,21 @@ def test_the_c_whole_vehicle_kinds_fly_as_the_kernels_do(kind, position_loop, li
     assert moved > 0.0      # the roll torque moves: the law is exercised
 
 
+def test_the_c_x_y_feedforward_with_the_vehicles_drag_flies_as_the_kernels_do(libdir):
+    # the designed IADRC's ADRC x-y with the feedforward and flatness, built for the x500,
+    # whose drag the feedforward adds for the reference's velocity
+    lib, d = _lib(libdir, "iadrc", "designed-x500", "x500", True)
+    assert "iadrc_real position_drag_lin;" in (d / HEADER).read_text()
+    ctl = make_controller("iadrc", "designed-x500", vehicle="x500", position_loop=True)
+    assert ctl.params[L.POS_DRAGL] > 0.0
+    worst = 0.0
+    for scenario, case in _cases(POSITION):
+        c, p, status = _lockstep(lib, ctl, scenario, case)
+        assert status == 0, scenario
+        worst = max(worst, _rel(c, p))
+    assert worst <= 1e-9
+
+
 def test_the_float_library_refuses_a_whole_vehicle_kinds_feedforward():
     pre = preset_with("designed-x500", "se3", {"se3.feedforward": True})
     generate("se3", "designed-x500", 0.01, "x500", True, "float")      # off: accepted

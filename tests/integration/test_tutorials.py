@@ -157,7 +157,7 @@ def test_the_verdict_grid_has_a_figure_or_a_status_per_cell(first):
     out, stdout = first
     verdict = json.loads((out / "compare" / "verdict.json").read_text())
     assert verdict["vehicle"] == "my-quad"
-    assert verdict["preset"] == "designed-my-quad"
+    assert verdict["presets"] == dict.fromkeys(KINDS, "designed-my-quad")
     assert verdict["verdict"][0] in stdout
     assert set(verdict["figures"]) == set(KINDS)
     assert set(verdict["targets_met"]) == set(TASKS)

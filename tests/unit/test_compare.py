@@ -65,7 +65,8 @@ def test_compare_answers_first_and_writes_the_report(tmp_path: Path, capsys) -> 
 
 @pytest.mark.parametrize(("argv", "field"), [(["--controller", "iadrc,pd"], "--controller"),
                                              (["--vehicle", "nope"], "vehicle"),
-                                             (["--preset", "paper"], "se3")])
+                                             (["--preset", "paper"], "se3"),
+                                             (["--conditions", "ideal"], "conditions")])
 def test_bad_input_is_exit_2_and_writes_nothing(tmp_path: Path, monkeypatch, capsys, argv,
                                                 field) -> None:
     monkeypatch.chdir(tmp_path)

@@ -386,11 +386,9 @@ reference = { phi = { type = "steps", initial = 0.0, steps = [[0.05, 5.0]] } }
 
 
 def test_the_vehicles_control_period_is_the_commands_default(tmp_path, capsys) -> None:
-    from iadrc.commands._common import control_period
-
-    assert control_period(load_vehicle("crazyflie"), None) == 0.002
-    assert control_period(load_vehicle("paper"), None) == 0.01
-    assert control_period(load_vehicle("crazyflie"), 0.005) == 0.005
+    assert load_vehicle("crazyflie").period() == 0.002
+    assert load_vehicle("paper").period() == 0.01
+    assert load_vehicle("crazyflie").period(0.005) == 0.005
     out = tmp_path / "cf.toml"
     assert main(["design", "--vehicle", "crazyflie", "--controller", "iadrc,lpid,se3",
                  "--out", str(out)]) == 0

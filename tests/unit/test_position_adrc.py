@@ -123,7 +123,7 @@ def test_the_observer_advances_with_the_acceleration_the_tilt_limit_let_through(
     aux = np.zeros(POS_AUX_STRIDE)
     ax, ay, _, theta_d = position_step(x, ref, sx, sy, px, py, T, G, row[L.POS_TILT], False,
                                        aux, POSCTRL_ADRC, OBSERVER_CURRENT, False,
-                                       np.zeros(7))
+                                       np.zeros(7), np.zeros(2))
     assert ax == 3.0                                   # u_max
     assert theta_d == pytest.approx(-10.0 * DEG)       # the tilt limit: 3/g is 17 degrees
     # the estimate at k = 0 (y = z1 = 0: no innovation) is 0; the prediction for k + 1
@@ -291,7 +291,8 @@ def test_flatness_observer_input_is_what_the_exact_tilt_limit_let_through():
     sx, sy = np.zeros(8), np.zeros(8)
     aux, faux = np.zeros(POS_AUX_STRIDE), np.zeros(8)
     ax, _, _, theta_d = position_step(x, ref, sx, sy, px, py, T, G, row[L.POS_TILT], True,
-                                      aux, POSCTRL_ADRC, OBSERVER_CURRENT, True, faux)
+                                      aux, POSCTRL_ADRC, OBSERVER_CURRENT, True, faux,
+                                      np.zeros(2))
     assert ax == 3.0
     assert theta_d == pytest.approx(-10.0 * DEG)
     a_through = G * math.tan(10.0 * DEG)

@@ -170,6 +170,9 @@ def test_tilt_saturation_directions(ax, ay, psi_deg, expected):
     assert got == pytest.approx(expected, abs=1e-12)
 
 
+NO_DRAG = np.zeros(2)
+
+
 def _pos_blocks(preset, kind="lpid"):
     row = pack_params(kind, preset, T=T, position_loop=True)
     px = row[L.POS_OFF:L.POS_OFF + L.UNIT_STRIDE].copy()
@@ -191,7 +194,8 @@ def test_integrator_holds_while_the_tilt_limit_clips():
     sy = np.zeros(8)
     aux = np.zeros(POS_AUX_STRIDE)
     for _ in range(50):
-        position_step(x, ref, sx, sy, px, py, T, G, tilt, False, aux, 0, 0, False, np.zeros(7))
+        position_step(x, ref, sx, sy, px, py, T, G, tilt, False, aux, 0, 0, False, np.zeros(7),
+                      NO_DRAG)
     # the first step integrated T e = 0.1 m s (no saturation known yet), then held
     assert sx[L.S_INT] == pytest.approx(T * 10.0, rel=1e-12)
     assert aux[0] == 1.0
@@ -203,7 +207,8 @@ def test_integrator_holds_while_the_tilt_limit_clips():
     sx[L.S_EPREV] = 0.1
     aux[:] = 0.0
     for _ in range(50):
-        position_step(x, ref, sx, sy, px, py, T, G, tilt, False, aux, 0, 0, False, np.zeros(7))
+        position_step(x, ref, sx, sy, px, py, T, G, tilt, False, aux, 0, 0, False, np.zeros(7),
+                      NO_DRAG)
     assert sx[L.S_INT] == pytest.approx(50 * T * 0.1, rel=1e-12)
 
 
@@ -241,10 +246,57 @@ def test_feedforward_on_a_tracked_parabola_is_its_acceleration():
         x[3] = 0.1 * t                          # body u = NED x' at zero attitude
         ref = np.array([x[0], 0.0, 0.0, 0.0, 0.0, 0.0])
         ax, ay, _, theta_d = position_step(x, ref, sx, sy, px, py, T, G, tilt, True, aux, 0, 0,
-                                           False, np.zeros(7))
+                                           False, np.zeros(7), NO_DRAG)
     assert ax == pytest.approx(0.1, rel=1e-6)
     assert ay == 0.0
     assert theta_d == pytest.approx(-0.1 / G, rel=1e-6)
+
+
+@pytest.mark.parametrize(("start", "kind"), [("paper", "lpid"), ("designed-hummingbird",
+                                                                   "iadrc")])
+def test_the_feedforward_adds_the_drag_of_the_reference_velocity(start, kind):
+    """On a straight line at 3 m/s north-east with no error, the commanded acceleration is
+    the still-air drag's, (c_lin + c_quad |v|) v / m, from the vehicle's [drag] (by hand),
+    through the NLPID x-y (paper) and the ADRC x-y (designed-hummingbird, over its b0)."""
+    from iadrc.conditions import load_vehicle
+    from iadrc.control import pack_params
+    from iadrc.control.layout import X_B0
+    from iadrc.control.position import DRAG_SPEED_MAX
+
+    veh = load_vehicle("hummingbird")
+    pre = preset_with(start, kind, {"position.feedforward": True, "position.flatness": False})
+    row = pack_params(kind, pre, T=T, position_loop=True, vehicle=veh)
+    c, q = veh.c_lin[0] / veh.m, veh.c_quad[0] / veh.m      # x and y equal on the Hummingbird
+    assert (row[L.POS_DRAGL], row[L.POS_DRAGQ]) == (c, q)
+    assert pack_params(kind, pre, T=T, position_loop=True)[L.POS_DRAGL] == 0.0
+    px = row[L.POS_OFF:L.POS_OFF + L.UNIT_STRIDE].copy()
+    py = row[L.POS_OFF + L.UNIT_STRIDE:L.POS_OFF + 2 * L.UNIT_STRIDE].copy()
+    ctrl = int(row[L.POS_CTRL])
+    drag = row[L.POS_DRAGL:L.POS_DRAGQ + 1]
+    v = 3.0 / np.sqrt(2.0)
+    sx, sy = np.zeros(8), np.zeros(8)
+    aux, x = np.zeros(POS_AUX_STRIDE), np.zeros(12)
+    for k in range(40):
+        x[0] = x[1] = v * k * T
+        x[3] = x[4] = v                          # body u, v = NED x', y' at zero attitude
+        if ctrl == 1:                            # the ADRC x-y's observer on the truth
+            sx[L.S_Z:L.S_Z + 3] = (x[0], v, 0.0)
+            sy[L.S_Z:L.S_Z + 3] = (x[1], v, 0.0)
+        ref = np.array([x[0], x[1], 0.0, 0.0, 0.0, 0.0])
+        ax, ay, _, _ = position_step(x, ref, sx, sy, px, py, T, G, row[L.POS_TILT], True, aux,
+                                     ctrl, 0, False, np.zeros(7), drag)
+    drag_acc = (c + q * 3.0) * v
+    want = drag_acc / (px[X_B0] if ctrl == 1 else 1.0)
+    assert ax == pytest.approx(want, rel=1e-6)
+    assert ay == pytest.approx(want, rel=1e-6)
+    if ctrl == 1:
+        # the observer is told of the drag the feedforward answers: on the line it predicts
+        # no acceleration, as the truth (told nothing, it would predict v + T drag_acc and
+        # take the drag for a disturbance)
+        assert sx[L.S_Z + 1] == pytest.approx(v, abs=1e-12 * v)
+        assert abs(drag_acc * T) > 1e-3 * v
+    # a 1 m step is a difference of 1/T = 100 m/s: no drag is fed for it
+    assert DRAG_SPEED_MAX < 1.0 / T
 
 
 # --- the preset keys ---------------------------------------------------------------------
@@ -260,7 +312,8 @@ def test_new_keys_default_off_and_pack_to_zero():
     lay = param_layout("lpid")
     row = pack_params("lpid", "paper", position_loop=True)
     keys = ("position.tilt_compensation", "position.feedforward", "options.yaw_error",
-            "options.itd_feedforward", "position.controller", "position.flatness")
+            "options.itd_feedforward", "position.controller", "position.flatness",
+            "position.drag_lin", "position.drag_quad")
     for key in keys:
         assert row[lay[key]] == 0.0
     assert max(lay[k] for k in keys) == L.N_PARAMS - 1

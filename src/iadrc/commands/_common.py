@@ -6,15 +6,11 @@ import argparse
 import contextlib
 from collections.abc import Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING
 
-from .. import __version__, budget, defaults
+from .. import __version__, budget
 from ..defaults import MAX_MEMORY_GIB, MAX_SUBSTEPS, MAX_TRAJECTORY_ROWS, VEHICLE
 from ..errors import config_error
 from ..outdir import OutputFolder
-
-if TYPE_CHECKING:
-    from ..conditions import Vehicle
 
 __all__ = ["add_budget_options", "add_world_options", "budget_limits", "output_folder",
            "positive_float"]
@@ -29,18 +25,6 @@ def positive_float(text: str) -> float:
     if not v > 0:
         raise argparse.ArgumentTypeError(f"{text!r} is not a positive number")
     return v
-
-
-def control_period(vehicle: Vehicle, given: float | None) -> float:
-    """The control period a command designs and flies at, s.
-
-    ``given`` (``--T``) when set; else the vehicle's ``[control] period`` (the rate
-    its firmware runs its attitude control at); else the paper's
-    :data:`iadrc.defaults.T`.
-    """
-    if given is not None:
-        return given
-    return vehicle.control_period if vehicle.control_period is not None else defaults.T
 
 
 def add_budget_options(p: argparse.ArgumentParser) -> None:

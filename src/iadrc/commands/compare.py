@@ -18,10 +18,10 @@ from typing import TYPE_CHECKING
 
 from .. import __version__, defaults
 from ..kinds import kinds_for, parse_kinds
-from ._common import control_period, output_folder, positive_float, provenance
+from ._common import output_folder, positive_float, provenance
 
 if TYPE_CHECKING:  # the simulator stack is imported when the command runs, not for --help
-    from ..study.tasks import TaskResult
+    from ..study.tasks import Task, TaskResult
 
 __all__ = ["register", "run", "grid_lines", "verdict_html"]
 
@@ -51,8 +51,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--conditions", default="realistic", metavar="NAME",
                    help="conditions name or .toml path (default realistic)")
     p.add_argument("--preset", default=None, metavar="NAME_OR_PATH",
-                   help="preset with a section for every kind compared (default: designed now "
-                   "for the vehicle by iadrc design's rules)")
+                   help="preset with a section for every kind compared (default: every kind "
+                   "designed now by iadrc design's rules, and on a packaged vehicle at its own "
+                   "period the IADRC from its robust-<vehicle>, designed and tuned on these "
+                   "tasks)")
     p.add_argument("--controller", default=",".join(_DEFAULT_KINDS), metavar="KINDS",
                    help=f"comma-separated kinds (default {','.join(_DEFAULT_KINDS)})")
     p.add_argument("--T", type=positive_float, default=None,
@@ -68,8 +70,13 @@ def _kinds(text: str) -> tuple[str, ...]:
     return parse_kinds(text, "compare")
 
 
-def _best(row: dict[str, TaskResult]) -> float:
-    vals = [r.value for r in row.values() if r.flew and math.isfinite(r.value)]
+def _best(row: dict[str, TaskResult], task: Task) -> float:
+    """The row's best figure: the least that flew (and meets an absolute target).
+
+    NaN when none does: a row no kind meets has no best.
+    """
+    vals = [r.value for r in row.values() if r.flew and math.isfinite(r.value)
+            and (task.limit is None or r.value <= task.limit)]
     return min(vals, default=math.nan)
 
 
@@ -83,12 +90,12 @@ def grid_lines(figures: dict[str, dict[str, TaskResult]]) -> list[str]:
 
     kinds = list(figures)
     width = max(len(t.label) for t in TASKS) + 6
-    head = f"{'task':<{width}}" + "".join(f"{k:>13}" for k in kinds)
+    head = f"{'task':<{width}}" + "".join(f"{k:>14}" for k in kinds)
     lines = [head]
     for t in TASKS:
         row = {k: figures[k][t.key] for k in kinds}
-        best = _best(row)
-        cells = "".join(f"{_cell(r) + ('*' if r.flew and r.value == best else ' '):>13}"
+        best = _best(row, t)
+        cells = "".join(f"{_cell(r) + ('*' if r.flew and r.value == best else ' '):>14}"
                         for r in row.values())
         lines.append(f"{t.label + ' (' + t.unit + ')':<{width}}{cells}")
     return lines
@@ -114,7 +121,7 @@ def verdict_html(figures: dict[str, dict[str, TaskResult]], title: str, verdict:
     rows = []
     for t in TASKS:
         row = {k: figures[k][t.key] for k in kinds}
-        best = _best(row)
+        best = _best(row, t)
         tds = "".join(
             f'<td style="background:{_colour(r, best)}">{esc(_cell(r))}'
             f'{" ★" if r.flew and r.value == best else ""}</td>' for r in row.values())
@@ -154,15 +161,18 @@ def _verdict(figures: dict[str, dict[str, TaskResult]], met: dict[str, bool | No
 
     wins: dict[str, int] = {k: 0 for k in figures}
     for t in TASKS:
-        best = _best({k: figures[k][t.key] for k in figures})
+        best = _best({k: figures[k][t.key] for k in figures}, t)
         for k in figures:
             r = figures[k][t.key]
             if r.flew and r.value == best:
                 wins[k] += 1
     order = sorted(wins, key=lambda k: -wins[k])
+    open_rows = sum(1 for t in TASKS
+                    if math.isnan(_best({k: figures[k][t.key] for k in figures}, t)))
     out = [f"{vehicle} under {conditions}: best on the most tasks: {order[0]} "
            f"({wins[order[0]]} of {len(TASKS)}); "
-           + ", ".join(f"{k} {wins[k]}" for k in order[1:])]
+           + ", ".join(f"{k} {wins[k]}" for k in order[1:])
+           + (f"; {open_rows} task(s) no kind meets" if open_rows else "")]
     if "iadrc" in figures:
         known = [v for v in met.values() if v is not None]
         out.append(f"IADRC targets met: {sum(known)} of {len(known)} "
@@ -179,34 +189,49 @@ def run(args: argparse.Namespace) -> int:
     """Design or load, fly the tasks, print the verdict and the grid, write the report."""
     from ..conditions import load_conditions, load_vehicle
     from ..io import atomic_write
-    from ..presets import as_preset
+    from ..presets import Preset, as_preset, shipped_preset
     from ..report.data import write_json
-    from ..study.tasks import TASKS, TaskResult, fly_tasks, targets_met
+    from ..study.tasks import TASKS, TaskResult, fly_tasks, targets_met, task_flights
 
     kinds = _kinds(args.controller)
     vehicle = load_vehicle(args.vehicle)
     conditions = load_conditions(args.conditions)
-    T = control_period(vehicle, args.T)
+    T = vehicle.period(args.T)
+    task_flights(vehicle, conditions, T)        # refuses a world the tasks cannot fly in
     undesigned: dict[str, str] = {}
     asked = kinds
+    shipped = shipped_preset(vehicle) if args.preset is None and args.T is None else None
+    presets: dict[str, Preset] = {}
     if args.preset is None:
         from ..design import design_what_can_be
 
+        # every kind designed by the rules; the IADRC of a packaged vehicle from its
+        # robust-<vehicle> (designed, then tuned on these tasks)
         made, undesigned = design_what_can_be(vehicle, conditions, T, kinds)
-        preset = made.preset
         kinds = tuple(k for k in kinds if k not in undesigned)
+        presets = {k: made.preset for k in kinds}
+        if shipped is not None and "iadrc" in asked:
+            presets["iadrc"] = as_preset(shipped)
+            undesigned.pop("iadrc", None)
+            kinds = tuple(k for k in asked if k in presets)
     else:
         preset = as_preset(args.preset)
         for k in kinds:
             preset.require(k)
+        presets = {k: preset for k in kinds}
     folder = output_folder(args.out, expect=("verdict.html", "verdict.json"))
-    flown = fly_tasks(vehicle, preset, kinds, conditions, T=T)
+    flown = fly_tasks(vehicle, presets, kinds, conditions, T=T)
     figures = {k: flown[k] if k in flown else {t.key: TaskResult(math.nan, "no design")
                                                for t in TASKS} for k in asked}
-    met = targets_met(figures) if "iadrc" in figures else {}
+    # the kinds with no design are not flown: a target relative to them is not judged
+    met = targets_met({k: v for k, v in figures.items() if k in flown}) if "iadrc" in flown else {}
     verdict = _verdict(figures, met, vehicle.name, conditions.name)
-    if T != defaults.T:
-        verdict[0] += f" (flown at T = {T * 1e3:g} ms)"
+    if args.preset is not None:
+        source = f"preset {preset.name}"
+    else:
+        source = ("IADRC " + presets["iadrc"].name + ", the others designed by the rules"
+                  if shipped is not None and "iadrc" in presets else "designed by the rules")
+    verdict[0] += f" ({source}" + (f"; flown at T = {T * 1e3:g} ms)" if T != defaults.T else ")")
     verdict += [f"{k}: no design by the rules ({why})" for k, why in undesigned.items()]
     for line in verdict:
         print(line)
@@ -217,7 +242,8 @@ def run(args: argparse.Namespace) -> int:
     with atomic_write(page) as fh:
         fh.write(verdict_html(figures, title, verdict, met))
     write_json(table, {
-        "vehicle": vehicle.name, "conditions": conditions.name, "preset": preset.name,
+        "vehicle": vehicle.name, "conditions": conditions.name,
+        "presets": {k: p.name for k, p in presets.items()},
         "T": T,
         "verdict": verdict, "targets_met": met,
         "tasks": {t.key: {"label": t.label, "unit": t.unit, "target": t.target} for t in TASKS},

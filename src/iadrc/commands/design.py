@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 from .. import __version__
 from ..errors import config_error
 from ..kinds import kinds_for, parse_kinds
-from ._common import control_period, positive_float
+from ._common import positive_float
 
 if TYPE_CHECKING:  # the analysis stack is imported when the command runs, not for --help
     from ..design import Design
@@ -138,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
     if out.suffix != ".toml":
         raise config_error("--out", str(out), "a preset file path ending in .toml")
     held = hold_output_file(out, "--out")
-    d, undesigned = design_what_can_be(vehicle, conditions, control_period(vehicle, args.T),
+    d, undesigned = design_what_can_be(vehicle, conditions, vehicle.period(args.T),
                                        kinds, args.name)
     text = design_text(d, vehicle.name, conditions.name)
     with atomic_write(held.path) as fh:

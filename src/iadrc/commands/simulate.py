@@ -19,13 +19,16 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .. import defaults
 from ..errors import ConfigError, config_error
 from ..kinds import kinds_for
 from ..outdir import OutputFolder, safe_name
 from ..vocab import RESULT_FORMATS
+
+if TYPE_CHECKING:
+    from ..conditions import Vehicle
 from ._common import (
     add_budget_options,
     add_world_options,
@@ -70,8 +73,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--preset", default=None,
                    help="preset name or .toml path (default: the packaged preset made for the "
                    "vehicle and world flown: tuned in the ideal world, robust in a realistic "
-                   "one, tuned-path or robust-path for the position loop, designed-<vehicle> "
-                   "on another vehicle or for se3 and cascade; paper: the paper's own gains)")
+                   "one, tuned-path or robust-path for the position loop; on another packaged "
+                   "vehicle in a realistic world its robust-<vehicle>, else designed-<vehicle>, "
+                   "also for se3 and cascade; paper: the paper's own gains)")
     p.add_argument("--plot", action="store_true",
                    help="also write one figure per case (and its 3-D path with the position loop)")
     p.add_argument("--format", choices=RESULT_FORMATS, default="csv",
@@ -157,14 +161,18 @@ def format_table(rows: list[dict[str, Any]]) -> str:
                      for line in body)
 
 
-def default_preset(kind: str, position_loop: bool, ideal: bool, vehicle: str) -> str:
+def default_preset(kind: str, position_loop: bool, ideal: bool, veh: Vehicle) -> str:
     """The packaged preset made for a vehicle and world (see ``--preset``'s help)."""
-    from ..presets import as_preset, list_presets
+    from ..presets import as_preset, list_presets, shipped_preset
 
     names = {n for n, _ in list_presets()}
+    vehicle = veh.name
     designed = f"designed-{vehicle}"
+    shipped = None if ideal else shipped_preset(veh)
     if vehicle == defaults.VEHICLE:
         name = ("tuned" if ideal else "robust") + ("-path" if position_loop else "")
+    elif shipped is not None:
+        name = shipped
     else:
         name = designed if designed in names else "robust"
     try:
@@ -187,7 +195,7 @@ def _choose(args: argparse.Namespace) -> None:
             from ..scenarios import load_scenario
 
             loop = load_scenario(args.case).position_loop
-            args.preset = default_preset(args.controller, loop, cond.is_ideal, veh.name)
+            args.preset = default_preset(args.controller, loop, cond.is_ideal, veh)
             args.preset_note = f" (the default for the {veh.name} vehicle, {cond.name} world)"
     stem, pstem = _name_of(args.case), _name_of(args.preset)
     args.run_label = " ".join([stem, args.controller, *([] if demo else [pstem]), veh.name,

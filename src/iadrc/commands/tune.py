@@ -10,7 +10,7 @@ from pathlib import Path
 from ..errors import config_error, missing_extra
 from ..kinds import kinds_for
 from ..outdir import check_output_file, hold_output_file
-from ._common import add_budget_options, add_world_options, budget_limits
+from ._common import add_budget_options, add_world_options, budget_limits, positive_float
 
 __all__ = ["register", "run"]
 
@@ -36,6 +36,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scenario", default=None,
                    help="scenario name(s) or TOML file(s), comma-separated (default tracking, "
                    "eq. 29); several: the OPI is the mean of the per-scenario OPIs")
+    p.add_argument("--tasks", action="store_true",
+                   help="score every candidate on the tasks of iadrc compare on --vehicle under "
+                   "--conditions (steps, hover, helix, rotor loss, torque steps; each figure "
+                   "over its target, the mean of the ratios floored at 1/2) instead of the OPI")
+    p.add_argument("--T", type=positive_float, default=None,
+                   help="with --tasks: the control period, s (default the vehicle's, as "
+                   "iadrc compare)")
     p.add_argument("--campaign", default=None, metavar="SPEC",
                    help="risk-aware tuning: fly every candidate on every draw of this campaign "
                    "(name or .toml; its scenarios, vehicle, conditions and seed) and minimise "
@@ -123,7 +130,9 @@ def run(args: argparse.Namespace) -> int:
     from ..tune import TuneConfig, default_checkpoint, tune
 
     _check_campaign_options(args)
-    if args.campaign is not None:
+    if args.tasks:
+        scen = f"tasks-{Path(args.vehicle).stem}"
+    elif args.campaign is not None:
         scen = Path(args.campaign).stem if args.campaign.endswith(".toml") else args.campaign
     else:
         scen = "+".join(Path(s).stem if s.endswith(".toml") else s
@@ -154,6 +163,8 @@ def run(args: argparse.Namespace) -> int:
         risk=args.risk,
         alpha=args.alpha,
         requirement=args.requirement,
+        tasks=args.tasks,
+        T=args.T,
     )
     with budget_limits(args):
         res = tune(config, out=out, checkpoint=ckpt, resume=args.resume,
@@ -168,8 +179,8 @@ def run(args: argparse.Namespace) -> int:
     measure = "" if res.campaign is None else (
         f" ({res.config.risk}{'' if res.config.risk != 'cvar' else f' {res.config.alpha:g}'} "
         f"over {res.campaign['draws']} draws of {res.campaign['name']})")
-    score = ("OPI" if args.requirement is None
-             else f"-robustness of requirement {args.requirement}")
+    score = ("task score (mean figure/target, floored at 1/2)" if args.tasks else "OPI"
+             if args.requirement is None else f"-robustness of requirement {args.requirement}")
     print(f"{score}{measure}: start {res.start_opi:.6g} -> tuned {res.best_opi:.6g}"
           + ("" if not res.front else f"; Pareto front of {len(res.front)} points"))
     if res.campaign is not None:

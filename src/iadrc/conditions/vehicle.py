@@ -79,7 +79,7 @@ from typing import Any
 
 import tomli_w
 
-from .. import validate
+from .. import defaults, validate
 from ..errors import config_error, in_file
 from ..io import load_named_file, packaged_files, read_toml
 from ..params import QuadrotorParams, check_inertia
@@ -237,6 +237,17 @@ class Vehicle:
                                validate.control_period("control.period", self.control_period))
         check_inertia(self.Ix, self.Iy, self.Iz, prefix="body.")
         self._check_speeds()
+
+    def period(self, given: float | None = None) -> float:
+        """The control period to design and fly this vehicle at, s.
+
+        ``given`` (a command's ``--T``) when set; else the vehicle's ``[control]
+        period`` (the rate its firmware runs its attitude control at); else the
+        paper's :data:`iadrc.defaults.T`.
+        """
+        if given is not None:
+            return given
+        return self.control_period if self.control_period is not None else defaults.T
 
     def _check_speeds(self) -> None:
         lo, hi, hover = self.omega_min, self.omega_max, self.hover_rotor_speed

@@ -144,6 +144,8 @@ def param_layout(kind: str, position: str = "nlpid") -> dict[str, int]:
     out["position.feedforward"] = L.POS_FF
     out["position.controller"] = L.POS_CTRL
     out["position.flatness"] = L.POS_FLAT
+    out["position.drag_lin"] = L.POS_DRAGL
+    out["position.drag_quad"] = L.POS_DRAGQ
     return out
 
 
@@ -277,7 +279,26 @@ def pack_params(
         row[L.POS_TILTCOMP] = 1.0 if pre.position.tilt_compensation else 0.0
         row[L.POS_FF] = 1.0 if pre.position.feedforward else 0.0
         row[L.POS_FLAT] = 1.0 if pre.position.flatness else 0.0
+        if vehicle is not None:
+            row[L.POS_DRAGL], row[L.POS_DRAGQ] = xy_drag(vehicle)
     return row
+
+
+def xy_drag(vehicle: Vehicle | str | Path) -> tuple[float, float]:
+    """The vehicle's still-air parasitic drag per unit mass in x-y, for the feedforward.
+
+    Returns
+    -------
+    (float, float)
+        The mean of ``c_lin`` over the body's x and y axes over the mass (1/s) and
+        the same of ``c_quad`` (1/m): the acceleration drag takes off a body moving
+        horizontally at v is about ``(c_lin + c_quad |v|) v / m`` (exact when x and
+        y are equal, as on every packaged vehicle).
+    """
+    from ..conditions import load_vehicle  # late: conditions is a separate layer
+
+    v = load_vehicle(vehicle)
+    return (0.5 * (v.c_lin[0] + v.c_lin[1]) / v.m, 0.5 * (v.c_quad[0] + v.c_quad[1]) / v.m)
 
 
 def _pack_vehicle_kind(spec: ControllerKind, row: np.ndarray, gains: Any,

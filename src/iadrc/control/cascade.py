@@ -129,6 +129,8 @@ from .layout import (
     O_YAWERR,
     PLANT_OFF,
     POS_CTRL,
+    POS_DRAGL,
+    POS_DRAGQ,
     POS_FF,
     POS_FLAT,
     POS_OFF,
@@ -389,7 +391,7 @@ def quad_step(t, x, ref, cstate, cparams, cmd, sig):  # pragma: no cover - compi
             cparams[POS_OFF + UNIT_STRIDE:POS_OFF + 2 * UNIT_STRIDE],
             T, g, cparams[POS_TILT], cparams[POS_FF] != 0.0,
             cstate[A_POSHOLD:A_POSHOLD + POS_AUX_STRIDE], int(cparams[POS_CTRL]), obs,
-            flat, cstate[A_FLAT:A_FLAT + FLAT_STRIDE],
+            flat, cstate[A_FLAT:A_FLAT + FLAT_STRIDE], cparams[POS_DRAGL:POS_DRAGQ + 1],
         )
         if flat:
             # the thrust for the desired (not the measured) attitude

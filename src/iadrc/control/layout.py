@@ -129,7 +129,11 @@ O_YAWERR = OPT_OFF + 8
 O_ITDFF = OPT_OFF + 9
 POS_CTRL = OPT_OFF + 10
 POS_FLAT = OPT_OFF + 11
-N_PARAMS = OPT_OFF + 12
+#: the vehicle's still-air drag per unit mass in x-y, linear (1/s) and quadratic (1/m),
+#: which the x-y feedforward adds for the reference's velocity (iadrc.control.position)
+POS_DRAGL = OPT_OFF + 12
+POS_DRAGQ = OPT_OFF + 13
+N_PARAMS = OPT_OFF + 14
 
 #: Names of the option slots O_MIXER .. O_MTAU (param_layout: "options.<name>").
 OPTION_SLOT_NAMES = ("options.mixer", "options.observer_input", "options.itd_start",

@@ -38,7 +38,12 @@ limited to [u_min, u_max], the same for y; v_x, v_y are the measured NED
 velocity (the measured body velocity x[3:6] rotated by the measured Euler
 angles, eq. (2.a)-(2.b), :func:`iadrc.model.ned_velocity`), not a difference
 of the measured position, and v_ref, a_ref come from
-:func:`reference_rates`. Without it the derivative acts on the error,
+:func:`reference_rates`. When the controller is built for a vehicle with
+parasitic drag, a_ref also carries the acceleration that drag takes off a body
+moving at v_ref through still air, (c_lin + c_quad |v_ref|) v_ref / m
+(:func:`iadrc.control.builder.xy_drag`; up to :data:`DRAG_SPEED_MAX`), so a
+path's steady speed is not left to the integral or the observer to find; the
+wind's share stays theirs. Without it the derivative acts on the error,
 e_d = (e(k) - e(k-1))/T (which carries the reference's velocity, differenced
 at first order, but no acceleration).
 
@@ -58,7 +63,9 @@ exact model (f constant, the attitude loop instantaneous) the closed loop is
 e'' + kd e' + kp e = 0 and a steady force is rejected without an integrator.
 The ESO then advances with the acceleration the tilt limit let through:
 a - (the acceleration the limit removed, :func:`tilt_saturation`'s da), so a
-clipped axis does not wind the estimate up (the ADRC's anti-windup).
+clipped axis does not wind the estimate up (the ADRC's anti-windup), less the
+still-air drag the feedforward answers over b0 (below): that part of f is known,
+so z3 estimates the rest (the wind's share) and the drag is not answered twice.
 
 Differential flatness (``[position] flatness = true``, with ``feedforward``):
 the attitude and the thrust follow from the flat outputs' acceleration and
@@ -121,7 +128,7 @@ from .pid import DERIV_GIVEN, pid_step_aw
 __all__ = ["tilt_from_acceleration", "tilt_saturation", "tilt_removed", "tilt_compensation",
            "reference_rates", "reference_jerk", "flat_attitude", "flat_tilt", "adrc_axis",
            "position_step", "POS_AUX_STRIDE", "FLAT_STRIDE", "FLAT_RATES", "FLAT_RATE_MAX",
-           "FLAT_AZ_MAX"]
+           "FLAT_AZ_MAX", "DRAG_SPEED_MAX"]
 
 #: Slots of the position loop's block of the controller state (the ``aux``
 #: argument of :func:`position_step`; ``A_POSHOLD`` .. ``A_NREF`` of
@@ -133,6 +140,9 @@ POS_AUX_STRIDE = 7
 #: y(k-3), altitude references z(k-1), z(k-2), samples seen, phi_d', theta_d'.
 _FX3, _FY3, _FZ1, _FZ2, _FN, _FDPHI, _FDTH = 0, 1, 2, 3, 4, 5, 6
 FLAT_STRIDE = 7
+#: The x-y feedforward adds the still-air drag of reference velocities up to this, m/s;
+#: a faster one is a reference step's difference (~1/T), not a path.
+DRAG_SPEED_MAX = 20.0
 #: Flatness: derived attitude references' rates above this (rad/s) are taken for a
 #: reference step's jerk (~1/T^3), not a path's (a fraction of it), and not fed.
 FLAT_RATE_MAX = 2.0
@@ -452,6 +462,20 @@ def _xy_reference_rates(ref, aux, T):  # pragma: no cover - compiled
 
 
 @njit(**KERNEL, inline="always")
+def _drag_of(vx, vy, drag):  # pragma: no cover - compiled
+    """The acceleration still air's drag takes off a body moving at (vx, vy), m/s^2.
+
+    ``(drag[0] + drag[1] |v|) v`` per axis, |v| the horizontal speed; zero beyond
+    :data:`DRAG_SPEED_MAX` (a reference step's difference, ~1/T, not a path's velocity).
+    """
+    speed = math.sqrt(vx * vx + vy * vy)
+    if speed > DRAG_SPEED_MAX:
+        return 0.0, 0.0
+    k = drag[0] + drag[1] * speed
+    return k * vx, k * vy
+
+
+@njit(**KERNEL, inline="always")
 def _path_only(v, lim):  # pragma: no cover - compiled
     """``v`` if ``|v| <= lim``, else 0: a larger value is a reference step's difference."""
     return v if abs(v) <= lim else 0.0
@@ -478,7 +502,7 @@ def _flat_history(ref, aux, faux, T, g, psi):  # pragma: no cover - compiled
 
 
 @njit(**KERNEL)
-def position_step(x, ref, sx, sy, px, py, T, g, tilt_max, ff, aux, ctrl, mode, flat, faux):  # noqa: E501  # pragma: no cover - compiled
+def position_step(x, ref, sx, sy, px, py, T, g, tilt_max, ff, aux, ctrl, mode, flat, faux, drag):  # noqa: E501  # pragma: no cover - compiled
     """One period of the position loop; writes phi_d, theta_d into ref[3], ref[4].
 
     Parameters
@@ -516,6 +540,9 @@ def position_step(x, ref, sx, sy, px, py, T, g, tilt_max, ff, aux, ctrl, mode, f
     faux : float64[8]
         The flatness block of the controller state (:data:`FLAT_STRIDE` slots),
         updated in place; its last two slots receive phi_d', theta_d' (rad/s).
+    drag : float64[2]
+        The vehicle's x-y drag per unit mass, linear (1/s) and quadratic (1/m)
+        (:func:`iadrc.control.builder.xy_drag`; zeros: none), added with ``ff``.
 
     Returns
     -------
@@ -525,14 +552,18 @@ def position_step(x, ref, sx, sy, px, py, T, g, tilt_max, ff, aux, ctrl, mode, f
     if flat:
         _flat_history(ref, aux, faux, T, g, x[8])
     x1, x2, x3, y1, y2, y3 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    dfx, dfy = 0.0, 0.0
     if ctrl == POSCTRL_ADRC:
         vx, axf, vy, ayf = 0.0, 0.0, 0.0, 0.0
         if ff:
             vx, axf, vy, ayf = _xy_reference_rates(ref, aux, T)
-        ax, x1, x2, x3 = adrc_axis(ref[0], x[0], vx, axf, sx[S_Z:S_Z + 3], px, T, mode)
-        ay, y1, y2, y3 = adrc_axis(ref[1], x[1], vy, ayf, sy[S_Z:S_Z + 3], py, T, mode)
+            dfx, dfy = _drag_of(vx, vy, drag)
+        ax, x1, x2, x3 = adrc_axis(ref[0], x[0], vx, axf + dfx, sx[S_Z:S_Z + 3], px, T, mode)
+        ay, y1, y2, y3 = adrc_axis(ref[1], x[1], vy, ayf + dfy, sy[S_Z:S_Z + 3], py, T, mode)
     elif ff:
         vx, axf, vy, ayf = _xy_reference_rates(ref, aux, T)
+        dfx, dfy = _drag_of(vx, vy, drag)
+        axf, ayf = axf + dfx, ayf + dfy
         ux, uy, _ = ned_velocity(x[3], x[4], x[5], math.sin(x[6]), math.cos(x[6]),
                                  math.sin(x[7]), math.cos(x[7]), math.sin(x[8]),
                                  math.cos(x[8]))
@@ -561,8 +592,12 @@ def position_step(x, ref, sx, sy, px, py, T, g, tilt_max, ff, aux, ctrl, mode, f
         phi_d, theta_d = tilt_from_acceleration(ax, ay, x[8], g, tilt_max)
         dax, day = tilt_removed(ax, ay, x[8], g, tilt_max)
     if ctrl == POSCTRL_ADRC:
-        leso_advance(sx[S_Z:S_Z + 3], x1, x2, x3, x[0], ax - dax, px[X_WO], T, px[X_B0], mode)
-        leso_advance(sy[S_Z:S_Z + 3], y1, y2, y3, x[1], ay - day, py[X_WO], T, py[X_B0], mode)
+        # the observer is told the drag the feedforward answers (the known part of the
+        # disturbance): it estimates the rest, so the drag is not answered twice
+        leso_advance(sx[S_Z:S_Z + 3], x1, x2, x3, x[0], ax - dax - dfx / px[X_B0], px[X_WO], T,
+                     px[X_B0], mode)
+        leso_advance(sy[S_Z:S_Z + 3], y1, y2, y3, x[1], ay - day - dfy / py[X_B0], py[X_WO], T,
+                     py[X_B0], mode)
     hx, hy = _directions(dax, day)
     aux[_HX] = hx
     aux[_HY] = hy

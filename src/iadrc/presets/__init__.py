@@ -20,6 +20,7 @@ from .schema import (
     as_preset,
     list_presets,
     load_preset,
+    shipped_preset,
 )
 
 __all__ = [
@@ -34,4 +35,5 @@ __all__ = [
     "as_preset",
     "list_presets",
     "load_preset",
+    "shipped_preset",
 ]

@@ -1006,6 +1006,22 @@ def as_preset(preset: Preset | str | Path) -> Preset:
     return preset if isinstance(preset, Preset) else load_preset(preset)
 
 
+def shipped_preset(vehicle: Any) -> str | None:
+    """The packaged preset designed and tuned for a packaged vehicle, if there is one.
+
+    ``robust-<name>`` (``iadrc design``'s rules, then ``iadrc tune --tasks`` for the
+    IADRC and its x-y loop), for a :class:`~iadrc.conditions.Vehicle` equal to the
+    packaged vehicle of its name; None for any other vehicle (a user's file, even
+    one reusing a packaged name) or when none is packaged.
+    """
+    from ..conditions import load_vehicle, vehicle_names
+
+    name = f"robust-{vehicle.name}"
+    if vehicle.name not in vehicle_names() or name not in packaged_files(__package__):
+        return None
+    return name if load_vehicle(vehicle.name).to_dict() == vehicle.to_dict() else None
+
+
 def list_presets() -> list[tuple[str, str]]:
     """Packaged presets as ``(name, description)``, sorted by name."""
     out = []

@@ -13,11 +13,14 @@ for any vehicle, preset and controller kinds:
   50 s): RMS position error after 10 s, cm (target <= 5);
 * ``rotor_loss``: hover, rotor 1 losing 30 % of its thrust at 2 s (the conditions plus
   that fault): peak horizontal excursion, cm (target <= 1.5 times ``se3``'s);
-* ``disturbance``: the study's ``disturbance-roll-pitch`` case (the paper's absolute
-  0.5 N m torque steps): peak roll error, deg (target: the IADRC's below both PIDs').
+* ``disturbance``: the study's ``disturbance-roll-pitch`` case, its roll and pitch
+  torque steps scaled to the vehicle's roll authority at hover (0.5 N m on the paper
+  vehicle, 48 % of its 1.04 N m; :func:`scaled_torques`): peak roll error, deg
+  (target: the IADRC's below both PIDs'), from the first torque step on (10 s).
 
 Every figure is "lower is better"; a run that stops has no figure, only its status,
-and so has a step response that never reaches 90 % of its step ("not reached").
+and so has a step response that does not reach 90 % of its step within 3 s ("not
+reached").
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ import dataclasses
 import math
 import tomllib
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -36,30 +39,36 @@ from ..conditions import Conditions, Vehicle, load_conditions
 from ..errors import config_error
 from ..presets import Preset
 from ..scenarios import Scenario, load_scenario
-from .run import run_study
 
-__all__ = ["TASKS", "Task", "TaskResult", "fly_tasks", "targets_met", "REACHED",
-           "task_scenario", "retimed"]
+__all__ = ["TASKS", "Task", "TaskResult", "Flight", "fly_tasks", "fly_rows", "task_figures",
+           "task_flights", "targets_met", "scaled_torques", "torque_factor", "REACHED",
+           "task_scenario", "retimed", "within", "REACH_WITHIN"]
 
 
 @dataclass(frozen=True)
 class Task:
-    """One task: its key, a label, the unit of its figure and its target (text)."""
+    """One task: its key, a label, the unit of its figure, its target (text).
+
+    ``limit``: an absolute target's largest figure (None for a target relative to
+    another kind's figure).
+    """
 
     key: str
     label: str
     unit: str
     target: str
+    limit: float | None = None
 
 
 TASKS = (
-    Task("roll_step", "10 deg roll step: overshoot", "%", "<= 10 %"),
-    Task("altitude_step", "1 m altitude step: overshoot", "%", "<= 5 %"),
-    Task("position_step", "1 m N + 1 m up: error from 3 s after", "cm", "<= 5 cm"),
+    Task("roll_step", "10 deg roll step: overshoot", "%", "<= 10 %", 10.0),
+    Task("altitude_step", "1 m altitude step: overshoot", "%", "<= 5 %", 5.0),
+    Task("position_step", "1 m N + 1 m up: error from 3 s after", "cm", "<= 5 cm", 5.0),
     Task("hover", "hover in turbulence: RMS error", "cm", "<= se3's"),
-    Task("helix", "helix in wind: RMS error", "cm", "<= 5 cm"),
+    Task("helix", "helix in wind: RMS error", "cm", "<= 5 cm", 5.0),
     Task("rotor_loss", "rotor at 70 %: peak excursion", "cm", "<= 1.5 x se3's"),
-    Task("disturbance", "0.5 N m torque steps: peak roll error", "deg", "< both PIDs'"),
+    Task("disturbance", "torque steps, 48 % of authority: peak roll error", "deg",
+         "< both PIDs'"),
 )
 
 _STEPS = """
@@ -130,10 +139,15 @@ def task_scenario(name: str) -> Scenario:
 
 @dataclass(frozen=True)
 class TaskResult:
-    """One kind on one task: its figure (NaN when the run stopped) and the run's status."""
+    """One kind on one task: its figure (NaN when the run stopped) and the run's status.
+
+    ``progress``: 1 when it has a figure; else how far it got, in [0, 1): the
+    share of the run flown before it stopped, or of the step reached.
+    """
 
     value: float
     status: str
+    progress: float = 1.0
 
     @property
     def flew(self) -> bool:
@@ -142,19 +156,35 @@ class TaskResult:
 
 
 def _result(res: Any, i: int, value: float) -> TaskResult:
-    ok = res.status[i] == 0
-    return TaskResult(float(value) if ok else math.nan, res.status_name(i))
+    if res.status[i] == 0:
+        return TaskResult(float(value), res.status_name(i))
+    share = float(res.stop_time[i]) / float(res.t[-1]) if res.t[-1] > 0 else 0.0
+    return TaskResult(math.nan, res.status_name(i), min(max(share, 0.0), 1.0 - 1e-9))
 
+
+#: The disturbance task's first torque step, s (``disturbance-roll-pitch``): its peak
+#: roll error is read from here, after the attitude has settled on its 10 deg reference.
+TORQUE_FROM = 10.0
+
+#: A step response must get to :data:`REACHED` of its step within this, s.
+REACH_WITHIN = 3.0
 
 #: A step response that never gets this close to its target is "not reached" (no figure).
 REACHED = 0.9
 
 
-def _step(res: Any, i: int, y: np.ndarray, target: float, size: float) -> TaskResult:
-    """A step's overshoot, percent of the step; "not reached" below :data:`REACHED` of it."""
-    if res.status[i] == 0 and np.max(y) < target - (1.0 - REACHED) * size:
-        return TaskResult(math.nan, f"not reached ({100 * (np.max(y) - target + size) / size:.0f}"
-                          " % of the step)")
+def _step(res: Any, i: int, t: np.ndarray, y: np.ndarray, target: float, size: float
+          ) -> TaskResult:
+    """A step's overshoot, percent of the step (``y`` from the step on, at times ``t``).
+
+    "not reached" when the response does not get to :data:`REACHED` of the step
+    within :data:`REACH_WITHIN` of it.
+    """
+    early = y[t <= t[0] + REACH_WITHIN]
+    if res.status[i] == 0 and np.max(early) < target - (1.0 - REACHED) * size:
+        reached = float(np.max(early) - target + size) / size
+        return TaskResult(math.nan, f"not reached ({100 * reached:.0f} % of the step in "
+                          f"{REACH_WITHIN:g} s)", min(max(reached, 0.0), REACHED))
     return _result(res, i, 100.0 * max(float(np.max(y)) - target, 0.0) / size)
 
 
@@ -174,7 +204,156 @@ def retimed(scenario: Scenario, T: float | None) -> Scenario:
     return dataclasses.replace(scenario, T=T, h=h)
 
 
-def fly_tasks(vehicle: Vehicle, preset: Preset, kinds: Sequence[str],
+@dataclass(frozen=True)
+class Flight:
+    """One simulate call of the tasks: a scenario (all its cases) under some conditions."""
+
+    key: str
+    scenario: Scenario
+    conditions: Conditions
+
+
+def scaled_torques(scenario: Scenario, factor: float) -> Scenario:
+    """``scenario`` with every torque disturbance (``tau_w*``) multiplied by ``factor``."""
+    if factor == 1.0:
+        return scenario
+
+    def scaled(schedule: Any) -> Any:
+        return dataclasses.replace(schedule, disturbances=tuple(
+            dataclasses.replace(e, value=e.value * factor) if e.channel.startswith("tau_")
+            else e for e in schedule.disturbances))
+
+    return dataclasses.replace(scenario, cases=tuple(
+        dataclasses.replace(c, schedule=scaled(c.schedule)) for c in scenario.cases))
+
+
+def torque_factor(vehicle: Vehicle) -> float:
+    """The disturbance task's torque on ``vehicle`` over the paper vehicle's 0.5 N m.
+
+    The ratio of their largest roll torques at hover thrust
+    (:attr:`iadrc.conditions.Vehicle.max_roll_torque_at_hover`): the same share
+    of what the rotors can hold (1 on the paper vehicle).
+    """
+    from ..conditions import load_vehicle
+    from ..defaults import VEHICLE
+
+    paper = load_vehicle(VEHICLE).max_roll_torque_at_hover
+    return 1.0 if vehicle.max_roll_torque_at_hover == paper else (
+        vehicle.max_roll_torque_at_hover / paper)
+
+
+def task_flights(vehicle: Vehicle, conditions: Conditions | str = "realistic",
+                 T: float | None = None) -> tuple[Flight, ...]:
+    """The flights that give every figure of :data:`TASKS` (see :func:`fly_tasks`).
+
+    ``steps`` (roll and altitude steps), ``pstep``, ``hover``, ``helix`` (the packaged
+    ``trajectory``) and ``disturbance`` (``disturbance-roll-pitch``, its torques
+    scaled by :func:`torque_factor`) under the conditions, and ``rotor_loss``
+    (``hover`` with rotor 1 at 70 % from 2 s added to them), each retimed to ``T``
+    (:func:`retimed`).
+    """
+    from ..conditions.schema import LossOfEffectiveness
+
+    cond = load_conditions(conditions)
+    if not cond.actuators.uses_rotors:
+        raise config_error("conditions", cond.name, "conditions that fly the vehicle's rotors "
+                           "(actuators 'limited' or 'motor', as realistic): the tasks include "
+                           "a rotor losing thrust, and the ideal world flies the paper's plant")
+    faulty = dataclasses.replace(cond, name=f"{cond.name}+rotor-loss", faults=(
+        *cond.faults, LossOfEffectiveness(rotor=1, time=2.0, remaining=0.7)))
+    steps, pstep, hover, helix, torques = (
+        retimed(sc, T) for sc in (*(task_scenario(n) for n in ("steps", "pstep", "hover")),
+                                  load_scenario("trajectory"),
+                                  load_scenario("disturbance-roll-pitch")))
+    first = min(e.start for c in torques.cases for e in c.schedule.disturbances)
+    if first != TORQUE_FROM:
+        raise ValueError(f"disturbance-roll-pitch's first torque is at {first} s, "
+                         f"not TORQUE_FROM = {TORQUE_FROM} s")
+    return (Flight("steps", steps, cond), Flight("pstep", pstep, cond),
+            Flight("hover", hover, cond), Flight("helix", helix, cond),
+            Flight("disturbance", scaled_torques(torques, torque_factor(vehicle)), cond),
+            Flight("rotor_loss", hover, faulty))
+
+
+def fly_rows(flights: Sequence[Flight], vehicle: Vehicle, rows: np.ndarray,
+             controller: Any) -> dict[str, Any]:
+    """Fly parameter rows on every flight: ``{flight key: SimResult}``.
+
+    Parameters
+    ----------
+    flights : sequence of Flight
+        From :func:`task_flights`.
+    vehicle : Vehicle
+        The airframe flown.
+    rows : numpy.ndarray, shape (n, N_PARAMS)
+        The controller rows, packed for ``vehicle`` with the position loop on;
+        each flight switches the loop off where its scenario does not fly it.
+    controller : CompiledController
+        The compiled step the rows run in (:func:`iadrc.control.build_controller`).
+
+    Returns
+    -------
+    dict
+        Run ``i * n_cases + c`` of each result is row ``i`` on case ``c``; every
+        run of a case has the run id of the study's (``derive_seed(scenario,
+        case)``): the same noise for every row, and for ``iadrc reproduce``.
+    """
+    from ..control.layout import H_POS, signal_names
+    from ..sim import simulate
+    from ..sim.rng import derive_seed
+
+    out: dict[str, Any] = {}
+    for f in flights:
+        sc = f.scenario
+        r = np.array(rows, dtype=np.float64)
+        r[:, H_POS] = 1.0 if sc.position_loop else 0.0
+        n, nc = r.shape[0], sc.n_cases
+        ids = np.array([derive_seed(sc.name, c) for c in sc.case_names], dtype=np.int64)
+        out[f.key] = simulate(
+            dataclasses.replace(controller, params=np.repeat(r, nc, axis=0),
+                                signal_names=signal_names(sc.position_loop)),
+            duration=sc.duration, T=sc.T, h=sc.h,
+            x0=np.tile(sc.initial_states(), (n, 1)),
+            schedule=sc.schedules() * n,
+            references=np.tile(sc.references(), (n, 1, 1)),
+            bounds=sc.bounds, record=("states", "refs"),
+            meta={"purpose": "tasks", "scenario": sc.name, "conditions": f.conditions.name},
+            vehicle=vehicle, conditions=f.conditions, run_ids=np.tile(ids, n))
+    return out
+
+
+def task_figures(results: dict[str, Any], i: int) -> dict[str, TaskResult]:
+    """Row ``i``'s figure on every task of :data:`TASKS`, from :func:`fly_rows`' results."""
+    r, q, h, tr, f, dist = (results[k] for k in ("steps", "pstep", "hover", "helix",
+                                                  "rotor_loss", "disturbance"))
+    after = r.t >= 1.0
+    roll = np.degrees(r.states[2 * i, :, 6])
+    alt = -r.states[2 * i + 1, :, 2]
+    late = q.t >= 4.0
+    mh = h.t >= 4.0
+    mt = tr.t >= 10.0
+    mf = f.t >= 2.0
+    md = dist.t >= TORQUE_FROM
+    herr = np.sqrt(h.states[i, mh, 0] ** 2 + h.states[i, mh, 1] ** 2
+                   + (-h.states[i, mh, 2] - 2.0) ** 2)
+    terr = np.sqrt((tr.states[i, mt, 0] - tr.refs[i, mt, 0]) ** 2
+                   + (tr.states[i, mt, 1] - tr.refs[i, mt, 1]) ** 2
+                   + (-tr.states[i, mt, 2] - tr.refs[i, mt, 2]) ** 2)
+    return {
+        "roll_step": _step(r, 2 * i, r.t[after], roll[after], 10.0, 10.0),
+        "altitude_step": _step(r, 2 * i + 1, r.t[after], alt[after], 3.0, 1.0),
+        "position_step": _result(q, i, 100.0 * np.hypot(q.states[i, late, 0] - 1.0,
+                                                        -q.states[i, late, 2] - 3.0).max()),
+        "hover": _result(h, i, 100.0 * math.sqrt(float(np.mean(herr**2)))),
+        "helix": _result(tr, i, 100.0 * math.sqrt(float(np.mean(terr**2)))),
+        "rotor_loss": _result(f, i, 100.0 * float(np.max(np.hypot(f.states[i, mf, 0],
+                                                                  f.states[i, mf, 1])))),
+        "disturbance": _result(dist, i, float(np.degrees(np.max(np.abs(
+            dist.states[i, md, 6] - dist.refs[i, md, 3]))))),
+    }
+
+
+def fly_tasks(vehicle: Vehicle, preset: Preset | Mapping[str, Preset], kinds: Sequence[str],
               conditions: Conditions | str = "realistic",
               T: float | None = None) -> dict[str, dict[str, TaskResult]]:
     """Every task of :data:`TASKS` for every kind: ``{kind: {task key: TaskResult}}``.
@@ -183,8 +362,9 @@ def fly_tasks(vehicle: Vehicle, preset: Preset, kinds: Sequence[str],
     ----------
     vehicle : Vehicle
         The airframe.
-    preset : Preset
-        Gains for every kind of ``kinds`` (e.g. ``iadrc design``'s).
+    preset : Preset or mapping
+        Gains for every kind of ``kinds`` (e.g. ``iadrc design``'s), or ``{kind:
+        preset}`` (each kind its own, with its own ``[position]``).
     kinds : sequence of str
         Controller kinds (:data:`iadrc.vocab.CONTROLLER_KINDS`).
     conditions : Conditions or str
@@ -194,54 +374,26 @@ def fly_tasks(vehicle: Vehicle, preset: Preset, kinds: Sequence[str],
         0.01); the RK4 step becomes the largest that divides it and is at most the
         scenario's. The conditions' sensor delay counts periods.
     """
-    from ..conditions.schema import LossOfEffectiveness
+    from ..control import build_controller, pack_params
 
-    cond = load_conditions(conditions)
-    faulty = dataclasses.replace(cond, name=f"{cond.name}+rotor-loss", faults=(
-        *cond.faults, LossOfEffectiveness(rotor=1, time=2.0, remaining=0.7)))
-    steps, pstep, hover, helix, torques = (
-        retimed(sc, T) for sc in (*(task_scenario(n) for n in ("steps", "pstep", "hover")),
-                                  load_scenario("trajectory"),
-                                  load_scenario("disturbance-roll-pitch")))
+    flights = task_flights(vehicle, conditions, T)
+    period = flights[0].scenario.T
+    kinds = tuple(kinds)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        st = run_study([steps, pstep, hover, helix, torques], [preset],
-                       tuple(kinds), conditions=[cond], vehicle=vehicle)
-        sf = run_study([hover], [preset], tuple(kinds), conditions=[faulty], vehicle=vehicle)
-    lab, labf = next(iter(st.presets)), next(iter(sf.presets))
-    out: dict[str, dict[str, TaskResult]] = {}
-    for k in kinds:
-        r = st.result(lab, "steps", k)
-        after = r.t >= 1.0
-        roll = np.degrees(r.states[0, :, 6])
-        alt = -r.states[1, :, 2]
-        q = st.result(lab, "pstep", k)
-        late = q.t >= 4.0
-        h = st.result(lab, "hover", k)
-        mh = h.t >= 4.0
-        tr = st.result(lab, "trajectory", k)
-        mt = tr.t >= 10.0
-        f = sf.result(labf, "hover", k)
-        mf = f.t >= 2.0
-        dist = st.result(lab, "disturbance-roll-pitch", k)
-        herr = np.sqrt(h.states[0, mh, 0] ** 2 + h.states[0, mh, 1] ** 2
-                       + (-h.states[0, mh, 2] - 2.0) ** 2)
-        terr = np.sqrt((tr.states[0, mt, 0] - tr.refs[0, mt, 0]) ** 2
-                       + (tr.states[0, mt, 1] - tr.refs[0, mt, 1]) ** 2
-                       + (-tr.states[0, mt, 2] - tr.refs[0, mt, 2]) ** 2)
-        out[k] = {
-            "roll_step": _step(r, 0, roll[after], 10.0, 10.0),
-            "altitude_step": _step(r, 1, alt[after], 3.0, 1.0),
-            "position_step": _result(q, 0, 100.0 * np.hypot(q.states[0, late, 0] - 1.0,
-                                                            -q.states[0, late, 2] - 3.0).max()),
-            "hover": _result(h, 0, 100.0 * math.sqrt(float(np.mean(herr**2)))),
-            "helix": _result(tr, 0, 100.0 * math.sqrt(float(np.mean(terr**2)))),
-            "rotor_loss": _result(f, 0, 100.0 * float(np.max(np.hypot(f.states[0, mf, 0],
-                                                                      f.states[0, mf, 1])))),
-            "disturbance": _result(dist, 0, float(np.degrees(np.max(np.abs(
-                dist.states[0, :, 6] - dist.refs[0, :, 3]))))),
-        }
-    return out
+        of = preset if isinstance(preset, Mapping) else dict.fromkeys(kinds, preset)
+        rows = np.stack([pack_params(k, of[k], T=period, position_loop=True, vehicle=vehicle)
+                         for k in kinds])
+        ctrl = build_controller(kinds[0], of[kinds[0]], T=period, position_loop=True,
+                                vehicle=vehicle)
+        res = fly_rows(flights, vehicle, rows, ctrl)
+    return {k: task_figures(res, i) for i, k in enumerate(kinds)}
+
+
+def within(r: TaskResult, task: Task) -> bool:
+    """Whether a figure meets the task's absolute target (``task.limit`` must be set)."""
+    assert task.limit is not None
+    return bool(r.flew and r.value <= task.limit)
 
 
 def targets_met(figures: dict[str, dict[str, TaskResult]], kind: str = "iadrc"
@@ -262,14 +414,11 @@ def targets_met(figures: dict[str, dict[str, TaskResult]], kind: str = "iadrc"
         return bool(me[task].flew and me[task].value <= factor * val(other, task))
 
     pids = [p for p in ("lpid", "nlpid") if p in figures]
-    return {
-        "roll_step": bool(me["roll_step"].flew and me["roll_step"].value <= 10.0),
-        "altitude_step": bool(me["altitude_step"].flew and me["altitude_step"].value <= 5.0),
-        "position_step": bool(me["position_step"].flew and me["position_step"].value <= 5.0),
+    out: dict[str, bool | None] = {
         "hover": rel("hover", "se3", 1.0),
-        "helix": bool(me["helix"].flew and me["helix"].value <= 5.0),
         "rotor_loss": rel("rotor_loss", "se3", 1.5),
         "disturbance": (None if not pids else bool(me["disturbance"].flew and all(
             not figures[p]["disturbance"].flew or me["disturbance"].value
             < figures[p]["disturbance"].value for p in pids))),
     }
+    return {t.key: within(me[t.key], t) if t.limit is not None else out[t.key] for t in TASKS}

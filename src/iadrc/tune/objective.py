@@ -109,6 +109,9 @@ __all__ = [
     "Objective",
     "restrict_weights",
     "select_cases",
+    "stability_slots",
+    "unit_stability",
+    "unstable_fitness",
 ]
 
 #: Feasible OPIs are capped here (a candidate 1e5 times worse than the reference).
@@ -365,11 +368,7 @@ class Objective:
         # world, where the scenario's own plant flies)
         flown = self.plant if self.conditions.is_ideal else self.vehicle.to_params()
         self._gain = {u: plant_gain(u, flown) for u in inner}
-        lay = param_layout(kind, space.position)
-        self._stab_slots = {
-            u: [lay[f"{u}.{f}"] for f in ("omega_o", "b0", "k11", "k12", "k21", "k22")]
-            for u in inner
-        } if kind == "iadrc" else {}
+        self._stab_slots = stability_slots(kind, self.units, space.position)
         ref_kind, ref_preset = reference if reference is not None else (kind, start)
         self.reference = (ref_kind, ref_preset)
         self._w_opi = self.weights
@@ -500,37 +499,8 @@ class Objective:
         return (terms, res.status.reshape(n, nd, nc), res.stop_time.reshape(n, nd, nc), rho)
 
     def _stability(self, rows: np.ndarray) -> tuple[np.ndarray, list[str], np.ndarray]:
-        """Stability verdicts of the tuned IADRC units of each row.
-
-        Returns ``ok`` (n,), the reasons, and the largest radius per row (>= 1 if refused).
-        """
-        n = rows.shape[0]
-        ok = np.ones(n, dtype=bool)
-        reasons = ["ok"] * n
-        worst = np.ones(n)
-        if not self._stab_slots:
-            return ok, reasons, worst
-        opts = self.start.options
-        for i in range(n):
-            bad = []
-            for u, sl in self._stab_slots.items():
-                wo, b0, k11, k12, k21, k22 = (float(v) for v in rows[i, sl])
-                try:
-                    s = check_unit(wo, b0, k11, k12, k21, k22, self._gain[u], self.T,
-                                   unit=u, law=opts.law, observer=opts.observer, sector=False)
-                except ValueError as exc:  # ConfigError: e.g. a non-finite value
-                    bad.append((u, math.inf, str(exc)))
-                    continue
-                if not s.stable:
-                    rho = s.closed_loop_radius if math.isfinite(s.closed_loop_radius) else math.inf
-                    why = (f"closed-loop radius {rho:.6g}" if rho >= 1.0 else
-                           "observer or Theorem 1-2 condition fails")
-                    bad.append((u, max(rho, 1.0), why))
-            if bad:
-                ok[i] = False
-                worst[i] = max(b[1] for b in bad)
-                reasons[i] = "unstable: " + "; ".join(f"{u} {why}" for u, _, why in bad)
-        return ok, reasons, worst
+        """Stability verdicts of the tuned IADRC units of each row (:func:`unit_stability`)."""
+        return unit_stability(rows, self._stab_slots, self._gain, self.T, self.start.options)
 
     def _scores(self, terms: np.ndarray, weights: OPIWeights) -> np.ndarray:
         """Mean over scenarios of the normalised eq. (28) sums; terms (n, S, U, 3) -> (n,)."""
@@ -574,10 +544,7 @@ class Objective:
         F = np.empty((n, n_obj))
         opi_v = np.full(n, math.inf)
         terms = np.full((n, len(self.scenarios), len(self.units), len(OPI_TERMS)), np.nan)
-        with np.errstate(divide="ignore"):
-            unstable_f = UNSTABLE_BASE + 1.0e6 * np.where(np.isfinite(worst), 1.0 - 1.0 / worst,
-                                                          1.0)
-        F[~ok] = unstable_f[~ok, None]
+        F[~ok] = unstable_fitness(worst)[~ok, None]
         idx = np.flatnonzero(ok)
         n_runs = idx.size * self.runs_per_candidate
         per_draw = np.full((n, self.n_draws), np.nan)
@@ -661,6 +628,74 @@ class Objective:
         """The Pareto objectives (normalised weighted ITAE, USQR) of one candidate's terms."""
         t = np.asarray(terms)[None]
         return (float(self._scores(t, self._w_itae)[0]), float(self._scores(t, self._w_usqr)[0]))
+
+
+def stability_slots(kind: str, units: tuple[str, ...], position: str
+                    ) -> dict[str, list[int]]:
+    """The row slots of each tuned IADRC unit's check (none for the other kinds)."""
+    if kind != "iadrc":
+        return {}
+    lay = param_layout(kind, position)
+    return {u: [lay[f"{u}.{f}"] for f in ("omega_o", "b0", "k11", "k12", "k21", "k22")]
+            for u in units if u in UNIT_CHANNELS}
+
+
+def unit_stability(rows: np.ndarray, slots: dict[str, list[int]], gain: dict[str, float],
+                   T: float, options: Any) -> tuple[np.ndarray, list[str], np.ndarray]:
+    """The discrete closed-loop check of each row's IADRC units.
+
+    Parameters
+    ----------
+    rows : numpy.ndarray, shape (n, N_PARAMS)
+        Controller rows.
+    slots : dict
+        Per unit, the row slots of omega_o, b0, k11, k12, k21, k22
+        (:func:`stability_slots`; empty: every row passes).
+    gain : dict
+        Per unit, the true plant gain (:func:`iadrc.analysis.plant_gain`).
+    T : float
+        Control period, s.
+    options : Options
+        The preset's options (law, observer).
+
+    Returns
+    -------
+    ok : numpy.ndarray, shape (n,)
+    reasons : list of str
+        ``"ok"`` or ``"unstable: ..."`` naming each refused unit.
+    worst : numpy.ndarray, shape (n,)
+        The largest closed-loop radius of a refused unit (1 where none).
+    """
+    n = rows.shape[0]
+    ok = np.ones(n, dtype=bool)
+    reasons = ["ok"] * n
+    worst = np.ones(n)
+    for i in range(n if slots else 0):
+        bad = []
+        for u, sl in slots.items():
+            wo, b0, k11, k12, k21, k22 = (float(v) for v in rows[i, sl])
+            try:
+                s = check_unit(wo, b0, k11, k12, k21, k22, gain[u], T,
+                               unit=u, law=options.law, observer=options.observer, sector=False)
+            except ValueError as exc:  # ConfigError: e.g. a non-finite value
+                bad.append((u, math.inf, str(exc)))
+                continue
+            if not s.stable:
+                rho = s.closed_loop_radius if math.isfinite(s.closed_loop_radius) else math.inf
+                why = (f"closed-loop radius {rho:.6g}" if rho >= 1.0 else
+                       "observer or Theorem 1-2 condition fails")
+                bad.append((u, max(rho, 1.0), why))
+        if bad:
+            ok[i] = False
+            worst[i] = max(b[1] for b in bad)
+            reasons[i] = "unstable: " + "; ".join(f"{u} {why}" for u, _, why in bad)
+    return ok, reasons, worst
+
+
+def unstable_fitness(worst: np.ndarray) -> np.ndarray:
+    """The fitness of a candidate the check refuses, from its largest radius (>= 1)."""
+    with np.errstate(divide="ignore"):
+        return UNSTABLE_BASE + 1.0e6 * np.where(np.isfinite(worst), 1.0 - 1.0 / worst, 1.0)
 
 
 def _check_batchable(scs: tuple[Scenario, ...]) -> None:

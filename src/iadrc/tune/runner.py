@@ -148,6 +148,15 @@ class TuneConfig:
         on the least favourable draw, maximised).
     alpha : float
         The CVaR level (default 0.9: the mean of the worst 10 % of draws).
+    tasks : bool
+        Score the candidates on the tasks of ``iadrc compare`` on ``vehicle``
+        under ``conditions`` instead of the OPI (:mod:`iadrc.tune.tasks`: each
+        task's figure over its target, the mean of those ratios floored at 1/2);
+        ``scenario``, ``campaign``, ``weights``, ``normalise`` and ``pareto``
+        stay unset. The units may include x and y (the tasks fly the position loop).
+    T : float, optional
+        With ``tasks``: the control period, s (default the vehicle's ``[control]
+        period``, as ``iadrc compare``; 0.01 for a vehicle without one).
     """
 
     controller: str
@@ -168,6 +177,8 @@ class TuneConfig:
     risk: str = "mean"
     alpha: float = 0.9
     requirement: str | None = None
+    tasks: bool = False
+    T: float | None = None
 
 
 @dataclass(frozen=True)
@@ -332,12 +343,11 @@ def prepare(config: TuneConfig) -> _Setup:
     ConfigError
         For any invalid setting, naming it.
     """
+    config = _validated(config)
+    if config.tasks:
+        return _prepare_tasks(config)
     spec = controller_kind(config.controller, "tune")
-    validate.integer("population", config.population, 4, 100_000)
-    validate.integer("generations", config.generations, 1)
-    validate.integer("seed", config.seed, 0, 2**32 - 1)
-    units = _units(config.units)
-    config = replace(config, units=units)
+    units = config.units
     risk = RiskMeasure(config.risk, config.alpha)
     plan = _campaign_plan(config)
     scenarios = plan.scenarios if plan is not None else _scenarios(
@@ -425,6 +435,73 @@ def prepare(config: TuneConfig) -> _Setup:
     if objective.requirement is not None:
         fingerprint["requirement"] = objective.requirement.text
     return _Setup(config, scenarios, start, weights, bounds, space, objective, fingerprint)
+
+
+def _validated(config: TuneConfig) -> TuneConfig:
+    """The settings every tuning run checks first; the units as a tuple."""
+    controller_kind(config.controller, "tune")
+    validate.integer("population", config.population, 4, 100_000)
+    validate.integer("generations", config.generations, 1)
+    validate.integer("seed", config.seed, 0, 2**32 - 1)
+    RiskMeasure(config.risk, config.alpha)
+    if config.T is not None and not config.tasks:
+        raise config_error("T", config.T, "unset unless tasks (a scenario sets its own T)")
+    return replace(config, units=_units(config.units))
+
+
+def _prepare_tasks(config: TuneConfig) -> _Setup:
+    """:func:`prepare` for ``tasks``: the objective of :mod:`iadrc.tune.tasks`."""
+    from .tasks import TaskObjective
+
+    for key, default in (("scenario", None), ("campaign", None), ("weights", None),
+                         ("normalise", None), ("pareto", False), ("requirement", None)):
+        value = getattr(config, key)
+        if value != default:
+            shown = value if isinstance(value, str | Path | bool) else type(value).__name__
+            raise config_error(key, shown, "unset with tasks (the tasks set the scenarios, "
+                               "the world's draws and the score)")
+    conditions = load_conditions(config.conditions)
+    vehicle = load_vehicle(config.vehicle)
+    T = vehicle.period(None if config.T is None else validate.control_period("T", config.T))
+    start = as_preset(config.preset)
+    start = replace(start, vehicle=defaults.VEHICLE if conditions.is_ideal else vehicle.name)
+    start.require(config.controller)
+    start.require("position")
+    pos_ctrl = start.position.controller if start.position is not None else "nlpid"
+    bounds = config.bounds if isinstance(config.bounds, Bounds) else load_bounds(config.bounds)
+    moved = config.bounds is None and not conditions.is_ideal and vehicle.name != defaults.VEHICLE
+    if moved:
+        bounds = bounds.for_vehicle(vehicle)
+    space = SearchSpace(config.controller,
+                        bounds.for_kind(config.controller, config.units, pos_ctrl), pos_ctrl)
+    budget.check(f"a GA with a population of {config.population}",
+                 memory_bytes=16.0 * float(config.population) ** 2,
+                 memory_hint="use a smaller --population")
+    objective = TaskObjective(config.controller, start, space, vehicle, conditions, T)
+    if moved:
+        space = objective.space = space.containing(objective.base_row[space.slots])
+    substeps = sum(f.scenario.n_cases * round(f.scenario.duration / f.scenario.h)
+                   for f in objective.flights)
+    budget.check(f"tuning on the tasks ({config.generations} generations x "
+                 f"{config.population} candidates x {len(objective.cases)} runs)",
+                 substeps=config.population * config.generations * substeps)
+    fingerprint = {
+        "controller": config.controller,
+        "tasks": [f.key for f in objective.flights],
+        "scenario_digest": [f.scenario.digest() for f in objective.flights],
+        "T": objective.T,
+        "units": list(config.units),
+        "population": config.population,
+        "seed": config.seed,
+        "bounds": {b.name: b.to_dict() for b in space.params},
+        "start_digest": _digest(start.to_dict()),
+        "scales": objective.normalisers,
+        "conditions_digest": _digest(conditions.to_dict()),
+        "vehicle_digest": _digest(vehicle.to_dict()),
+    }
+    scenarios = tuple(f.scenario for f in objective.flights)
+    return _Setup(config, scenarios, start, OPIWeights(), bounds, space,
+                  objective, fingerprint)  # type: ignore[arg-type]
 
 
 def _requirement(config: TuneConfig, plan: Any) -> Any:
@@ -730,7 +807,8 @@ def _stability(preset: Preset, setup: _Setup) -> list[dict[str, Any]]:
 
 def _description(setup: _Setup, res: TuneResult) -> str:
     c = setup.config
-    mode = "NSGA-II (ITAE, USQR), least-OPI front member" if c.pareto else "GA on the OPI"
+    mode = ("NSGA-II (ITAE, USQR), least-OPI front member" if c.pareto else
+            "GA on the task score (iadrc.tune.tasks)" if c.tasks else "GA on the OPI")
     if res.campaign is not None:
         mode = (f"GA on the {setup.objective.risk.label} of the {setup.objective.score_name} "
                 f"over the "
@@ -744,7 +822,8 @@ def _description(setup: _Setup, res: TuneResult) -> str:
 def _provenance(setup: _Setup, res: TuneResult, reason: str) -> dict[str, Any]:
     c = setup.config
     ref_kind, ref_preset = setup.objective.reference
-    algo = "pymoo NSGA2 on (ITAE, USQR)" if c.pareto else "pymoo GA on the OPI"
+    algo = ("pymoo NSGA2 on (ITAE, USQR)" if c.pareto else
+            "pymoo GA on the task score" if c.tasks else "pymoo GA on the OPI")
     return {
         "tool": "iadrc tune",
         "iadrc_version": __version__,
@@ -768,8 +847,11 @@ def _provenance(setup: _Setup, res: TuneResult, reason: str) -> dict[str, Any]:
         "start_verdict": res.start_verdict,
         "final_opi": res.best_opi,
         "bounds_file": setup.bounds.source,
-        "bounds": {b.name: [b.lower, b.upper, b.scale] for b in setup.space.params},
-        "weights": setup.objective.weights.to_dict(),
+        "bounds": {b.name: [float(b.lower), float(b.upper), b.scale]
+                   for b in setup.space.params},
+        "weights": (None if setup.objective.weights is None
+                    else setup.objective.weights.to_dict()),
+        **({"tasks": True, "T": setup.objective.T} if c.tasks else {}),
         "final_terms": res.best_terms,
         "start_terms": res.start_terms,
         "normalisers": res.normalisers,

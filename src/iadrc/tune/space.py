@@ -499,7 +499,7 @@ class SearchSpace:
         for b, x in zip(self.params, v, strict=True):
             if math.isfinite(x) and (b.scale == "lin" or x > 0.0) and not (
                     b.lower <= x <= b.upper):
-                b = replace(b, lower=min(b.lower, x), upper=max(b.upper, x))
+                b = replace(b, lower=min(b.lower, float(x)), upper=max(b.upper, float(x)))
             out.append(b)
         widened = tuple(out)
         return self if widened == self.params else replace(self, params=widened)
