@@ -18,6 +18,7 @@ from iadrc.study.tasks import TASKS, fly_tasks, targets_met
 #: Per vehicle: the targets docs/design.md reports as not met, with the IADRC's figure
 #: (None: the task has no figure, its run stopped or its step was not reached in 3 s).
 NOT_MET: dict[str, dict[str, float | None]] = {
+    "paper": {},
     "hummingbird": {},
     "x500": {},
     "crazyflie": {"roll_step": 27.1, "altitude_step": None, "position_step": 218.0,
@@ -65,4 +66,3 @@ def test_a_copy_of_a_packaged_vehicle_with_other_numbers_is_not_shipped_for(tmp_
     veh = load_vehicle("hummingbird")
     other = dataclasses.replace(veh, m=veh.m * 1.2)
     assert shipped_preset(other) is None
-    assert shipped_preset(load_vehicle("paper")) is None      # the study's robust is its own

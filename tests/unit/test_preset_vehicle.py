@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from iadrc.cli import main
+from iadrc.conditions import vehicle_names
 from iadrc.control import build_controller, preset_with
 from iadrc.errors import ConfigError, VehicleMismatchWarning
 from iadrc.presets import list_presets, load_preset
@@ -35,9 +36,12 @@ def _paper_dict() -> dict:
 
 
 def test_every_packaged_preset_says_the_vehicle_it_was_made_for() -> None:
-    # the designed-V presets are iadrc design's for V; every other one holds paper gains
+    # the designed-V presets are iadrc design's for V, the robust-V ones tuned for V on the
+    # tasks of iadrc compare (V a packaged vehicle); every other one holds paper gains
+    vehicles = set(vehicle_names())
     for name, _ in list_presets():
-        want = name.removeprefix("designed-") if name.startswith("designed-") else "paper"
+        kind, _, rest = name.partition("-")
+        want = rest if kind in ("designed", "robust") and rest in vehicles else "paper"
         assert load_preset(name).vehicle == want, name
 
 

@@ -1,6 +1,7 @@
 """``iadrc compare``: will this fly MY vehicle, and which controller flies it best.
 
-Designs every kind for the vehicle (``iadrc design``'s rules, or a given
+Designs every kind for the vehicle (``iadrc design``'s rules; on a packaged
+vehicle at its own period the IADRC is its ``robust-<vehicle>``; or a given
 preset), flies the tasks of :mod:`iadrc.study.tasks` with each, and answers
 first: the verdict grid (rows the tasks, columns the kinds, each cell its key
 figure, the best of each row marked), which IADRC targets hold, then
@@ -36,8 +37,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "compare",
         help="fly every controller kind on your vehicle: the verdict grid first",
-        description="Design every controller kind for a vehicle (the rules of iadrc design, "
-        "or --preset), fly the tasks of docs/design.md with each (roll, altitude and position "
+        description="Design every controller kind for a vehicle (the rules of iadrc design; "
+        "on a packaged vehicle the IADRC is its robust-<vehicle>, tuned on these tasks; or "
+        "--preset), fly the tasks of docs/design.md with each (roll, altitude and position "
         "steps, hover in turbulence, a helix in wind, a rotor losing 30 %%, the paper's torque "
         "steps) under the conditions, and print the verdict grid: rows the tasks, columns the "
         "kinds, each cell its key figure (lower is better; * the best of the row), and which "
@@ -114,7 +116,7 @@ def _colour(r: TaskResult, best: float) -> str:
 def verdict_html(figures: dict[str, dict[str, TaskResult]], title: str, verdict: list[str],
                  met: dict[str, bool | None]) -> str:
     """The report page: the verdict sentences, then the grid coloured against each row's best."""
-    from ..study.tasks import TASKS
+    from ..study.tasks import REACH_WITHIN, TASKS
 
     esc = html.escape
     kinds = list(figures)
@@ -127,8 +129,9 @@ def verdict_html(figures: dict[str, dict[str, TaskResult]], title: str, verdict:
             f'{" ★" if r.flew and r.value == best else ""}</td>' for r in row.values())
         m = met.get(t.key)
         mark = "—" if m is None else ("met" if m else "not met")
+        none = "" if math.isfinite(best) else " (no kind meets it)"
         rows.append(f"<tr><th>{esc(t.label)} ({esc(t.unit)})</th>{tds}"
-                    f"<td>{esc(t.target)}: <b>{mark}</b></td></tr>")
+                    f"<td>{esc(t.target)}{none}: <b>{mark}</b></td></tr>")
     ths = "".join(f"<th>{esc(k)}</th>" for k in kinds)
     items = "".join(f"<li>{esc(v)}</li>" for v in verdict)
     return f"""<!doctype html>
@@ -147,8 +150,8 @@ th:first-child, tr th {{ text-align: left; }}
 <p class="key"><span style="background:#9fdc9f">best of the row ★</span>
 <span style="background:#dff2c4">within {CLOSE:g}x the best</span>
 <span style="background:#f7dc9c">further behind</span>
-<span style="background:#f4b6b6">no figure: the run stopped, or the step was never
-reached (its status)</span></p>
+<span style="background:#f4b6b6">no figure: the run stopped, or the step was not
+reached within {REACH_WITHIN:g} s (its status)</span></p>
 <p>Made by iadrc {esc(__version__)} <code>iadrc compare</code>; tasks and rules:
 docs/design.md.</p>
 </body></html>
