@@ -66,3 +66,47 @@ def test_a_copy_of_a_packaged_vehicle_with_other_numbers_is_not_shipped_for(tmp_
     veh = load_vehicle("hummingbird")
     other = dataclasses.replace(veh, m=veh.m * 1.2)
     assert shipped_preset(other) is None
+
+
+def test_the_report_shows_each_vehicles_verdict_grid(tmp_path) -> None:
+    import json
+    from pathlib import Path
+
+    from iadrc.report import reproduce
+    from iadrc.study.tasks import vehicle_tasks
+
+    src = Path(load_vehicle("hummingbird").path).read_text()
+    mine = tmp_path / "mine.toml"
+    mine.write_text(src.replace('name = "hummingbird"', "name = \"<b>it's</b>\""))
+    reproduce(tmp_path / "out", presets=["paper"], scenarios=["tracking"], conditions=["ideal"],
+              figures=False, data=False, vehicles=["hummingbird", mine])
+    page = (tmp_path / "out" / "report.html").read_text()
+    assert page.count('<table class="tasks">') == 2
+    assert page.count("IADRC target</th>") == 2
+    assert "<b>it's</b>" not in page
+    assert "&lt;b&gt;it&#x27;s&lt;/b&gt;" in page
+    got = json.loads((tmp_path / "out" / "metrics.json").read_text())["vehicles"]
+    want = vehicle_tasks(load_vehicle("hummingbird"), "realistic")
+    assert got["hummingbird"]["verdict"] == want.verdict
+    assert got["hummingbird"]["presets"]["iadrc"] == "robust-hummingbird"
+    # a user's vehicle (not a packaged one) flies the designs, as compare does
+    assert set(got["<b>it's</b>"]["presets"].values()) == {"designed-<b>it's</b>"}
+    for t in TASKS:
+        assert got["hummingbird"]["figures"]["iadrc"][t.key]["value"] == \
+            want.figures["iadrc"][t.key].value
+
+
+def test_reproduce_draws_the_vehicles_grids_for_the_default_study_only() -> None:
+    import argparse
+
+    from iadrc.commands.reproduce import _vehicles
+    from iadrc.conditions import vehicle_names
+
+    ns = argparse.Namespace(vehicles=None, scenario=None)
+    assert _vehicles(ns) == tuple(vehicle_names())
+    ns.scenario = ["tracking"]
+    assert _vehicles(ns) == ()
+    ns.vehicles = "x500, paper"
+    assert _vehicles(ns) == ("x500", "paper")
+    ns.vehicles = "none"
+    assert _vehicles(ns) == ()

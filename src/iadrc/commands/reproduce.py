@@ -48,6 +48,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "csv (data/*.csv) or mat (study.mat for MATLAB: every run as a struct, the "
                    "metrics and the claims)")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    p.add_argument("--vehicles", default=None, metavar="NAMES",
+                   help="comma-separated vehicles whose verdict grid (iadrc compare's tasks, "
+                   "realistic, every kind) heads the report, or none (default: every packaged "
+                   "vehicle for the default study, none with --scenario)")
     p.add_argument("--markdown", action="store_true",
                    help="also print the claims table in Markdown (one column per preset), "
                    "between the README's markers " + CLAIMS_TABLE_START + " and "
@@ -82,6 +86,16 @@ def _command(args: argparse.Namespace) -> str:
     return " ".join(parts)
 
 
+def _vehicles(args: argparse.Namespace) -> tuple[str, ...]:
+    """The vehicles whose verdict grid the report shows (``--vehicles``)."""
+    from ..conditions import vehicle_names
+
+    if args.vehicles is None:
+        return tuple(vehicle_names()) if args.scenario is None else ()
+    names = tuple(v.strip() for v in args.vehicles.split(",") if v.strip())
+    return () if names == ("none",) else names
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the study and print the claims (and with ``--markdown`` their table); 0 when it ran."""
     # the report stack (numba, matplotlib) is imported here, not for --help
@@ -104,6 +118,7 @@ def run(args: argparse.Namespace) -> int:
             conditions=args.conditions,
             vehicle=args.vehicle,
             fmt=args.format,
+            vehicles=_vehicles(args),
         )
     for line in summary_lines(rep):
         print(line)

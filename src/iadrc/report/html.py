@@ -23,6 +23,7 @@ from ..study.rows import opi_reference
 from .figures import EFFORT_SMOOTH_S, LABELS, left_out_note
 from .grid import GRID_CSS, claim_grid, details_html, grid_html
 from .interactive import Chart, charts_script, dygraphs_assets, encode_page
+from .tasks import TABLE_CSS, verdict_table
 from .verdict import verdict_html, verdict_rows
 
 __all__ = ["render_report", "write_report", "scenario_readings"]
@@ -111,6 +112,7 @@ def render_report(
     | None = None,
     verdict_png: bytes | None = None,
     notes: Sequence[str] = (),
+    vehicles: Sequence[tuple[str, Sequence[str], Any, Any]] = (),
 ) -> str:
     """The report as one self-contained HTML document.
 
@@ -143,6 +145,11 @@ def render_report(
         verdict's summary lines, before its table.
     notes : sequence of str
         Extra paragraphs (plain text) after the claims.
+    vehicles : sequence, optional
+        ``(vehicle, verdict lines, figures, targets met)`` per vehicle
+        (:class:`iadrc.study.tasks.VehicleTasks`): a verdict grid over ``iadrc
+        compare``'s tasks each (:func:`iadrc.report.tasks.verdict_table`), right
+        after the study's verdict.
 
     Returns
     -------
@@ -153,15 +160,27 @@ def render_report(
     charts = charts or {}
     _, dg_css = dygraphs_assets() if charts else ("", "")
     out = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{_e(title)}"
-           f"</title><style>{_CSS}{GRID_CSS}{dg_css}</style></head><body><h1>{_e(title)}</h1>"]
+           f"</title><style>{_CSS}{GRID_CSS}{TABLE_CSS if vehicles else ''}{dg_css}</style>"
+           f"</head><body><h1>{_e(title)}</h1>"]
     nav = " ".join(f'<a href="#{_anchor(p)}">preset {_e(p)}</a>' for p in presets)
-    out.append(f"<nav><a href='#verdict'>verdict</a> <a href='#claims'>claims</a> "
+    vnav = "<a href='#vehicles'>vehicles</a> " if vehicles else ""
+    out.append(f"<nav><a href='#verdict'>verdict</a> {vnav}<a href='#claims'>claims</a> "
                f"<a href='#provenance'>provenance</a> <a href='#readings'>readings</a> "
                f"{nav}</nav>")
     out.append("<h2 id='verdict'>Which controller flies each case best</h2>"
                + verdict_html(verdict_rows(rows, kinds), kinds, LABELS,
                               figure=_img(verdict_png, "the OPI of every case per controller")
                               if verdict_png else ""))
+    if vehicles:
+        out.append("<h2 id='vehicles'>Which controller flies each vehicle</h2><p>The tasks "
+                   "of <code>iadrc compare</code> (docs/design.md) under the realistic "
+                   "conditions at each vehicle's own control period: the IADRC of its "
+                   "<code>robust-&lt;vehicle&gt;</code> preset where one is packaged, the "
+                   "other kinds designed by the rules.</p>")
+        for name, lines, figs, met in vehicles:
+            items = "".join(f"<li>{_e(v)}</li>" for v in lines)
+            out.append(f"<h3 id='{_e(_anchor('vehicle', name))}'>{_e(name)}</h3><ul>{items}</ul>"
+                       + verdict_table(figs, met))
     out.append("<h2 id='claims'>Claims of the paper against the measurements</h2>")
     grid = claim_grid(claims)
     out.append(grid_html(grid))

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import hashlib
+import math
 import platform
 import sys
 import time
@@ -265,6 +266,27 @@ def _draw(folder: OutputFolder, study: Study, scs: Sequence[Scenario], kinds: Se
     return files
 
 
+def _vehicle_grids(vehicles: Sequence[Vehicle], say: Callable[[str], None]
+                   ) -> list[tuple[str, Any]]:
+    """Each vehicle's :func:`iadrc.study.tasks.vehicle_tasks` under ``realistic``."""
+    from ..study.tasks import vehicle_tasks
+
+    out = []
+    for v in vehicles:
+        t0 = time.perf_counter()
+        out.append((v.name, vehicle_tasks(v, "realistic")))
+        say(f"vehicle {v.name}: the tasks of iadrc compare in {time.perf_counter() - t0:.1f} s")
+    return out
+
+
+def _vehicle_record(vt: Any) -> dict[str, Any]:
+    """One vehicle's verdict as JSON (figures None where a run gave none)."""
+    return {"T": vt.T, "presets": vt.presets, "verdict": vt.verdict, "targets_met": vt.met,
+            "figures": {k: {t: {"value": r.value if math.isfinite(r.value) else None,
+                                "status": r.status} for t, r in row.items()}
+                        for k, row in vt.figures.items()}}
+
+
 def reproduce(
     out: str | Path | OutputFolder = "results",
     presets: Sequence[str | Preset] | None = None,
@@ -278,6 +300,7 @@ def reproduce(
     conditions: Sequence[str | Path | Conditions] | None = None,
     vehicle: str | Path | Vehicle = "paper",
     fmt: str = "parquet",
+    vehicles: Sequence[str | Path | Vehicle] = (),
 ) -> Reproduction:
     """Run the study cases with every controller and preset, and write the report.
 
@@ -307,6 +330,11 @@ def reproduce(
         :data:`DEFAULT_CONDITIONS`: the paper's ideal world and ``realistic``).
     vehicle : str, Path or Vehicle
         The vehicle outside the ideal world (default ``"paper"``).
+    vehicles : sequence, optional
+        Vehicles whose verdict over ``iadrc compare``'s tasks heads the report
+        (realistic, every kind compare flies, as compare chooses their gains:
+        :func:`iadrc.study.tasks.vehicle_tasks`; default none), also written to
+        ``metrics.json`` under ``"vehicles"``.
     fmt : {"parquet", "csv", "mat"}
         ``"parquet"`` (default): the time series as one table
         ``data/series.parquet`` (:func:`iadrc.report.data.write_study_parquet`);
@@ -337,6 +365,7 @@ def reproduce(
     scs = [load_scenario(s) for s in (scenarios or DEFAULT_SCENARIOS)]
     conds = [load_conditions(c) for c in (conditions or DEFAULT_CONDITIONS)]
     veh = load_vehicle(vehicle)
+    flying = [load_vehicle(v) for v in vehicles]
     if len({p.name for p in pres}) != len(pres):
         raise config_error("preset", [p.name for p in pres], "presets with distinct names")
     wall: dict[str, float] = {}
@@ -346,6 +375,11 @@ def reproduce(
         f"x {len(conds)} conditions ({', '.join(c.name for c in conds)})")
     study = run_study(scs, pres, kinds, progress=say, conditions=conds, vehicle=veh)
     wall["simulate"] = time.perf_counter() - t0
+
+    t5 = time.perf_counter()
+    grids = _vehicle_grids(flying, say)
+    if flying:
+        wall["vehicles"] = time.perf_counter() - t5
 
     t1 = time.perf_counter()
     rows = metric_rows(study)
@@ -390,6 +424,7 @@ def reproduce(
         "provenance": prov_out,
         "rows": rows,
         "claims": [c.to_dict() for c in claims],
+        **({"vehicles": {name: _vehicle_record(vt) for name, vt in grids}} if grids else {}),
     }))
     files.append(write_metrics_csv(folder.path("metrics.csv"), rows, {
         k: v for k, v in prov_out.items() if not isinstance(v, dict)}))
@@ -405,6 +440,7 @@ def reproduce(
         embedded=embedded,
         charts=charts,
         verdict_png=verdict_png,
+        vehicles=[(name, vt.verdict, vt.figures, vt.met) for name, vt in grids],
         notes=[
             "Each claim is turned into a check with a threshold chosen by the project "
             f"(iadrc.study.CLAIM_LIMITS = {dict(CLAIM_LIMITS)}). A stopped run fails the "

@@ -42,7 +42,8 @@ from ..scenarios import Scenario, load_scenario
 
 __all__ = ["TASKS", "Task", "TaskResult", "Flight", "fly_tasks", "fly_rows", "task_figures",
            "task_flights", "targets_met", "scaled_torques", "torque_factor", "REACHED",
-           "task_scenario", "retimed", "within", "REACH_WITHIN"]
+           "task_scenario", "retimed", "within", "REACH_WITHIN", "VehicleTasks",
+           "vehicle_tasks", "check_tasks"]
 
 
 @dataclass(frozen=True)
@@ -388,6 +389,120 @@ def fly_tasks(vehicle: Vehicle, preset: Preset | Mapping[str, Preset], kinds: Se
                                 vehicle=vehicle)
         res = fly_rows(flights, vehicle, rows, ctrl)
     return {k: task_figures(res, i) for i, k in enumerate(kinds)}
+
+
+@dataclass(frozen=True)
+class VehicleTasks:
+    """One vehicle's tasks flown by every kind asked: what ``iadrc compare`` shows.
+
+    Attributes
+    ----------
+    figures : dict
+        ``{kind: {task key: TaskResult}}`` for every kind asked (status "no design"
+        for a kind the rules could not design).
+    met : dict
+        The IADRC's targets (:func:`targets_met`; empty without the IADRC).
+    verdict : list of str
+        The verdict's sentences (:func:`iadrc.report.tasks.verdict_lines`), then
+        where the gains come from, then each kind left out and why.
+    presets : dict
+        ``{kind: preset name}`` of the kinds flown.
+    T : float
+        The control period flown, s.
+    """
+
+    figures: dict[str, dict[str, TaskResult]]
+    met: dict[str, bool | None]
+    verdict: list[str]
+    presets: dict[str, str]
+    T: float
+
+
+def check_tasks(vehicle: Vehicle, conditions: Conditions | str = "realistic",
+                kinds: Sequence[str] | None = None, T: float | None = None,
+                preset: Preset | None = None) -> None:
+    """What :func:`vehicle_tasks` refuses, checked before anything is flown or written.
+
+    Raises
+    ------
+    ConfigError
+        The ideal world (:func:`task_flights`), or a ``preset`` without a kind's section.
+    """
+    task_flights(vehicle, load_conditions(conditions), vehicle.period(T))
+    if preset is not None:
+        for k in kinds if kinds is not None else _compared():
+            preset.require(k)
+
+
+def _compared() -> tuple[str, ...]:
+    from ..kinds import kinds_for
+
+    return kinds_for("compare")
+
+
+def vehicle_tasks(vehicle: Vehicle, conditions: Conditions | str = "realistic",
+                  kinds: Sequence[str] | None = None, T: float | None = None,
+                  preset: Preset | None = None) -> VehicleTasks:
+    """Fly the tasks on ``vehicle`` with every kind, as ``iadrc compare`` does.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    conditions : Conditions or str
+        The world (not the ideal one: :func:`task_flights`).
+    kinds : sequence of str, optional
+        The kinds (default every kind ``compare`` flies).
+    T : float, optional
+        The control period, s (default the vehicle's, :meth:`Vehicle.period`).
+    preset : Preset, optional
+        Gains for every kind. Default: every kind designed now by
+        :func:`iadrc.design.design_what_can_be` (a kind it cannot design is left
+        out and named), and on a packaged vehicle at its own period the IADRC
+        from its ``robust-<vehicle>`` (:func:`iadrc.presets.shipped_preset`).
+
+    Returns
+    -------
+    VehicleTasks
+
+    Raises
+    ------
+    ConfigError
+        As :func:`check_tasks`.
+    """
+    from ..defaults import T as PAPER_T
+    from ..presets import as_preset, shipped_preset
+    from ..report.tasks import verdict_lines
+
+    cond = load_conditions(conditions)
+    asked = tuple(kinds) if kinds is not None else _compared()
+    check_tasks(vehicle, cond, asked, T, preset)
+    period = vehicle.period(T)
+    undesigned: dict[str, str] = {}
+    shipped = shipped_preset(vehicle) if preset is None and T is None else None
+    if preset is None:
+        from ..design import design_what_can_be
+
+        made, undesigned = design_what_can_be(vehicle, cond, period, asked)
+        presets = {k: made.preset for k in asked if k not in undesigned}
+        if shipped is not None and "iadrc" in asked:
+            presets["iadrc"] = as_preset(shipped)
+            undesigned.pop("iadrc", None)
+        source = (f"IADRC {shipped}, the others designed by the rules"
+                  if shipped is not None and "iadrc" in presets else "designed by the rules")
+    else:
+        presets = dict.fromkeys(asked, preset)
+        source = f"preset {preset.name}"
+    flown_kinds = tuple(k for k in asked if k in presets)
+    flown = fly_tasks(vehicle, presets, flown_kinds, cond, T=period)
+    figures = {k: flown[k] if k in flown else {t.key: TaskResult(math.nan, "no design")
+                                               for t in TASKS} for k in asked}
+    # the kinds with no design are not flown: a target relative to them is not judged
+    met = targets_met(flown) if "iadrc" in flown else {}
+    verdict = verdict_lines(figures, met, vehicle.name, cond.name)
+    verdict[0] += f" ({source}" + (f"; flown at T = {period * 1e3:g} ms)"
+                                   if period != PAPER_T else ")")
+    verdict += [f"{k}: no design by the rules ({why})" for k, why in undesigned.items()]
+    return VehicleTasks(figures, met, verdict, {k: p.name for k, p in presets.items()}, period)
 
 
 def within(r: TaskResult, task: Task) -> bool:
