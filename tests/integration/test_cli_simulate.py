@@ -114,6 +114,11 @@ name = "circle"
     (["figure-eight", "--conditions", "realistic"], "robust-path"),
     (["disturbance", "--vehicle", "x500", "--conditions", "realistic"], "robust-x500"),
     (["disturbance", "--vehicle", "x500", "--controller", "se3"], "designed-x500"),
+    # the IADRC of robust-V only: the PIDs there would fly the x-y loop tuned for it
+    (["disturbance", "--vehicle", "x500", "--conditions", "realistic", "--controller", "lpid"],
+     "designed-x500"),
+    # robust-crazyflie was tuned at the Crazyflie's 2 ms; the scenario flies at 10 ms
+    (["disturbance", "--vehicle", "crazyflie", "--conditions", "realistic"], "designed-crazyflie"),
     (["disturbance", "--controller", "se3"], "designed-paper"),
 ])
 def test_the_default_preset_is_the_one_made_for_the_vehicle_and_world(args, preset):

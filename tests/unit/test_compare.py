@@ -30,6 +30,11 @@ def test_the_targets_by_hand() -> None:
                                     "rotor_loss": True, "disturbance": True}
     figures["nlpid"]["disturbance"] = TaskResult(9.0, "ok")
     assert targets_met(figures)["disturbance"] is False
+    # flying beats a reference kind whose run stopped; stopped too, it does not
+    figures["se3"]["hover"] = TaskResult(math.nan, "tilt_limit at 3.0 s", 0.2)
+    assert targets_met(figures)["hover"] is True
+    figures["iadrc"]["hover"] = TaskResult(math.nan, "ground_impact at 4.0 s", 0.3)
+    assert targets_met(figures)["hover"] is False
     # a stopped run meets nothing; a target against a kind not flown is unknown
     figures["iadrc"]["roll_step"] = TaskResult(math.nan, "tilt_limit at 2.0 s")
     del figures["se3"]

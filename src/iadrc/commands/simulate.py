@@ -74,8 +74,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="preset name or .toml path (default: the packaged preset made for the "
                    "vehicle and world flown: tuned in the ideal world, robust in a realistic "
                    "one, tuned-path or robust-path for the position loop; on another packaged "
-                   "vehicle in a realistic world its robust-<vehicle>, else designed-<vehicle>, "
-                   "also for se3 and cascade; paper: the paper's own gains)")
+                   "vehicle in a realistic world the IADRC of its robust-<vehicle> at its own "
+                   "period, else designed-<vehicle>; paper: the paper's own gains)")
     p.add_argument("--plot", action="store_true",
                    help="also write one figure per case (and its 3-D path with the position loop)")
     p.add_argument("--format", choices=RESULT_FORMATS, default="csv",
@@ -161,14 +161,21 @@ def format_table(rows: list[dict[str, Any]]) -> str:
                      for line in body)
 
 
-def default_preset(kind: str, position_loop: bool, ideal: bool, veh: Vehicle) -> str:
-    """The packaged preset made for a vehicle and world (see ``--preset``'s help)."""
+def default_preset(kind: str, position_loop: bool, ideal: bool, veh: Vehicle,
+                   T: float = defaults.T) -> str:
+    """The packaged preset made for a vehicle and world (see ``--preset``'s help).
+
+    A packaged vehicle's ``robust-<vehicle>`` for the IADRC in a realistic world
+    when the scenario's period ``T`` (s) is the vehicle's own, the one it was
+    tuned at; its other kinds, and other periods, fly ``designed-<vehicle>``.
+    """
     from ..presets import as_preset, list_presets, shipped_preset
 
     names = {n for n, _ in list_presets()}
     vehicle = veh.name
     designed = f"designed-{vehicle}"
-    shipped = None if ideal else shipped_preset(veh)
+    shipped = (shipped_preset(veh) if not ideal and kind == "iadrc" and T == veh.period()
+               else None)
     if vehicle == defaults.VEHICLE:
         name = ("tuned" if ideal else "robust") + ("-path" if position_loop else "")
     elif shipped is not None:
@@ -194,8 +201,9 @@ def _choose(args: argparse.Namespace) -> None:
         else:
             from ..scenarios import load_scenario
 
-            loop = load_scenario(args.case).position_loop
-            args.preset = default_preset(args.controller, loop, cond.is_ideal, veh)
+            sc = load_scenario(args.case)
+            args.preset = default_preset(args.controller, sc.position_loop, cond.is_ideal, veh,
+                                         sc.T)
             args.preset_note = f" (the default for the {veh.name} vehicle, {cond.name} world)"
     stem, pstem = _name_of(args.case), _name_of(args.preset)
     args.run_label = " ".join([stem, args.controller, *([] if demo else [pstem]), veh.name,

@@ -55,6 +55,7 @@ from ..study import (
     metric_rows,
     run_study,
 )
+from ..study.tasks import check_tasks
 from ..vocab import DEFAULT_SCENARIOS, STUDY_FORMATS
 from .data import write_json, write_metrics_csv, write_series_csv, write_study_parquet
 from .figures import (
@@ -366,6 +367,8 @@ def reproduce(
     conds = [load_conditions(c) for c in (conditions or DEFAULT_CONDITIONS)]
     veh = load_vehicle(vehicle)
     flying = [load_vehicle(v) for v in vehicles]
+    for v in flying:        # refused before the study runs, not after
+        check_tasks(v, "realistic")
     if len({p.name for p in pres}) != len(pres):
         raise config_error("preset", [p.name for p in pres], "presets with distinct names")
     wall: dict[str, float] = {}

@@ -98,7 +98,8 @@ def verdict_table(figures: dict[str, dict[str, TaskResult]],
             f'{" ★" if r.flew and r.value == best else ""}</td>' for r in row.values())
         m = met.get(t.key)
         mark = "—" if m is None else ("met" if m else "not met")
-        none = "" if math.isfinite(best) else " (no kind meets it)"
+        none = ("" if math.isfinite(best) else " (no kind meets it)"
+                if any(r.flew for r in row.values()) else " (no kind flies it)")
         rows.append(f"<tr><th>{esc(t.label)} ({esc(t.unit)})</th>{tds}"
                     f"<td>{esc(t.target)}{none}: <b>{mark}</b></td></tr>")
     ths = "".join(f"<th>{esc(k)}</th>" for k in kinds)

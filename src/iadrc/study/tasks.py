@@ -516,7 +516,7 @@ def targets_met(figures: dict[str, dict[str, TaskResult]], kind: str = "iadrc"
     """Whether ``kind`` meets each task's target (None where the target needs a kind not flown).
 
     The relative targets compare with ``se3`` (hover, rotor loss) and both PIDs
-    (disturbance); a stopped run meets nothing.
+    (disturbance); a stopped run meets nothing, and beats a kind whose run stopped.
     """
     me = figures[kind]
 
@@ -526,6 +526,8 @@ def targets_met(figures: dict[str, dict[str, TaskResult]], kind: str = "iadrc"
     def rel(task: str, other: str, factor: float) -> bool | None:
         if other not in figures:
             return None
+        if not figures[other][task].flew:       # the IADRC flying beats a run that stopped
+            return me[task].flew
         return bool(me[task].flew and me[task].value <= factor * val(other, task))
 
     pids = [p for p in ("lpid", "nlpid") if p in figures]

@@ -454,7 +454,8 @@ def _prepare_tasks(config: TuneConfig) -> _Setup:
     from .tasks import TaskObjective
 
     for key, default in (("scenario", None), ("campaign", None), ("weights", None),
-                         ("normalise", None), ("pareto", False), ("requirement", None)):
+                         ("normalise", None), ("pareto", False), ("requirement", None),
+                         ("risk", "mean"), ("alpha", 0.9)):
         value = getattr(config, key)
         if value != default:
             shown = value if isinstance(value, str | Path | bool) else type(value).__name__
@@ -466,7 +467,8 @@ def _prepare_tasks(config: TuneConfig) -> _Setup:
     start = as_preset(config.preset)
     start = replace(start, vehicle=defaults.VEHICLE if conditions.is_ideal else vehicle.name)
     start.require(config.controller)
-    start.require("position")
+    if controller_kind(config.controller, "tune").per_channel:   # the tasks fly the x-y loop
+        start.require("position")
     pos_ctrl = start.position.controller if start.position is not None else "nlpid"
     bounds = config.bounds if isinstance(config.bounds, Bounds) else load_bounds(config.bounds)
     moved = config.bounds is None and not conditions.is_ideal and vehicle.name != defaults.VEHICLE
