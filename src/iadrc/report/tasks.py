@@ -11,12 +11,11 @@ from __future__ import annotations
 
 import html
 import math
-from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:  # the simulator stack is imported when a grid is drawn, not for --help
-    from ..study.tasks import Task, TaskResult
+from ..study.tasks import REACH_WITHIN, TASKS, TaskResult, row_best, verdict_lines
 
 __all__ = ["CLOSE", "grid_lines", "verdict_table", "verdict_lines", "TABLE_CSS"]
+# (verdict_lines, the sentences, is iadrc.study.tasks', re-exported beside the grids)
 
 #: A cell within this factor of the row's best is "close"; beyond it "behind".
 CLOSE = 1.5
@@ -31,16 +30,6 @@ table.tasks th:first-child, table.tasks tr th { text-align: left; }
 """
 
 
-def _best(row: dict[str, TaskResult], task: Task) -> float:
-    """The row's best figure: the least that flew (and meets an absolute target).
-
-    NaN when none does: a row no kind meets has no best.
-    """
-    vals = [r.value for r in row.values() if r.flew and math.isfinite(r.value)
-            and (task.limit is None or r.value <= task.limit)]
-    return min(vals, default=math.nan)
-
-
 def _cell(r: TaskResult) -> str:
     """A cell's text: the figure, or the first words of the status."""
     return f"{r.value:.3g}" if r.flew else r.status.split(" at ")[0].split(" (")[0]
@@ -48,15 +37,13 @@ def _cell(r: TaskResult) -> str:
 
 def grid_lines(figures: dict[str, dict[str, TaskResult]]) -> list[str]:
     """The verdict grid as text: one row per task, one column per kind (* the best)."""
-    from ..study.tasks import TASKS
-
     kinds = list(figures)
     width = max(len(t.label) for t in TASKS) + 6
     head = f"{'task':<{width}}" + "".join(f"{k:>14}" for k in kinds)
     lines = [head]
     for t in TASKS:
         row = {k: figures[k][t.key] for k in kinds}
-        best = _best(row, t)
+        best = row_best(row, t)
         cells = "".join(f"{_cell(r) + ('*' if r.flew and r.value == best else ' '):>14}"
                         for r in row.values())
         lines.append(f"{t.label + ' (' + t.unit + ')':<{width}}{cells}")
@@ -85,14 +72,12 @@ def verdict_table(figures: dict[str, dict[str, TaskResult]],
     met : dict
         The IADRC's targets (:func:`iadrc.study.tasks.targets_met`; empty: not judged).
     """
-    from ..study.tasks import REACH_WITHIN, TASKS
-
     esc = html.escape
     kinds = list(figures)
     rows = []
     for t in TASKS:
         row = {k: figures[k][t.key] for k in kinds}
-        best = _best(row, t)
+        best = row_best(row, t)
         tds = "".join(
             f'<td style="background:{_colour(r, best)}">{esc(_cell(r))}'
             f'{" ★" if r.flew and r.value == best else ""}</td>' for r in row.values())
@@ -111,34 +96,3 @@ def verdict_table(figures: dict[str, dict[str, TaskResult]],
 <span style="background:#f7dc9c">further behind</span>
 <span style="background:#f4b6b6">no figure: the run stopped, or the step was not
 reached within {REACH_WITHIN:g} s (its status)</span></p>"""
-
-
-def verdict_lines(figures: dict[str, dict[str, TaskResult]], met: dict[str, bool | None],
-                  vehicle: str, conditions: str) -> list[str]:
-    """The verdict's sentences: the kind best on the most tasks, the IADRC's targets."""
-    from ..study.tasks import TASKS
-
-    wins: dict[str, int] = {k: 0 for k in figures}
-    for t in TASKS:
-        best = _best({k: figures[k][t.key] for k in figures}, t)
-        for k in figures:
-            r = figures[k][t.key]
-            if r.flew and r.value == best:
-                wins[k] += 1
-    order = sorted(wins, key=lambda k: -wins[k])
-    open_rows = sum(1 for t in TASKS
-                    if math.isnan(_best({k: figures[k][t.key] for k in figures}, t)))
-    out = [f"{vehicle} under {conditions}: best on the most tasks: {order[0]} "
-           f"({wins[order[0]]} of {len(TASKS)}); "
-           + ", ".join(f"{k} {wins[k]}" for k in order[1:])
-           + (f"; {open_rows} task(s) no kind meets" if open_rows else "")]
-    if "iadrc" in figures:
-        known = [v for v in met.values() if v is not None]
-        out.append(f"IADRC targets met: {sum(known)} of {len(known)} "
-                   f"({', '.join(t.key for t in TASKS if met.get(t.key) is False) or 'none'} "
-                   "not met)")
-        stopped = [t.key for t in TASKS if not figures["iadrc"][t.key].flew]
-        if stopped:
-            out.append("IADRC runs that stopped: " + ", ".join(
-                f"{k} ({figures['iadrc'][k].status})" for k in stopped))
-    return out

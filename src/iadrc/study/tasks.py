@@ -37,13 +37,14 @@ import numpy as np
 
 from ..conditions import Conditions, Vehicle, load_conditions
 from ..errors import config_error
+from ..kinds import kinds_for
 from ..presets import Preset
 from ..scenarios import Scenario, load_scenario
 
 __all__ = ["TASKS", "Task", "TaskResult", "Flight", "fly_tasks", "fly_rows", "task_figures",
            "task_flights", "targets_met", "scaled_torques", "torque_factor", "REACHED",
            "task_scenario", "retimed", "within", "REACH_WITHIN", "VehicleTasks",
-           "vehicle_tasks", "check_tasks"]
+           "vehicle_tasks", "check_tasks", "row_best", "verdict_lines"]
 
 
 @dataclass(frozen=True)
@@ -391,6 +392,40 @@ def fly_tasks(vehicle: Vehicle, preset: Preset | Mapping[str, Preset], kinds: Se
     return {k: task_figures(res, i) for i, k in enumerate(kinds)}
 
 
+def row_best(row: dict[str, TaskResult], task: Task) -> float:
+    """The row's best figure: the least that flew (and meets an absolute target).
+
+    NaN when none does: a row no kind meets has no best.
+    """
+    vals = [r.value for r in row.values() if r.flew and math.isfinite(r.value)
+            and (task.limit is None or r.value <= task.limit)]
+    return min(vals, default=math.nan)
+
+
+def verdict_lines(figures: dict[str, dict[str, TaskResult]], met: dict[str, bool | None],
+                  vehicle: str, conditions: str) -> list[str]:
+    """The verdict's sentences: the kind best on the most tasks, the IADRC's targets."""
+    bests = {t.key: row_best({k: figures[k][t.key] for k in figures}, t) for t in TASKS}
+    wins = {k: sum(1 for t in TASKS if figures[k][t.key].flew
+                   and figures[k][t.key].value == bests[t.key]) for k in figures}
+    order = sorted(wins, key=lambda k: -wins[k])
+    open_rows = sum(1 for b in bests.values() if math.isnan(b))
+    out = [f"{vehicle} under {conditions}: best on the most tasks: {order[0]} "
+           f"({wins[order[0]]} of {len(TASKS)}); "
+           + ", ".join(f"{k} {wins[k]}" for k in order[1:])
+           + (f"; {open_rows} task(s) no kind meets" if open_rows else "")]
+    if "iadrc" in figures:
+        known = [v for v in met.values() if v is not None]
+        out.append(f"IADRC targets met: {sum(known)} of {len(known)} "
+                   f"({', '.join(t.key for t in TASKS if met.get(t.key) is False) or 'none'} "
+                   "not met)")
+        stopped = [t.key for t in TASKS if not figures["iadrc"][t.key].flew]
+        if stopped:
+            out.append("IADRC runs that stopped: " + ", ".join(
+                f"{k} ({figures['iadrc'][k].status})" for k in stopped))
+    return out
+
+
 @dataclass(frozen=True)
 class VehicleTasks:
     """One vehicle's tasks flown by every kind asked: what ``iadrc compare`` shows.
@@ -403,7 +438,7 @@ class VehicleTasks:
     met : dict
         The IADRC's targets (:func:`targets_met`; empty without the IADRC).
     verdict : list of str
-        The verdict's sentences (:func:`iadrc.report.tasks.verdict_lines`), then
+        The verdict's sentences (:func:`verdict_lines`), then
         where the gains come from, then each kind left out and why.
     presets : dict
         ``{kind: preset name}`` of the kinds flown.
@@ -430,14 +465,8 @@ def check_tasks(vehicle: Vehicle, conditions: Conditions | str = "realistic",
     """
     task_flights(vehicle, load_conditions(conditions), vehicle.period(T))
     if preset is not None:
-        for k in kinds if kinds is not None else _compared():
+        for k in kinds if kinds is not None else kinds_for("compare"):
             preset.require(k)
-
-
-def _compared() -> tuple[str, ...]:
-    from ..kinds import kinds_for
-
-    return kinds_for("compare")
 
 
 def vehicle_tasks(vehicle: Vehicle, conditions: Conditions | str = "realistic",
@@ -471,10 +500,9 @@ def vehicle_tasks(vehicle: Vehicle, conditions: Conditions | str = "realistic",
     """
     from ..defaults import T as PAPER_T
     from ..presets import as_preset, shipped_preset
-    from ..report.tasks import verdict_lines
 
     cond = load_conditions(conditions)
-    asked = tuple(kinds) if kinds is not None else _compared()
+    asked = tuple(kinds) if kinds is not None else kinds_for("compare")
     check_tasks(vehicle, cond, asked, T, preset)
     period = vehicle.period(T)
     undesigned: dict[str, str] = {}

@@ -370,13 +370,7 @@ def prepare(config: TuneConfig) -> _Setup:
                                f"(position_loop = true, as trajectory); {flat[0].name!r} does not")
     pos_ctrl = start.position.controller if start.position is not None else "nlpid"
     weights = _weights(config.weights)
-    bounds = config.bounds if isinstance(config.bounds, Bounds) else load_bounds(config.bounds)
-    moved = config.bounds is None and not conditions.is_ideal and vehicle.name != defaults.VEHICLE
-    if moved:
-        # the packaged boxes are the paper vehicle's: moved onto the vehicle flown
-        bounds = bounds.for_vehicle(vehicle)
-    space = SearchSpace(config.controller, bounds.for_kind(config.controller, units, pos_ctrl),
-                        pos_ctrl)
+    bounds, space, moved = _search_space(config, units, pos_ctrl, conditions, vehicle)
     reference = None
     if config.normalise is not None:
         rk, rp = config.normalise
@@ -388,10 +382,6 @@ def prepare(config: TuneConfig) -> _Setup:
         # over a campaign a run fails exactly when the campaign calls it failed: the
         # scenario's limits, not the bounds file's tighter early-stopping ones
         sim_bounds = bounds.sim_bounds(sim_bounds)
-    # pymoo's survival compares candidates pairwise: about a population^2 matrix of doubles
-    budget.check(f"a GA with a population of {config.population}",
-                 memory_bytes=16.0 * float(config.population) ** 2,
-                 memory_hint="use a smaller --population")
     objective = Objective(
         config.controller, start, scenarios, space, weights, sim_bounds,
         reference=reference, pareto=config.pareto,
@@ -437,6 +427,26 @@ def prepare(config: TuneConfig) -> _Setup:
     return _Setup(config, scenarios, start, weights, bounds, space, objective, fingerprint)
 
 
+def _search_space(config: TuneConfig, units: tuple[str, ...], pos_ctrl: str,
+                  conditions: Conditions, vehicle: Vehicle) -> tuple[Bounds, SearchSpace, bool]:
+    """The boxes and the GA's variables; whether the packaged boxes were moved onto the vehicle.
+
+    Also checks the GA's memory (pymoo's survival compares candidates pairwise: about
+    a population^2 matrix of doubles).
+    """
+    bounds = config.bounds if isinstance(config.bounds, Bounds) else load_bounds(config.bounds)
+    moved = config.bounds is None and not conditions.is_ideal and vehicle.name != defaults.VEHICLE
+    if moved:
+        # the packaged boxes are the paper vehicle's: moved onto the vehicle flown
+        bounds = bounds.for_vehicle(vehicle)
+    space = SearchSpace(config.controller, bounds.for_kind(config.controller, units, pos_ctrl),
+                        pos_ctrl)
+    budget.check(f"a GA with a population of {config.population}",
+                 memory_bytes=16.0 * float(config.population) ** 2,
+                 memory_hint="use a smaller --population")
+    return bounds, space, moved
+
+
 def _validated(config: TuneConfig) -> TuneConfig:
     """The settings every tuning run checks first; the units as a tuple."""
     controller_kind(config.controller, "tune")
@@ -470,15 +480,7 @@ def _prepare_tasks(config: TuneConfig) -> _Setup:
     if controller_kind(config.controller, "tune").per_channel:   # the tasks fly the x-y loop
         start.require("position")
     pos_ctrl = start.position.controller if start.position is not None else "nlpid"
-    bounds = config.bounds if isinstance(config.bounds, Bounds) else load_bounds(config.bounds)
-    moved = config.bounds is None and not conditions.is_ideal and vehicle.name != defaults.VEHICLE
-    if moved:
-        bounds = bounds.for_vehicle(vehicle)
-    space = SearchSpace(config.controller,
-                        bounds.for_kind(config.controller, config.units, pos_ctrl), pos_ctrl)
-    budget.check(f"a GA with a population of {config.population}",
-                 memory_bytes=16.0 * float(config.population) ** 2,
-                 memory_hint="use a smaller --population")
+    bounds, space, moved = _search_space(config, config.units, pos_ctrl, conditions, vehicle)
     objective = TaskObjective(config.controller, start, space, vehicle, conditions, T)
     if moved:
         space = objective.space = space.containing(objective.base_row[space.slots])
